@@ -1,0 +1,810 @@
+//! Every table of the dataset. Times are seconds from the start of the
+//! recording's audio; frame indices are on the shared [`crate::FrameGrid`].
+
+use std::sync::Arc;
+
+use arrow::datatypes::{DataType, Field, Fields};
+
+use crate::column::{ColumnDef, TableDef, TableStatus};
+
+fn utf8() -> DataType {
+    DataType::Utf8
+}
+fn i32_() -> DataType {
+    DataType::Int32
+}
+fn i64_() -> DataType {
+    DataType::Int64
+}
+fn f32_() -> DataType {
+    DataType::Float32
+}
+fn f64_() -> DataType {
+    DataType::Float64
+}
+fn bool_() -> DataType {
+    DataType::Boolean
+}
+fn list_of(item: DataType) -> DataType {
+    DataType::List(Arc::new(Field::new("item", item, true)))
+}
+fn fixed_f32(n: i32) -> DataType {
+    DataType::FixedSizeList(Arc::new(Field::new("item", DataType::Float32, false)), n)
+}
+fn list_utf8() -> DataType {
+    list_of(DataType::Utf8)
+}
+fn list_i32() -> DataType {
+    list_of(DataType::Int32)
+}
+fn list_f32() -> DataType {
+    list_of(DataType::Float32)
+}
+fn f32x3() -> DataType {
+    fixed_f32(3)
+}
+fn f32x26() -> DataType {
+    fixed_f32(26)
+}
+fn f32x40() -> DataType {
+    fixed_f32(40)
+}
+fn f32x45() -> DataType {
+    fixed_f32(45)
+}
+
+/// Struct type of one transcript word in `recordings.words`.
+pub(crate) fn transcript_word_type() -> DataType {
+    DataType::Struct(Fields::from(vec![
+        Field::new("segment", DataType::Int32, false),
+        Field::new("word", DataType::Utf8, false),
+        Field::new("start_s", DataType::Float64, true),
+        Field::new("end_s", DataType::Float64, true),
+        Field::new("time_error", DataType::Utf8, true),
+    ]))
+}
+fn transcript_words() -> DataType {
+    list_of(transcript_word_type())
+}
+
+/// Struct type of one word in `sentences.words`.
+pub(crate) fn sentence_word_type() -> DataType {
+    DataType::Struct(Fields::from(vec![
+        Field::new("word", DataType::Utf8, false),
+        Field::new("start_s", DataType::Float64, true),
+        Field::new("end_s", DataType::Float64, true),
+    ]))
+}
+fn sentence_words() -> DataType {
+    list_of(sentence_word_type())
+}
+
+const fn col(
+    name: &'static str,
+    data_type: fn() -> DataType,
+    nullable: bool,
+    unit: &'static str,
+    doc: &'static str,
+) -> ColumnDef {
+    ColumnDef {
+        name,
+        data_type,
+        nullable,
+        unit,
+        doc,
+    }
+}
+
+const RECORDING_ID: ColumnDef = col(
+    "recording_id",
+    utf8,
+    false,
+    "",
+    "Recording name: the audio file's stem, e.g. Recording_001 or TestSeq001",
+);
+const SENTENCE_ID: ColumnDef = col(
+    "sentence_id",
+    utf8,
+    false,
+    "",
+    "Sentence key: <recording_id>_s<index, 4 digits>, e.g. Recording_001_s0007",
+);
+const FRAME: ColumnDef = col(
+    "frame",
+    i32_,
+    false,
+    "frames @ fps",
+    "Frame index within the sentence, 0-based; recording frame = sentences.frame_start + frame",
+);
+const FRAME_TIME: ColumnDef = col(
+    "time_s",
+    f64_,
+    false,
+    "s",
+    "Time of the frame from the start of the recording: (frame_start + frame) / fps",
+);
+
+pub const RECORDINGS: TableDef = TableDef {
+    name: "recordings",
+    version: 1,
+    status: TableStatus::Stable,
+    stage: "ingest",
+    grain: "one row per recording",
+    sharding: "one shard per recording",
+    doc: "What the corpus holds: each recording's audio, motion and transcript files, their \
+          headers, content hashes, split, and the transcript's words",
+    columns: &[
+        RECORDING_ID,
+        col(
+            "subset",
+            utf8,
+            true,
+            "",
+            "Folder of the GENEA release the recording came from (Training_data, Test_data); null in other layouts",
+        ),
+        col(
+            "split",
+            utf8,
+            false,
+            "",
+            "train | dev | test, from the ingest.split rules",
+        ),
+        col(
+            "audio_file",
+            utf8,
+            false,
+            "",
+            "Audio path relative to the corpus folder",
+        ),
+        col(
+            "audio_blake3",
+            utf8,
+            false,
+            "",
+            "blake3 of the audio file's bytes, hex",
+        ),
+        col(
+            "audio_bytes",
+            i64_,
+            false,
+            "bytes",
+            "Size of the audio file",
+        ),
+        col("sample_rate", i32_, false, "Hz", "Audio sample rate"),
+        col("channels", i32_, false, "", "Audio channel count"),
+        col(
+            "sample_format",
+            utf8,
+            false,
+            "",
+            "int | float: WAV sample encoding",
+        ),
+        col(
+            "bits_per_sample",
+            i32_,
+            false,
+            "bits",
+            "Bits per sample of one channel",
+        ),
+        col(
+            "audio_samples",
+            i64_,
+            false,
+            "samples",
+            "Samples per channel actually present in the file",
+        ),
+        col(
+            "audio_duration_s",
+            f64_,
+            false,
+            "s",
+            "audio_samples / sample_rate",
+        ),
+        col(
+            "motion_file",
+            utf8,
+            true,
+            "",
+            "BVH path relative to the corpus folder; null when the recording has no motion",
+        ),
+        col(
+            "motion_blake3",
+            utf8,
+            true,
+            "",
+            "blake3 of the BVH file's bytes, hex",
+        ),
+        col(
+            "motion_fps",
+            f64_,
+            true,
+            "Hz",
+            "Motion frame rate: 1 / Frame Time",
+        ),
+        col(
+            "motion_frames",
+            i64_,
+            true,
+            "frames @ motion_fps",
+            "Frames in the BVH MOTION section",
+        ),
+        col(
+            "motion_joints",
+            i32_,
+            true,
+            "",
+            "Joints in the BVH hierarchy (End Sites not counted)",
+        ),
+        col(
+            "motion_channels",
+            i32_,
+            true,
+            "",
+            "Channel values per BVH frame",
+        ),
+        col(
+            "motion_duration_s",
+            f64_,
+            true,
+            "s",
+            "motion_frames / motion_fps",
+        ),
+        col(
+            "duration_mismatch_s",
+            f64_,
+            true,
+            "s",
+            "motion_duration_s - audio_duration_s; beyond ingest.duration_tolerance_s it is reported as a warning",
+        ),
+        col(
+            "transcript_file",
+            utf8,
+            true,
+            "",
+            "Transcript path relative to the corpus folder; null when there is none",
+        ),
+        col(
+            "transcript_blake3",
+            utf8,
+            true,
+            "",
+            "blake3 of the transcript file's bytes, hex",
+        ),
+        col(
+            "transcript_format",
+            utf8,
+            true,
+            "",
+            "google_stt_json | pocketsphinx_json | gentle_json | tsv | textgrid | text",
+        ),
+        col(
+            "transcript_segments",
+            i32_,
+            true,
+            "",
+            "Segments in the transcript (Google STT results / alternatives blocks; 1 for other forms)",
+        ),
+        col(
+            "words",
+            transcript_words,
+            true,
+            "",
+            "Transcript words in order: {segment, word (as written, punctuation kept), start_s, end_s (s, null when the form has no times), time_error (why the times are unusable, naming file and field; null when fine)}",
+        ),
+    ],
+};
+
+pub const SENTENCES: TableDef = TableDef {
+    name: "sentences",
+    version: 1,
+    status: TableStatus::Stable,
+    stage: "segment",
+    grain: "one row per sentence",
+    sharding: "one shard per recording",
+    doc: "Transcripts cut into sentences: at segment boundaries, then at sentence-final \
+          punctuation (paper section 2.1.1)",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        col(
+            "index",
+            i32_,
+            false,
+            "",
+            "Position of the sentence in its recording, 0-based",
+        ),
+        col(
+            "split",
+            utf8,
+            false,
+            "",
+            "train | dev | test, from the recording",
+        ),
+        col(
+            "segment",
+            i32_,
+            false,
+            "",
+            "Transcript segment the sentence came from, 0-based",
+        ),
+        col(
+            "start_s",
+            f64_,
+            true,
+            "s",
+            "Start of the first word; null when the transcript has no times",
+        ),
+        col(
+            "end_s",
+            f64_,
+            true,
+            "s",
+            "End of the last word; null when the transcript has no times",
+        ),
+        col("duration_s", f64_, true, "s", "end_s - start_s"),
+        col(
+            "fps",
+            f64_,
+            false,
+            "Hz",
+            "Frame rate of the frame grid below (segment.fps)",
+        ),
+        col(
+            "frame_start",
+            i64_,
+            true,
+            "frames @ fps",
+            "First recording frame of the sentence: ceil(start_s * fps)",
+        ),
+        col(
+            "frame_count",
+            i32_,
+            true,
+            "frames @ fps",
+            "Frames of the sentence: ceil(end_s * fps) - frame_start; every per-frame table of the sentence has this many rows",
+        ),
+        col(
+            "text",
+            utf8,
+            false,
+            "",
+            "The sentence's words joined by single spaces, punctuation kept",
+        ),
+        col("word_count", i32_, false, "", "Number of words"),
+        col(
+            "words",
+            sentence_words,
+            false,
+            "",
+            "Words in order: {word (as written), start_s, end_s (s, null when untimed)}",
+        ),
+    ],
+};
+
+pub const FAILURES: TableDef = TableDef {
+    name: "failures",
+    version: 1,
+    status: TableStatus::Stable,
+    stage: "(every stage)",
+    grain: "one row per failed shard, dropped item or warning",
+    sharding: "one file per stage: <build>/<stage>/_failures/failures.parquet",
+    doc: "What went wrong in a stage, by recording; rebuilt at the end of every run of the stage",
+    columns: &[
+        col("stage", utf8, false, "", "Stage that reported it"),
+        col("shard", utf8, false, "", "Shard (recording id) it concerns"),
+        col(
+            "item",
+            utf8,
+            true,
+            "",
+            "Item inside the shard (e.g. sentence id); null when the whole shard is concerned",
+        ),
+        col(
+            "severity",
+            utf8,
+            false,
+            "",
+            "error: the shard produced no output | dropped: one item was left out | warning: output kept",
+        ),
+        col(
+            "file",
+            utf8,
+            true,
+            "",
+            "Input file concerned, relative to the corpus folder",
+        ),
+        col(
+            "location",
+            utf8,
+            true,
+            "",
+            "Where in the file: line[:column] or a field path such as [0].alternatives[0].words[3].start_time",
+        ),
+        col(
+            "message",
+            utf8,
+            false,
+            "",
+            "What went wrong, naming file and location",
+        ),
+    ],
+};
+
+pub const LEXICON: TableDef = TableDef {
+    name: "lexicon",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "lexicon",
+    grain: "one row per (word, pronunciation)",
+    sharding: "one shard for the corpus",
+    doc: "Pronunciation of every normalised corpus word (41-symbol ARPAbet phone set)",
+    columns: &[
+        col(
+            "word",
+            utf8,
+            false,
+            "",
+            "Normalised word (lower case, no punctuation)",
+        ),
+        col("variant", i32_, false, "", "Pronunciation index, 0-based"),
+        col("phones", list_utf8, false, "", "Stress-free ARPAbet phones"),
+        col(
+            "stress",
+            list_i32,
+            false,
+            "",
+            "Lexical stress per phone: 0, 1, 2; -1 for consonants",
+        ),
+        col("source", utf8, false, "", "user | cmudict | g2p"),
+    ],
+};
+
+pub const ALIGNMENTS: TableDef = TableDef {
+    name: "alignments",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "align",
+    grain: "one row per aligned word or phone",
+    sharding: "one shard per recording",
+    doc: "Word and phone time stamps of every aligned sentence (10 ms grid)",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        col("tier", utf8, false, "", "word | phone"),
+        col("index", i32_, false, "", "Position in the tier, 0-based"),
+        col(
+            "label",
+            utf8,
+            false,
+            "",
+            "Word, or phone (sil and sp for silences)",
+        ),
+        col("start_s", f64_, false, "s", "Start time"),
+        col("end_s", f64_, false, "s", "End time"),
+        col(
+            "word_index",
+            i32_,
+            true,
+            "",
+            "For phones: index of the word they belong to",
+        ),
+        col(
+            "stress",
+            i32_,
+            true,
+            "",
+            "For vowels: lexical stress 0, 1, 2",
+        ),
+    ],
+};
+
+pub const AUDIO_FEATURES: TableDef = TableDef {
+    name: "audio_features",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "audio_features",
+    grain: "one row per (sentence, frame)",
+    sharding: "one shard per recording",
+    doc: "26 MFCCs, F0, energy and their deltas, averaged from 100 fps to the frame grid",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        FRAME,
+        FRAME_TIME,
+        col(
+            "mfcc",
+            f32x26,
+            false,
+            "",
+            "MFCC 0..25 (python_speech_features conventions)",
+        ),
+        col(
+            "log_f0",
+            f32_,
+            false,
+            "log Hz",
+            "Log F0, interpolated through unvoiced frames",
+        ),
+        col("energy", f32_, false, "log RMS", "Log RMS energy"),
+        col(
+            "delta_log_f0",
+            f32_,
+            false,
+            "log Hz / frame",
+            "Regression delta of log_f0",
+        ),
+        col(
+            "delta_energy",
+            f32_,
+            false,
+            "log RMS / frame",
+            "Regression delta of energy",
+        ),
+        col(
+            "voiced",
+            f32_,
+            false,
+            "",
+            "Fraction of the 100 fps frames that were voiced",
+        ),
+    ],
+};
+
+pub const AUDIO_STATS: TableDef = TableDef {
+    name: "audio_stats",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "audio_features",
+    grain: "one row per feature dimension",
+    sharding: "one shard for the corpus",
+    doc: "Normalisation statistics of audio_features over the training split",
+    columns: &[
+        col("feature", utf8, false, "", "Column name"),
+        col(
+            "dim",
+            i32_,
+            false,
+            "",
+            "Dimension within the column, 0-based",
+        ),
+        col(
+            "mean",
+            f64_,
+            false,
+            "(feature unit)",
+            "Mean over train frames",
+        ),
+        col(
+            "std",
+            f64_,
+            false,
+            "(feature unit)",
+            "Standard deviation over train frames",
+        ),
+    ],
+};
+
+pub const TEXT_FEATURES: TableDef = TableDef {
+    name: "text_features",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "text_features",
+    grain: "one row per (sentence, frame)",
+    sharding: "one shard per recording",
+    doc: "Linguistic features per frame (paper Table 1): phone one-hot, frame position, 57 \
+          questions, quinphone context, 96-D word embedding, positions",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        FRAME,
+        FRAME_TIME,
+        col("phone", utf8, false, "", "Phone at the frame instant"),
+        col(
+            "features",
+            list_f32,
+            false,
+            "",
+            "Feature vector, layout in the text_features docs",
+        ),
+    ],
+};
+
+pub const MOTION: TableDef = TableDef {
+    name: "motion",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "motion",
+    grain: "one row per (sentence, frame)",
+    sharding: "one shard per recording",
+    doc: "Exponential maps of the selected joints, resampled to the frame grid",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        FRAME,
+        FRAME_TIME,
+        col(
+            "expmap",
+            f32x45,
+            false,
+            "rad",
+            "Axis * angle of the 15 joints, joint-major (x, y, z)",
+        ),
+        col("root_position", f32x3, false, "cm", "Root (Hips) position"),
+        col(
+            "root_rotation",
+            f32x3,
+            false,
+            "rad",
+            "Root rotation as an exponential map",
+        ),
+    ],
+};
+
+pub const MOTION_STATS: TableDef = TableDef {
+    name: "motion_stats",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "motion",
+    grain: "one row per motion dimension",
+    sharding: "one shard for the corpus",
+    doc: "Normalisation statistics of motion.expmap over the training split",
+    columns: &[
+        col("dim", i32_, false, "", "Dimension of expmap, 0-based"),
+        col("mean", f64_, false, "rad", "Mean over train frames"),
+        col(
+            "std",
+            f64_,
+            false,
+            "rad",
+            "Standard deviation over train frames",
+        ),
+    ],
+};
+
+pub const DAE_CODES: TableDef = TableDef {
+    name: "dae_codes",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "dae",
+    grain: "one row per (sentence, frame)",
+    sharding: "one shard per recording",
+    doc: "40-D bottleneck codes of the denoising autoencoder: the model's motion target",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        FRAME,
+        FRAME_TIME,
+        col("code", f32x40, false, "", "DAE bottleneck activation"),
+    ],
+};
+
+pub const PREDICTIONS: TableDef = TableDef {
+    name: "predictions",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "predict",
+    grain: "one row per (sentence, frame)",
+    sharding: "one shard per recording",
+    doc: "BiLSTM predictions: the 40-D code and its decoded, smoothed exponential maps",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        FRAME,
+        FRAME_TIME,
+        col("code", f32x40, false, "", "Predicted DAE code"),
+        col(
+            "expmap",
+            f32x45,
+            false,
+            "rad",
+            "Decoded and Savitzky-Golay smoothed exponential maps",
+        ),
+    ],
+};
+
+pub const TRAINING_LOG: TableDef = TableDef {
+    name: "training_log",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "train",
+    grain: "one row per (model, phase, epoch)",
+    sharding: "one shard per model",
+    doc: "Loss curves of every training run",
+    columns: &[
+        col("model", utf8, false, "", "dae | blstm"),
+        col("phase", utf8, false, "", "pretrain | finetune | train"),
+        col("epoch", i32_, false, "", "Epoch, 1-based"),
+        col("train_loss", f64_, false, "MSE", "Mean training loss"),
+        col("val_loss", f64_, true, "MSE", "Validation loss"),
+        col("learning_rate", f64_, false, "", "Learning rate"),
+        col("seconds", f64_, false, "s", "Wall time of the epoch"),
+        col(
+            "best",
+            bool_,
+            false,
+            "",
+            "Whether the model was saved at this epoch",
+        ),
+    ],
+};
+
+pub const METRICS: TableDef = TableDef {
+    name: "metrics",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "evaluate",
+    grain: "one row per (system, split, metric)",
+    sharding: "one shard for the corpus",
+    doc: "Objective metrics of generated motion against the reference",
+    columns: &[
+        col("system", utf8, false, "", "What was evaluated"),
+        col("split", utf8, false, "", "dev | test"),
+        col("metric", utf8, false, "", "Metric name"),
+        col("value", f64_, false, "(metric unit)", "Value"),
+        col("unit", utf8, false, "", "Unit of value"),
+    ],
+};
+
+/// Every table, in pipeline order.
+pub fn all_tables() -> &'static [TableDef] {
+    &[
+        RECORDINGS,
+        SENTENCES,
+        LEXICON,
+        ALIGNMENTS,
+        AUDIO_FEATURES,
+        AUDIO_STATS,
+        TEXT_FEATURES,
+        MOTION,
+        MOTION_STATS,
+        DAE_CODES,
+        PREDICTIONS,
+        TRAINING_LOG,
+        METRICS,
+        FAILURES,
+    ]
+}
+
+/// A table by name.
+pub fn table(name: &str) -> Option<&'static TableDef> {
+    all_tables().iter().find(|t| t.name == name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_table_builds_a_schema_with_documented_unique_columns() {
+        for t in all_tables() {
+            let schema = t.schema();
+            assert_eq!(schema.fields().len(), t.columns.len(), "{}", t.name);
+            let mut names: Vec<_> = t.columns.iter().map(|c| c.name).collect();
+            names.sort();
+            names.dedup();
+            assert_eq!(
+                names.len(),
+                t.columns.len(),
+                "duplicate column in {}",
+                t.name
+            );
+            for c in t.columns {
+                assert!(!c.doc.is_empty(), "{}.{} has no doc", t.name, c.name);
+            }
+        }
+    }
+
+    #[test]
+    fn frame_tables_have_an_explicit_frame_index_and_time() {
+        for t in all_tables().iter().filter(|t| t.grain.contains("frame)")) {
+            assert!(t.column_index("frame").is_some(), "{}", t.name);
+            assert!(t.column_index("time_s").is_some(), "{}", t.name);
+        }
+    }
+
+    #[test]
+    fn tables_are_found_by_name() {
+        assert_eq!(table("sentences").unwrap().stage, "segment");
+        assert!(table("nope").is_none());
+    }
+}

@@ -1,0 +1,16 @@
+//! What a stage returns for one shard.
+
+use std::collections::BTreeMap;
+
+use arrow::record_batch::RecordBatch;
+
+use crate::error::Issue;
+
+/// One shard's output table, the issues found while making it, and summary
+/// numbers the runner adds up over shards (e.g. `sentences`, `duration_s`).
+#[derive(Debug, Clone)]
+pub struct ShardOutput {
+    pub batch: RecordBatch,
+    pub issues: Vec<Issue>,
+    pub stats: BTreeMap<String, f64>,
+}

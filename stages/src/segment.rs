@@ -1,0 +1,620 @@
+//! Stage `segment`: table `recordings` -> table `sentences` (paper 2.1.1).
+//!
+//! Rules, in order:
+//! 1. Each transcript segment (a Google STT result) is split on its own; no
+//!    sentence spans two segments (`split_at_segments = false` joins them).
+//! 2. Inside a segment a word ends a sentence when, after any closing quotes
+//!    or brackets, it ends with one of `sentence_end` (default `.?!`, plus
+//!    `…`). A final `.` does not end a sentence when the word is in
+//!    `abbreviations` (case-insensitive: Mr., Dr., e.g., ...) or is a single
+//!    letter initial (`J.`). Decimals such as `3.5` do not end in `.`.
+//! 3. A segment's words after its last sentence end form one more sentence
+//!    (a segment without final punctuation is one sentence). Empty segments
+//!    give none.
+//! 4. A sentence holding a word whose times ingest flagged (negative,
+//!    reversed, overlapping or out of order, past the audio) is dropped and
+//!    reported with that word's file and field; its index is not reused, so
+//!    the other sentences keep their ids.
+//! 5. Times: first timed word's start to last timed word's end. Untimed
+//!    sentences have null times, except that an untimed transcript making a
+//!    single sentence spans the whole audio. Frames follow the shared grid
+//!    (`gesture_schemas::FrameGrid`).
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use arrow::array::{
+    Array, ArrayRef, Float64Array, Float64Builder, Int32Array, Int64Array, ListArray, ListBuilder,
+    StringArray, StringBuilder, StructArray, StructBuilder,
+};
+use arrow::datatypes::DataType;
+use arrow::record_batch::RecordBatch;
+use gesture_schemas::{FrameGrid, SENTENCES};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{InputError, Issue};
+use crate::output::ShardOutput;
+
+/// Version of the segment code; bump when its output changes for the same input.
+pub const VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmentParams {
+    /// Frame rate of the shared frame grid, Hz (the paper's 20 fps).
+    pub fps: f64,
+    /// Characters that end a sentence when they end a word.
+    pub sentence_end: String,
+    /// Words ending in '.' that do not end a sentence.
+    pub abbreviations: Vec<String>,
+    /// Whether transcript segments are sentence boundaries.
+    pub split_at_segments: bool,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self {
+            fps: 20.0,
+            sentence_end: ".?!".into(),
+            abbreviations: [
+                "mr.", "mrs.", "ms.", "dr.", "prof.", "st.", "jr.", "sr.", "vs.", "e.g.", "i.e.",
+                "cf.", "mt.", "approx.",
+            ]
+            .map(String::from)
+            .to_vec(),
+            split_at_segments: true,
+        }
+    }
+}
+
+impl SegmentParams {
+    /// Whether `word` ends a sentence (rule 2).
+    pub fn ends_sentence(&self, word: &str) -> bool {
+        let w = word.trim_end_matches(['"', '\'', ')', ']', '}', '”', '’', '»']);
+        let Some(last) = w.chars().last() else {
+            return false;
+        };
+        if last == '…' {
+            return true;
+        }
+        if !self.sentence_end.contains(last) {
+            return false;
+        }
+        if last == '.' {
+            let is_abbreviation = self.abbreviations.iter().any(|a| a.eq_ignore_ascii_case(w));
+            let mut chars = w.chars();
+            let is_initial = matches!((chars.next(), chars.next(), chars.next()), (Some(c), Some('.'), None) if c.is_alphabetic());
+            let is_ellipsis = w.ends_with("..");
+            if (is_abbreviation || is_initial) && !is_ellipsis {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+struct WordRef {
+    segment: i32,
+    word: String,
+    start_s: Option<f64>,
+    end_s: Option<f64>,
+    time_error: Option<String>,
+}
+
+struct Sentence {
+    index: i32,
+    segment: i32,
+    words: Vec<usize>,
+}
+
+/// Cut every recording of `recordings` into sentences.
+pub fn segment(
+    recordings: &RecordBatch,
+    params: &SegmentParams,
+) -> Result<ShardOutput, InputError> {
+    if !(params.fps.is_finite() && params.fps > 0.0) {
+        return Err(InputError::at(
+            "segment.fps",
+            format!("must be a positive frame rate, got {}", params.fps),
+        ));
+    }
+    let grid = FrameGrid::new(params.fps);
+    let ids = string_col(recordings, "recording_id")?;
+    let splits = string_col(recordings, "split")?;
+    let files = string_col(recordings, "transcript_file")?;
+    let durations = column::<Float64Array>(recordings, "audio_duration_s")?;
+    let words = column::<ListArray>(recordings, "words")?;
+
+    let mut out = Builder::new();
+    let mut issues = Vec::new();
+    let mut stats = BTreeMap::new();
+    for row in 0..recordings.num_rows() {
+        if words.is_null(row) {
+            continue;
+        }
+        let rec = ids.value(row);
+        let file = (!files.is_null(row)).then(|| files.value(row));
+        let ws = read_words(&words.value(row))?;
+        let sentences = split(&ws, params);
+        let whole_untimed = sentences.len() == 1 && ws.iter().all(|w| w.start_s.is_none());
+        for s in &sentences {
+            let id = format!("{rec}_s{:04}", s.index);
+            if let Some(err) = s.words.iter().find_map(|&i| ws[i].time_error.as_ref()) {
+                let mut e = InputError::new(format!("{err}; sentence dropped"));
+                e.file = file.map(str::to_string);
+                issues.push(Issue::dropped(id, e));
+                *stats.entry("dropped".into()).or_insert(0.0) += 1.0;
+                continue;
+            }
+            let timed: Vec<&WordRef> = s
+                .words
+                .iter()
+                .map(|&i| &ws[i])
+                .filter(|w| w.start_s.is_some())
+                .collect();
+            let span = match (timed.first(), timed.last()) {
+                (Some(a), Some(b)) => Some((a.start_s.unwrap_or(0.0), b.end_s.unwrap_or(0.0))),
+                _ if whole_untimed => Some((0.0, durations.value(row))),
+                _ => None,
+            };
+            out.push(rec, &id, s, splits.value(row), span, &grid, &ws);
+            *stats.entry("sentences".into()).or_insert(0.0) += 1.0;
+            if let Some((a, b)) = span {
+                *stats.entry("timed_sentences".into()).or_insert(0.0) += 1.0;
+                *stats.entry("timed_duration_s".into()).or_insert(0.0) += b - a;
+            }
+        }
+    }
+    let batch = out.finish(params.fps)?;
+    Ok(ShardOutput {
+        batch,
+        issues,
+        stats,
+    })
+}
+
+/// Human summary of the stage's stats, summed over shards.
+pub fn summary(stats: &BTreeMap<String, f64>) -> String {
+    let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+    let timed = get("timed_sentences");
+    let mean = if timed > 0.0 {
+        get("timed_duration_s") / timed
+    } else {
+        0.0
+    };
+    format!(
+        "{} sentences, mean duration {:.2} s over {} timed ({} dropped for bad word times)",
+        get("sentences"),
+        mean,
+        timed,
+        get("dropped")
+    )
+}
+
+fn split(ws: &[WordRef], params: &SegmentParams) -> Vec<Sentence> {
+    let mut sentences = Vec::new();
+    let mut current: Vec<usize> = Vec::new();
+    let flush = |current: &mut Vec<usize>, sentences: &mut Vec<Sentence>| {
+        if let Some(&first) = current.first() {
+            sentences.push(Sentence {
+                index: sentences.len() as i32,
+                segment: ws[first].segment,
+                words: std::mem::take(current),
+            });
+        }
+    };
+    for (i, w) in ws.iter().enumerate() {
+        if params.split_at_segments && i > 0 && ws[i - 1].segment != w.segment {
+            flush(&mut current, &mut sentences);
+        }
+        current.push(i);
+        if params.ends_sentence(&w.word) {
+            flush(&mut current, &mut sentences);
+        }
+    }
+    flush(&mut current, &mut sentences);
+    sentences
+}
+
+fn read_words(list: &ArrayRef) -> Result<Vec<WordRef>, InputError> {
+    let st = list
+        .as_any()
+        .downcast_ref::<StructArray>()
+        .ok_or_else(|| InputError::at("recordings.words", "expected a list of structs"))?;
+    let field = |name: &str| {
+        st.column_by_name(name)
+            .ok_or_else(|| InputError::at(format!("recordings.words.{name}"), "missing field"))
+    };
+    let seg = field("segment")?
+        .as_any()
+        .downcast_ref::<Int32Array>()
+        .cloned();
+    let word = field("word")?
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .cloned();
+    let start = field("start_s")?
+        .as_any()
+        .downcast_ref::<Float64Array>()
+        .cloned();
+    let end = field("end_s")?
+        .as_any()
+        .downcast_ref::<Float64Array>()
+        .cloned();
+    let err = field("time_error")?
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .cloned();
+    let (Some(seg), Some(word), Some(start), Some(end), Some(err)) = (seg, word, start, end, err)
+    else {
+        return Err(InputError::at("recordings.words", "unexpected field types"));
+    };
+    let opt_f = |a: &Float64Array, i: usize| (!a.is_null(i)).then(|| a.value(i));
+    Ok((0..st.len())
+        .map(|i| WordRef {
+            segment: seg.value(i),
+            word: word.value(i).to_string(),
+            start_s: opt_f(&start, i),
+            end_s: opt_f(&end, i),
+            time_error: (!err.is_null(i)).then(|| err.value(i).to_string()),
+        })
+        .collect())
+}
+
+fn column<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, InputError> {
+    b.column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| InputError::at(format!("recordings.{name}"), "missing column or wrong type"))
+}
+
+fn string_col<'a>(b: &'a RecordBatch, name: &str) -> Result<&'a StringArray, InputError> {
+    column::<StringArray>(b, name)
+}
+
+/// Column builders of the sentences table.
+struct Builder {
+    recording: Vec<String>,
+    id: Vec<String>,
+    index: Vec<i32>,
+    split: Vec<String>,
+    segment: Vec<i32>,
+    start: Vec<Option<f64>>,
+    end: Vec<Option<f64>>,
+    frame_start: Vec<Option<i64>>,
+    frame_count: Vec<Option<i32>>,
+    text: Vec<String>,
+    words: ListBuilder<StructBuilder>,
+}
+
+impl Builder {
+    fn new() -> Self {
+        let DataType::List(item) = SENTENCES
+            .schema()
+            .field_with_name("words")
+            .expect("schema")
+            .data_type()
+            .clone()
+        else {
+            unreachable!("words is a list")
+        };
+        let DataType::Struct(fields) = item.data_type().clone() else {
+            unreachable!("of structs")
+        };
+        Self {
+            recording: Vec::new(),
+            id: Vec::new(),
+            index: Vec::new(),
+            split: Vec::new(),
+            segment: Vec::new(),
+            start: Vec::new(),
+            end: Vec::new(),
+            frame_start: Vec::new(),
+            frame_count: Vec::new(),
+            text: Vec::new(),
+            words: ListBuilder::new(StructBuilder::from_fields(fields, 0)).with_field(item),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        rec: &str,
+        id: &str,
+        s: &Sentence,
+        split: &str,
+        span: Option<(f64, f64)>,
+        grid: &FrameGrid,
+        ws: &[WordRef],
+    ) {
+        self.recording.push(rec.to_string());
+        self.id.push(id.to_string());
+        self.index.push(s.index);
+        self.split.push(split.to_string());
+        self.segment.push(s.segment);
+        self.start.push(span.map(|x| x.0));
+        self.end.push(span.map(|x| x.1));
+        let frames = span.map(|(a, b)| grid.frames_in(a, b));
+        self.frame_start.push(frames.map(|f| f.0));
+        self.frame_count.push(frames.map(|f| (f.1 - f.0) as i32));
+        let text: Vec<&str> = s.words.iter().map(|&i| ws[i].word.as_str()).collect();
+        self.text.push(text.join(" "));
+        for &i in &s.words {
+            let sb = self.words.values();
+            sb.field_builder::<StringBuilder>(0)
+                .expect("word")
+                .append_value(&ws[i].word);
+            sb.field_builder::<Float64Builder>(1)
+                .expect("start")
+                .append_option(ws[i].start_s);
+            sb.field_builder::<Float64Builder>(2)
+                .expect("end")
+                .append_option(ws[i].end_s);
+            sb.append(true);
+        }
+        self.words.append(true);
+    }
+
+    fn finish(mut self, fps: f64) -> Result<RecordBatch, InputError> {
+        let n = self.id.len();
+        let words = self.words.finish();
+        let word_count: Vec<i32> = (0..n).map(|i| words.value_length(i)).collect();
+        let duration: Vec<Option<f64>> = self
+            .start
+            .iter()
+            .zip(&self.end)
+            .map(|(a, b)| Some((*b)? - (*a)?))
+            .collect();
+        let columns: Vec<ArrayRef> = vec![
+            Arc::new(StringArray::from(self.recording)),
+            Arc::new(StringArray::from(self.id)),
+            Arc::new(Int32Array::from(self.index)),
+            Arc::new(StringArray::from(self.split)),
+            Arc::new(Int32Array::from(self.segment)),
+            Arc::new(Float64Array::from(self.start)),
+            Arc::new(Float64Array::from(self.end)),
+            Arc::new(Float64Array::from(duration)),
+            Arc::new(Float64Array::from(vec![fps; n])),
+            Arc::new(Int64Array::from(self.frame_start)),
+            Arc::new(Int32Array::from(self.frame_count)),
+            Arc::new(StringArray::from(self.text)),
+            Arc::new(Int32Array::from(word_count)),
+            Arc::new(words),
+        ];
+        RecordBatch::try_new(SENTENCES.schema(), columns)
+            .map_err(|e| InputError::new(format!("internal: sentences batch: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::{IngestParams, RecordingSource, SourceFile, ingest_recording};
+    use std::io::Cursor;
+
+    fn recordings(transcript_path: &str, transcript: &str, seconds: f64) -> RecordBatch {
+        let mut buf = Cursor::new(Vec::new());
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: 8000,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut w = hound::WavWriter::new(&mut buf, spec).unwrap();
+        for _ in 0..(seconds * 8000.0) as usize {
+            w.write_sample(0i16).unwrap();
+        }
+        w.finalize().unwrap();
+        let audio = buf.into_inner();
+        let src = RecordingSource {
+            id: "Rec",
+            subset: None,
+            audio: SourceFile {
+                path: "Rec.wav",
+                bytes: &audio,
+                blake3: "a",
+            },
+            motion: None,
+            transcript: Some(SourceFile {
+                path: transcript_path,
+                bytes: transcript.as_bytes(),
+                blake3: "t",
+            }),
+        };
+        ingest_recording(&src, &IngestParams::default())
+            .unwrap()
+            .batch
+    }
+
+    fn google(segments: &[&[(&str, f64, f64)]]) -> String {
+        let segs: Vec<String> = segments
+            .iter()
+            .map(|ws| {
+                let words: Vec<String> = ws
+                    .iter()
+                    .map(|(w, a, b)| {
+                        format!(r#"{{"start_time":"{a}s","end_time":"{b}s","word":"{w}"}}"#)
+                    })
+                    .collect();
+                format!(
+                    r#"{{"alternatives":[{{"transcript":"","words":[{}]}}]}}"#,
+                    words.join(",")
+                )
+            })
+            .collect();
+        format!("[{}]", segs.join(","))
+    }
+
+    fn texts(b: &RecordBatch) -> Vec<String> {
+        let t = b
+            .column_by_name("text")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .unwrap();
+        (0..t.len()).map(|i| t.value(i).to_string()).collect()
+    }
+
+    #[test]
+    fn splits_at_segments_and_full_stops_but_not_abbreviations_or_decimals() {
+        let j = google(&[
+            &[
+                ("Mr.", 0.0, 0.3),
+                ("Smith", 0.3, 0.6),
+                ("paid", 0.6, 0.9),
+                ("3.5", 0.9, 1.2),
+                ("dollars.", 1.2, 1.6),
+                ("Why?", 1.7, 2.0),
+                ("Because", 2.0, 2.4),
+            ],
+            &[],
+            &[
+                ("J.", 3.0, 3.2),
+                ("Doe", 3.2, 3.5),
+                ("said", 3.5, 3.8),
+                ("'stop!'", 3.8, 4.1),
+                ("ok", 4.2, 4.5),
+            ],
+        ]);
+        let out = segment(&recordings("t.json", &j, 5.0), &SegmentParams::default()).unwrap();
+        assert_eq!(
+            texts(&out.batch),
+            [
+                "Mr. Smith paid 3.5 dollars.",
+                "Why?",
+                "Because",
+                "J. Doe said 'stop!'",
+                "ok"
+            ]
+        );
+        let seg = out
+            .batch
+            .column_by_name("segment")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<Int32Array>()
+            .unwrap()
+            .clone();
+        assert_eq!(seg.values().to_vec(), vec![0, 0, 0, 2, 2]);
+        assert_eq!(out.stats["sentences"], 5.0);
+    }
+
+    #[test]
+    fn times_and_frames_follow_the_grid() {
+        let j = google(&[&[("Hello", 0.4, 0.8), ("world.", 0.8, 1.3)]]);
+        let out = segment(&recordings("t.json", &j, 2.0), &SegmentParams::default()).unwrap();
+        let b = &out.batch;
+        let f = |n: &str| b.column_by_name(n).unwrap().clone();
+        assert_eq!(
+            f("start_s")
+                .as_any()
+                .downcast_ref::<Float64Array>()
+                .unwrap()
+                .value(0),
+            0.4
+        );
+        assert_eq!(
+            f("frame_start")
+                .as_any()
+                .downcast_ref::<Int64Array>()
+                .unwrap()
+                .value(0),
+            8
+        );
+        assert_eq!(
+            f("frame_count")
+                .as_any()
+                .downcast_ref::<Int32Array>()
+                .unwrap()
+                .value(0),
+            18
+        );
+        assert_eq!(
+            f("sentence_id")
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .unwrap()
+                .value(0),
+            "Rec_s0000"
+        );
+    }
+
+    #[test]
+    fn bad_times_drop_only_their_sentence_and_keep_the_other_ids() {
+        let j = google(&[&[
+            ("One.", 0.0, 0.5),
+            ("Two", 1.0, 0.7),
+            ("two.", 1.0, 1.2),
+            ("Three.", 1.3, 1.6),
+        ]]);
+        let out = segment(
+            &recordings("Transcripts/Rec.json", &j, 2.0),
+            &SegmentParams::default(),
+        )
+        .unwrap();
+        assert_eq!(texts(&out.batch), ["One.", "Three."]);
+        let ids = out
+            .batch
+            .column_by_name("sentence_id")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .unwrap()
+            .clone();
+        assert_eq!(ids.value(1), "Rec_s0002");
+        assert_eq!(out.issues.len(), 1);
+        let e = out.issues[0].error.to_string();
+        assert!(
+            e.starts_with(
+                "Transcripts/Rec.json: [0].alternatives[0].words[1]: word 'Two': ends at 0.7 s"
+            ),
+            "{e}"
+        );
+        assert_eq!(out.issues[0].item.as_deref(), Some("Rec_s0001"));
+    }
+
+    #[test]
+    fn an_untimed_single_sentence_spans_the_audio() {
+        let out = segment(
+            &recordings("t.txt", "no punctuation here", 3.0),
+            &SegmentParams::default(),
+        )
+        .unwrap();
+        let b = &out.batch;
+        assert_eq!(b.num_rows(), 1);
+        assert_eq!(
+            b.column_by_name("end_s")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<Float64Array>()
+                .unwrap()
+                .value(0),
+            3.0
+        );
+        let out = segment(
+            &recordings("t.txt", "Two sentences. Here.", 3.0),
+            &SegmentParams::default(),
+        )
+        .unwrap();
+        assert_eq!(out.batch.num_rows(), 2);
+        assert!(out.batch.column_by_name("start_s").unwrap().is_null(0));
+    }
+
+    #[test]
+    fn sentence_end_rule() {
+        let p = SegmentParams::default();
+        for w in [
+            "end.",
+            "what?",
+            "wow!",
+            "(done.)",
+            "so...",
+            "wait…",
+            "\"quote.\"",
+        ] {
+            assert!(p.ends_sentence(w), "{w}");
+        }
+        for w in ["Dr.", "e.g.", "J.", "3.5", "word,", "", "A"] {
+            assert!(!p.ends_sentence(w), "{w}");
+        }
+    }
+}
