@@ -1,1 +1,777 @@
-fn main() {}
+//! End-to-end tests of the `gesture` binary on small GENEA-layout corpora
+//! built from generated files and, when present, the shared fixtures.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use gesture_test_support as support;
+
+const BIN: &str = env!("CARGO_BIN_EXE_gesture");
+
+/// A corpus in the GENEA 2020 layout inside a temporary folder, with a
+/// build folder beside it.
+struct Corpus {
+    dir: tempfile::TempDir,
+    /// Generated recordings (always there).
+    generated: Vec<String>,
+    /// Recordings made from fixture files (when the fixtures are present).
+    from_fixtures: Vec<String>,
+}
+
+impl Corpus {
+    fn new(test: &str) -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("corpus");
+        for sub in ["Audio", "Motion", "Transcripts"] {
+            fs::create_dir_all(data.join(sub)).unwrap();
+        }
+        let mut generated = Vec::new();
+        for (i, seconds) in [6.0, 7.5, 5.0, 8.0].iter().enumerate() {
+            let id = format!("Recording_{:03}", i + 1);
+            fs::write(
+                data.join(format!("Audio/{id}.wav")),
+                support::wav_bytes(*seconds, 16000, i as u32),
+            )
+            .unwrap();
+            let frames = (seconds * 60.0) as usize;
+            fs::write(
+                data.join(format!("Motion/{id}.bvh")),
+                support::bvh_text(frames, 60.0),
+            )
+            .unwrap();
+            let t = support::transcript_for(*seconds, i as u32);
+            fs::write(
+                data.join(format!("Transcripts/{id}.json")),
+                support::google_json(&t),
+            )
+            .unwrap();
+            generated.push(id);
+        }
+        let mut from_fixtures = Vec::new();
+        if let Some(fx) = support::fixtures(test) {
+            // Real mocap with its real speech (no transcript: audio + motion only).
+            let zeggs = fx.join("zeggs-067");
+            if zeggs.is_dir() {
+                fs::copy(
+                    zeggs.join("067_Speech_2_x_1_0.wav"),
+                    data.join("Audio/Recording_005.wav"),
+                )
+                .unwrap();
+                fs::copy(
+                    zeggs.join("067_Speech_2_x_1_0.bvh"),
+                    data.join("Motion/Recording_005.bvh"),
+                )
+                .unwrap();
+                from_fixtures.push("Recording_005".to_string());
+            }
+            // The Trinity skeleton and a real Google STT transcript, with real 44.1 kHz stereo speech.
+            let tri = fx.join("trinity-gesticulator");
+            let audio = fx.join("trinity-audio/audio3_20sec.wav");
+            if tri.is_dir() && audio.is_file() {
+                fs::copy(&audio, data.join("Audio/Recording_006.wav")).unwrap();
+                fs::copy(
+                    tri.join("gesticulator_jeremy_howard_20fps.bvh"),
+                    data.join("Motion/Recording_006.bvh"),
+                )
+                .unwrap();
+                fs::copy(
+                    tri.join("jeremy_howard.json"),
+                    data.join("Transcripts/Recording_006.json"),
+                )
+                .unwrap();
+                from_fixtures.push("Recording_006".to_string());
+            }
+        }
+        Corpus {
+            dir,
+            generated,
+            from_fixtures,
+        }
+    }
+
+    fn data(&self) -> PathBuf {
+        self.dir.path().join("corpus")
+    }
+
+    fn build(&self) -> PathBuf {
+        self.dir.path().join("build")
+    }
+
+    fn recordings(&self) -> usize {
+        self.generated.len() + self.from_fixtures.len()
+    }
+
+    fn gesture(&self, args: &[&str]) -> Output {
+        self.gesture_in(&self.build(), args, &[])
+    }
+
+    fn gesture_in(&self, build: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
+        let mut c = Command::new(BIN);
+        c.args(args);
+        if matches!(args.first(), Some(&"run") | Some(&"status")) {
+            c.arg("--data").arg(self.data()).arg("--build").arg(build);
+        }
+        c.env_remove("GESTURE_CRASH_AT");
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    }
+
+    fn run(&self, extra: &[&str]) -> Output {
+        let mut args = vec!["run", "--until", "segment"];
+        args.extend_from_slice(extra);
+        self.gesture(&args)
+    }
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn assert_ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        stdout(o),
+        stderr(o)
+    );
+}
+
+/// Every file of a build folder (but the lock and the hash cache), by relative path.
+fn snapshot(build: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            if rel == ".lock" || rel.starts_with(".cache") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(rel, fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(build, build, &mut out);
+    out
+}
+
+fn assert_same_files(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>, what: &str) {
+    let ka: Vec<_> = a.keys().collect();
+    let kb: Vec<_> = b.keys().collect();
+    assert_eq!(ka, kb, "{what}: different file sets");
+    for (k, v) in a {
+        assert!(v == &b[k], "{what}: {k} differs");
+    }
+}
+
+fn mtimes(build: &Path) -> BTreeMap<String, std::time::SystemTime> {
+    snapshot(build)
+        .keys()
+        .map(|k| {
+            (
+                k.clone(),
+                fs::metadata(build.join(k)).unwrap().modified().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn manifest(build: &Path, stage: &str, table: &str) -> serde_json::Value {
+    let p = build.join(stage).join(table).join("_manifest.json");
+    serde_json::from_slice(&fs::read(p).unwrap()).unwrap()
+}
+
+fn rows(build: &Path, stage: &str, table: &str) -> u64 {
+    let m = manifest(build, stage, table);
+    m["shards"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|s| s["rows"].as_u64().unwrap())
+        .sum()
+}
+
+/// The failures table of a stage, as rows of column -> value ("" for null).
+fn read_failures(build: &Path, stage: &str) -> Vec<BTreeMap<String, String>> {
+    use arrow::array::{Array, StringArray};
+    let b =
+        gesture_pipeline::parquet_io::read(&build.join(stage).join("_failures/failures.parquet"))
+            .unwrap();
+    (0..b.num_rows())
+        .map(|r| {
+            b.schema()
+                .fields()
+                .iter()
+                .zip(b.columns())
+                .map(|(f, c)| {
+                    let c = c.as_any().downcast_ref::<StringArray>().unwrap();
+                    (
+                        f.name().clone(),
+                        if c.is_null(r) {
+                            String::new()
+                        } else {
+                            c.value(r).to_string()
+                        },
+                    )
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn builds_recordings_and_sentences_then_a_second_run_does_nothing() {
+    let c = Corpus::new("builds_recordings_and_sentences_then_a_second_run_does_nothing");
+    let o = c.run(&[]);
+    assert_ok(&o);
+    let n = c.recordings();
+    assert_eq!(rows(&c.build(), "ingest", "recordings"), n as u64);
+    let sentences = rows(&c.build(), "segment", "sentences");
+    assert!(sentences >= 4 * 3, "{sentences} sentences");
+    for id in c.generated.iter().chain(&c.from_fixtures) {
+        assert!(
+            c.build()
+                .join(format!("ingest/recordings/{id}.parquet"))
+                .is_file(),
+            "{id}"
+        );
+        assert!(
+            c.build()
+                .join(format!("segment/sentences/{id}.parquet"))
+                .is_file(),
+            "{id}"
+        );
+    }
+    let err = stderr(&o);
+    assert!(err.contains(&format!("[ingest] {n} to run")), "{err}");
+    assert!(err.contains("sentences, mean duration"), "{err}");
+
+    let before = mtimes(&c.build());
+    let o = c.run(&[]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(err.contains("Nothing to do"), "{err}");
+    assert!(
+        err.contains("[ingest] up to date") && err.contains("[segment] up to date"),
+        "{err}"
+    );
+    assert_eq!(
+        before,
+        mtimes(&c.build()),
+        "a run with nothing to do rewrote files"
+    );
+}
+
+#[test]
+fn editing_one_transcript_reruns_only_that_recording() {
+    let c = Corpus::new("editing_one_transcript_reruns_only_that_recording");
+    assert_ok(&c.run(&[]));
+    let before = snapshot(&c.build());
+    let t = c.data().join("Transcripts/Recording_002.json");
+    let text = fs::read_to_string(&t)
+        .unwrap()
+        .replacen("\"so", "\"So", 1)
+        .replacen("\"the", "\"The", 1);
+    fs::write(&t, text).unwrap();
+
+    let st = stdout(&c.gesture(&["status"]));
+    assert!(
+        st.contains("Recording_002: transcript Transcripts/Recording_002.json changed"),
+        "{st}"
+    );
+    assert!(
+        st.contains("upstream stage ingest is not up to date"),
+        "{st}"
+    );
+
+    let o = c.run(&[]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(err.contains("[ingest] 1 to run"), "{err}");
+    assert!(err.contains("[segment] 1 to run"), "{err}");
+    let after = snapshot(&c.build());
+    for (k, v) in &before {
+        let changed = after.get(k) != Some(v);
+        let expected = k.contains("Recording_002") || k.ends_with("_manifest.json");
+        assert_eq!(changed, expected, "{k}: changed={changed}");
+    }
+    let st = stdout(&c.gesture(&["status"]));
+    assert_eq!(st.matches("up to date").count(), 2, "{st}");
+}
+
+#[test]
+fn a_changed_segment_param_reruns_segment_only() {
+    let c = Corpus::new("a_changed_segment_param_reruns_segment_only");
+    assert_ok(&c.run(&[]));
+    let before = snapshot(&c.build());
+    let cfg = c.dir.path().join("custom.toml");
+    fs::write(&cfg, "[segment]\nfps = 25.0\n").unwrap();
+    let cfg = cfg.to_str().unwrap();
+
+    let st = stdout(&c.gesture(&["status", "--config", cfg]));
+    assert!(
+        st.contains("params changed: segment.fps 20.0 -> 25.0"),
+        "{st}"
+    );
+    assert!(st.lines().next().unwrap().contains("up to date"), "{st}");
+
+    let o = c.run(&["--config", cfg]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(err.contains("[ingest] up to date"), "{err}");
+    assert!(
+        err.contains(&format!("[segment] {} to run", c.recordings())),
+        "{err}"
+    );
+    let after = snapshot(&c.build());
+    for (k, v) in &before {
+        if k.starts_with("ingest") {
+            assert_eq!(after.get(k), Some(v), "{k} changed");
+        }
+    }
+    let fps = manifest(&c.build(), "segment", "sentences")["params"]["fps"].as_f64();
+    assert_eq!(fps, Some(25.0));
+}
+
+#[test]
+fn outputs_are_byte_identical_at_one_and_two_threads() {
+    let c = Corpus::new("outputs_are_byte_identical_at_one_and_two_threads");
+    let b1 = c.dir.path().join("build1");
+    let b2 = c.dir.path().join("build2");
+    assert_ok(&c.gesture_in(&b1, &["run"], &[("RAYON_NUM_THREADS", "1")]));
+    assert_ok(&c.gesture_in(&b2, &["run"], &[("RAYON_NUM_THREADS", "2")]));
+    assert_same_files(&snapshot(&b1), &snapshot(&b2), "1 vs 2 threads");
+}
+
+#[test]
+fn a_run_killed_anywhere_resumes_to_the_same_bytes() {
+    let c = Corpus::new("a_run_killed_anywhere_resumes_to_the_same_bytes");
+    let reference = c.dir.path().join("reference");
+    assert_ok(&c.gesture_in(&reference, &["run"], &[]));
+    let want = snapshot(&reference);
+
+    // Crash injection at each point where a write is half done.
+    let points = [
+        "tmp-written:1",
+        "tmp-written:4",
+        "shard-renamed:1",
+        "shard-renamed:6",
+        "manifest-written:2",
+        "manifest-written:7",
+    ];
+    for (i, point) in points.iter().enumerate() {
+        let b = c.dir.path().join(format!("crash{i}"));
+        let o = c.gesture_in(&b, &["run"], &[("GESTURE_CRASH_AT", point)]);
+        assert!(
+            !o.status.success(),
+            "{point}: the run was not interrupted\n{}",
+            stderr(&o)
+        );
+        assert!(
+            stderr(&o).contains("GESTURE_CRASH_AT: aborting"),
+            "{point}: {}",
+            stderr(&o)
+        );
+        // Every shard the interrupted manifest lists must be complete and valid.
+        let m = b.join("ingest/recordings/_manifest.json");
+        if m.exists() {
+            let v: serde_json::Value = serde_json::from_slice(&fs::read(&m).unwrap()).unwrap();
+            for (id, s) in v["shards"].as_object().unwrap() {
+                let f = b
+                    .join("ingest/recordings")
+                    .join(s["file"].as_str().unwrap());
+                assert_eq!(
+                    fs::metadata(&f).unwrap().len(),
+                    s["bytes"].as_u64().unwrap(),
+                    "{point}: {id}"
+                );
+            }
+        }
+        let o = c.gesture_in(&b, &["run"], &[]);
+        assert_ok(&o);
+        assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
+    }
+
+    // Real SIGKILLs at a spread of moments.
+    for (i, delay_ms) in [0u64, 2, 5, 10, 20, 40].iter().enumerate() {
+        let b = c.dir.path().join(format!("kill{i}"));
+        let mut child = Command::new(BIN)
+            .args(["run", "--data"])
+            .arg(c.data())
+            .arg("--build")
+            .arg(&b)
+            .env_remove("GESTURE_CRASH_AT")
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(*delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        let o = c.gesture_in(&b, &["run"], &[]);
+        assert_ok(&o);
+        assert_same_files(&want, &snapshot(&b), &format!("kill after {delay_ms} ms"));
+    }
+}
+
+#[test]
+fn bad_files_are_failures_naming_the_file_and_the_rest_completes() {
+    let c = Corpus::new("bad_files_are_failures_naming_the_file_and_the_rest_completes");
+    let d = c.data();
+    // A corrupt WAV.
+    fs::write(
+        d.join("Audio/Recording_007.wav"),
+        b"RIFF\x24\x00\x00\x00WAVEfmt garbage",
+    )
+    .unwrap();
+    // A truncated BVH.
+    fs::write(
+        d.join("Audio/Recording_008.wav"),
+        support::wav_bytes(3.0, 16000, 8),
+    )
+    .unwrap();
+    let bvh = support::bvh_text(180, 60.0);
+    fs::write(
+        d.join("Motion/Recording_008.bvh"),
+        &bvh[..bvh.len() * 2 / 3],
+    )
+    .unwrap();
+    // A malformed transcript.
+    fs::write(
+        d.join("Audio/Recording_009.wav"),
+        support::wav_bytes(3.0, 16000, 9),
+    )
+    .unwrap();
+    fs::write(
+        d.join("Transcripts/Recording_009.json"),
+        "[{\"alternatives\": [{\"words\": [\n{\"word\": \"hi\",}]}]}]",
+    )
+    .unwrap();
+    // Word times that go backwards: only that sentence is dropped.
+    let t = d.join("Transcripts/Recording_003.json");
+    let mut segs = support::transcript_for(5.0, 2);
+    segs[0][1].1 = segs[0][0].1 - 0.1;
+    fs::write(&t, support::google_json(&segs)).unwrap();
+
+    let o = c.run(&[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("3 shard(s) failed"), "{err}");
+    assert_eq!(
+        rows(&c.build(), "ingest", "recordings"),
+        c.recordings() as u64
+    );
+
+    let failures: Vec<_> = read_failures(&c.build(), "ingest")
+        .into_iter()
+        .filter(|f| f["severity"] == "error")
+        .collect();
+    assert_eq!(failures.len(), 3, "{failures:?}");
+    for (file, what) in [
+        ("Audio/Recording_007.wav", "not a readable WAV"),
+        (
+            "Motion/Recording_008.bvh",
+            "truncated: 'Frames:' declares 180 frames, the file ends after 120 complete",
+        ),
+        ("Transcripts/Recording_009.json", "malformed JSON"),
+    ] {
+        let f = failures
+            .iter()
+            .find(|f| f["file"] == file)
+            .unwrap_or_else(|| panic!("{file} not in {failures:?}"));
+        assert_eq!(f["severity"], "error");
+        assert!(
+            f["message"].starts_with(file) && f["message"].contains(what),
+            "{f:?}"
+        );
+    }
+    let bvh_line = &failures
+        .iter()
+        .find(|f| f["file"] == "Motion/Recording_008.bvh")
+        .unwrap()["location"];
+    assert!(bvh_line.starts_with("line "), "{bvh_line}");
+    let json_line = &failures
+        .iter()
+        .find(|f| f["file"] == "Transcripts/Recording_009.json")
+        .unwrap()["location"];
+    assert_eq!(json_line, "line 2:15");
+    let dropped: Vec<_> = read_failures(&c.build(), "segment")
+        .into_iter()
+        .filter(|f| f["shard"] == "Recording_003")
+        .collect();
+    assert_eq!(dropped.len(), 1, "{dropped:?}");
+    assert_eq!(dropped[0]["severity"], "dropped");
+    assert_eq!(dropped[0]["item"], "Recording_003_s0000");
+    assert!(
+        dropped[0]["message"]
+            .starts_with("Transcripts/Recording_003.json: [0].alternatives[0].words[1]: word"),
+        "{dropped:?}"
+    );
+    let out = stdout(&c.gesture(&[
+        "inspect",
+        "ingest/_failures",
+        "--build",
+        c.build().to_str().unwrap(),
+    ]));
+    assert!(
+        out.contains("ingest/_failures") && out.contains("stage=ingest"),
+        "{out}"
+    );
+
+    // The failures are remembered: an unchanged rerun reports them again without redoing work.
+    let o = c.run(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("Nothing to do"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_second_run_on_the_same_build_folder_is_refused_clearly() {
+    let c = Corpus::new("a_second_run_on_the_same_build_folder_is_refused_clearly");
+    let _held = gesture_pipeline::lock::BuildLock::acquire(&c.build(), false).unwrap();
+    let o = c.run(&[]);
+    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another gesture run is using the build folder"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        !c.build().join("ingest").exists(),
+        "the refused run wrote into the build folder"
+    );
+}
+
+#[test]
+fn release_root_layout_marks_test_data_as_test() {
+    let c = Corpus::new("release_root_layout_marks_test_data_as_test");
+    let root = c.dir.path().join("release");
+    fs::create_dir_all(root.join("Test_data/Audio")).unwrap();
+    fs::create_dir_all(root.join("Test_data/Transcripts")).unwrap();
+    fs::rename(c.data(), root.join("Training_data")).unwrap();
+    fs::write(
+        root.join("Test_data/Audio/TestSeq001.wav"),
+        support::wav_bytes(4.0, 16000, 3),
+    )
+    .unwrap();
+    let t = support::transcript_for(4.0, 3);
+    fs::write(
+        root.join("Test_data/Transcripts/TestSeq001.json"),
+        support::google_json(&t),
+    )
+    .unwrap();
+    let b = c.build();
+    let o = Command::new(BIN)
+        .args(["run", "--data"])
+        .arg(&root)
+        .arg("--build")
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let out = stdout(
+        &Command::new(BIN)
+            .args(["inspect", "recordings", "--head", "20", "--build"])
+            .arg(&b)
+            .output()
+            .unwrap(),
+    );
+    let line = |id: &str| {
+        let row = format!("| {id} ");
+        out.lines()
+            .find(|l| l.starts_with(&row))
+            .unwrap_or_else(|| panic!("{id} missing:\n{out}"))
+            .to_string()
+    };
+    assert!(
+        line("TestSeq001").contains("| Test_data     | test  | Test_data/Audio/TestSeq001.wav"),
+        "{out}"
+    );
+    assert!(line("Recording_001").contains("| dev "), "{out}");
+    assert!(line("Recording_002").contains("| train "), "{out}");
+}
+
+#[test]
+fn config_and_path_errors_are_clear() {
+    let c = Corpus::new("config_and_path_errors_are_clear");
+    let cfg = c.dir.path().join("bad.toml");
+    fs::write(&cfg, "[segment]\nfsp = 20\n").unwrap();
+    let o = c.run(&["--config", cfg.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.toml") && stderr(&o).contains("fsp"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = Command::new(BIN)
+        .args(["run", "--data", "/nonexistent/corpus", "--build"])
+        .arg(c.build())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("corpus folder /nonexistent/corpus not found"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = c.gesture(&["run", "--only", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown stage 'nope'; stages are: ingest, segment"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = Command::new(BIN)
+        .args(["run", "--only", "segment", "--data"])
+        .arg(c.data())
+        .arg("--build")
+        .arg(c.build())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("run `gesture run --until ingest` first"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn inspect_and_schema_describe_the_tables() {
+    let c = Corpus::new("inspect_and_schema_describe_the_tables");
+    assert_ok(&c.run(&[]));
+    let b = c.build();
+    let out = stdout(&c.gesture(&[
+        "inspect",
+        "sentences",
+        "--head",
+        "2",
+        "--build",
+        b.to_str().unwrap(),
+    ]));
+    assert!(
+        out.contains("table=sentences") && out.contains("stage=segment"),
+        "{out}"
+    );
+    assert!(out.contains("start_s") && out.contains("[s]"), "{out}");
+    assert!(out.contains("first 2 rows"), "{out}");
+    let file = b.join("ingest/recordings/Recording_001.parquet");
+    let out = stdout(&c.gesture(&["inspect", file.to_str().unwrap()]));
+    assert!(
+        out.contains("1 rows") && out.contains("Recording_001"),
+        "{out}"
+    );
+
+    let out = stdout(&c.gesture(&["schema"]));
+    for t in [
+        "recordings",
+        "sentences",
+        "alignments",
+        "audio_features",
+        "motion",
+        "dae_codes",
+        "predictions",
+        "training_log",
+        "metrics",
+    ] {
+        assert!(out.contains(t), "{t} missing from\n{out}");
+    }
+    let out = stdout(&c.gesture(&["schema", "sentences"]));
+    assert!(
+        out.contains("| `frame_start` | Int64 | yes | frames @ fps |"),
+        "{out}"
+    );
+    let o = c.gesture(&["schema", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn schemas_readme_is_current() {
+    let o = Command::new(BIN)
+        .args(["schema", "--markdown"])
+        .output()
+        .unwrap();
+    let committed =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../schemas/README.md"))
+            .unwrap_or_default();
+    assert!(
+        stdout(&o) == committed,
+        "schemas/README.md is out of date: run `target/release/gesture schema --markdown > schemas/README.md`"
+    );
+}
+
+/// Python with pyarrow (and maybe duckdb and polars): the venv `make test`
+/// prepares, `GESTURE_PYTHON`, or the system python3.
+fn python_with_pyarrow(test: &str) -> Option<PathBuf> {
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
+    let candidates = [
+        std::env::var_os("GESTURE_PYTHON").map(PathBuf::from),
+        Some(venv),
+        Some(PathBuf::from("python3")),
+    ];
+    for p in candidates.into_iter().flatten() {
+        let ok = Command::new(&p)
+            .args(["-c", "import pyarrow"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return Some(p);
+        }
+    }
+    support::skipped(
+        test,
+        "no python with pyarrow (make test installs one in .venv)",
+    );
+    None
+}
+
+#[test]
+fn every_table_reads_in_pyarrow_duckdb_and_polars() {
+    let test = "every_table_reads_in_pyarrow_duckdb_and_polars";
+    let Some(py) = python_with_pyarrow(test) else {
+        return;
+    };
+    let c = Corpus::new(test);
+    assert_ok(&c.run(&[]));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/read_tables.py");
+    let o = Command::new(&py)
+        .arg(&script)
+        .arg(c.build())
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let counts: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for (stage, table) in [("ingest", "recordings"), ("segment", "sentences")] {
+        let key = format!("{stage}/{table}");
+        assert_eq!(
+            counts[&key]["pyarrow"].as_u64(),
+            Some(rows(&c.build(), stage, table)),
+            "{key}: {counts}"
+        );
+        for reader in ["duckdb", "polars"] {
+            match counts[&key][reader].as_u64() {
+                Some(n) => assert_eq!(n, rows(&c.build(), stage, table), "{reader} {key}"),
+                None => support::skipped(
+                    test,
+                    &format!("{reader} not installed for {}", py.display()),
+                ),
+            }
+        }
+    }
+    assert_eq!(
+        counts["doc"].as_str(),
+        Some("Start of the first word; null when the transcript has no times")
+    );
+}

@@ -1,1 +1,20 @@
-pub fn x() {}
+//! The gesture pipeline: stage graph, fingerprints, manifests, atomic
+//! writes, rayon scheduling, progress, and the commands of the `gesture` CLI.
+
+pub mod config;
+pub mod error;
+pub mod failures;
+pub mod faults;
+pub mod fsutil;
+pub mod hashes;
+pub mod inspect;
+pub mod lock;
+pub mod manifest;
+pub mod parquet_io;
+pub mod progress;
+pub mod runner;
+pub mod stage;
+pub mod status;
+
+pub use config::Config;
+pub use error::PipelineError;

@@ -1,1 +1,239 @@
-fn main() {}
+//! `gesture`: build a speech-gesture dataset, train the NECTEC GENEA-2020
+//! model on it, and render BVH.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use gesture_pipeline::config::Config;
+use gesture_pipeline::fsutil::absolute;
+use gesture_pipeline::hashes::FileHashes;
+use gesture_pipeline::progress::Progress;
+use gesture_pipeline::runner::{self, Selection};
+use gesture_pipeline::stage::Ctx;
+use gesture_pipeline::{PipelineError, inspect, status};
+
+/// Exit status of a run that finished but left failed shards.
+const EXIT_FAILED_SHARDS: u8 = 1;
+/// Exit status of an error that stopped the command.
+const EXIT_ERROR: u8 = 2;
+/// Exit status when another run holds the build folder (EX_TEMPFAIL).
+const EXIT_BUSY: u8 = 75;
+
+#[derive(Parser)]
+#[command(
+    name = "gesture",
+    version,
+    about = "Speech-driven gesture generation: dataset build, training and rendering (NECTEC GENEA 2020)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Clone)]
+struct Paths {
+    /// Config file (TOML); default: the built-in data/gesture.toml.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Corpus folder (overrides paths.data).
+    #[arg(long, value_name = "DIR")]
+    data: Option<PathBuf>,
+    /// Build folder (overrides paths.build).
+    #[arg(long, value_name = "DIR")]
+    build: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the stages whose inputs, params or code changed, and only those.
+    Run {
+        #[command(flatten)]
+        paths: Paths,
+        /// Run the stages up to and including STAGE.
+        #[arg(long, value_name = "STAGE", conflicts_with = "only")]
+        until: Option<String>,
+        /// Run only STAGE, on the upstream tables as they are.
+        #[arg(long, value_name = "STAGE")]
+        only: Option<String>,
+        /// Wait for another run on the same build folder instead of exiting.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Show every stage as up to date or stale, and why.
+    Status {
+        #[command(flatten)]
+        paths: Paths,
+    },
+    /// Print schema, row count and first rows of a table or Parquet file.
+    Inspect {
+        /// A Parquet file, a table folder, a table name (sentences) or STAGE/_failures.
+        target: String,
+        /// Rows to print.
+        #[arg(long, default_value_t = 5, value_name = "N")]
+        head: usize,
+        /// Build folder to look table names up in.
+        #[arg(long, value_name = "DIR", default_value = "build")]
+        build: PathBuf,
+    },
+    /// Print the dataset format: every table, or one table's columns.
+    Schema {
+        /// Table name; all tables when omitted.
+        table: Option<String>,
+        /// Print the whole format as Markdown (schemas/README.md).
+        #[arg(long)]
+        markdown: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let busy = e
+                .downcast_ref::<PipelineError>()
+                .is_some_and(|p| matches!(p, PipelineError::Busy { .. }));
+            ExitCode::from(if busy { EXIT_BUSY } else { EXIT_ERROR })
+        }
+    }
+}
+
+fn load(paths: &Paths) -> anyhow::Result<Config> {
+    let mut config = Config::load(paths.config.as_deref())?;
+    if let Some(d) = &paths.data {
+        config.paths.data = d.clone();
+    }
+    if let Some(b) = &paths.build {
+        config.paths.build = b.clone();
+    }
+    Ok(config)
+}
+
+fn dispatch(command: Command) -> anyhow::Result<u8> {
+    match command {
+        Command::Run {
+            paths,
+            until,
+            only,
+            wait,
+        } => {
+            let config = load(&paths)?;
+            let build = absolute(&config.paths.build);
+            let hashes = FileHashes::open(&build);
+            let ctx = Ctx {
+                config: &config,
+                data_dir: absolute(&config.paths.data),
+                build_dir: build,
+                hashes: &hashes,
+            };
+            let reports = runner::run(&ctx, &Selection { until, only }, wait, Progress::auto())?;
+            Ok(print_run_summary(&ctx, &reports))
+        }
+        Command::Status { paths } => {
+            let config = load(&paths)?;
+            let build = absolute(&config.paths.build);
+            let hashes = FileHashes::open(&build);
+            let ctx = Ctx {
+                config: &config,
+                data_dir: absolute(&config.paths.data),
+                build_dir: build,
+                hashes: &hashes,
+            };
+            let st = status::status(&ctx);
+            // Saving the hash cache only spares the next command re-reading files.
+            let _ = hashes.save();
+            print!("{}", status::render(&st));
+            Ok(0)
+        }
+        Command::Inspect {
+            target,
+            head,
+            build,
+        } => {
+            let path = inspect::resolve(&target, &build)?;
+            print!(
+                "{}",
+                inspect::inspect(&path, head)
+                    .with_context(|| format!("inspecting {}", path.display()))?
+            );
+            Ok(0)
+        }
+        Command::Schema { table, markdown } => {
+            if markdown {
+                print!("{}", gesture_schemas::tables_markdown());
+                return Ok(0);
+            }
+            match table {
+                Some(name) => {
+                    let t = gesture_schemas::table(&name).ok_or_else(|| {
+                        let names: Vec<&str> = gesture_schemas::all_tables()
+                            .iter()
+                            .map(|t| t.name)
+                            .collect();
+                        anyhow::anyhow!("unknown table '{name}'; tables: {}", names.join(", "))
+                    })?;
+                    print!("{}", gesture_schemas::table_markdown(t));
+                }
+                None => {
+                    for t in gesture_schemas::all_tables() {
+                        let draft = if t.status == gesture_schemas::TableStatus::Draft {
+                            " (draft)"
+                        } else {
+                            ""
+                        };
+                        println!(
+                            "{:<15} v{}  {:<8} {}{draft}",
+                            t.name, t.version, t.stage, t.grain
+                        );
+                    }
+                    println!(
+                        "\n`gesture schema TABLE` prints a table's columns; `gesture schema --markdown` the whole format."
+                    );
+                }
+            }
+            Ok(0)
+        }
+    }
+}
+
+fn print_run_summary(ctx: &Ctx<'_>, reports: &[runner::StageReport]) -> u8 {
+    for r in reports {
+        eprintln!("[{}] {}", r.stage, r.summary);
+    }
+    if reports.iter().all(|r| r.ran == 0 && r.removed == 0) {
+        eprintln!("Nothing to do: every selected stage is up to date.");
+    }
+    let mut failed = 0;
+    for r in reports {
+        if r.issues.is_empty() {
+            continue;
+        }
+        let count = |sev: &str| r.issues.iter().filter(|i| i.severity == sev).count();
+        eprintln!(
+            "[{}] {} failed, {} dropped, {} warnings: see {}",
+            r.stage,
+            count("error"),
+            count("dropped"),
+            count("warning"),
+            ctx.build_dir.join(&r.stage).join("_failures").display()
+        );
+        for i in &r.issues {
+            let item = i
+                .item
+                .as_deref()
+                .map(|s| format!(" {s}"))
+                .unwrap_or_default();
+            eprintln!("  {:<7} {}{item}: {}", i.severity, i.shard, i.message);
+        }
+        failed += r.failed.len();
+    }
+    if failed > 0 {
+        eprintln!("{failed} shard(s) failed; the other recordings are complete.");
+        EXIT_FAILED_SHARDS
+    } else {
+        0
+    }
+}

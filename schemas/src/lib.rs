@@ -16,7 +16,7 @@ mod tables;
 
 pub use column::{ColumnDef, TableDef, TableStatus};
 pub use frame_grid::FrameGrid;
-pub use markdown::tables_markdown;
+pub use markdown::{table_markdown, tables_markdown};
 pub use metadata::{
     FIELD_DOC_KEY, FIELD_UNIT_KEY, FORMAT_VERSION, META_FORMAT_VERSION, META_PARAMS_HASH,
     META_SCHEMA_VERSION, META_STAGE, META_STAGE_VERSION, META_TABLE,

@@ -81,7 +81,7 @@ impl Bvh {
 
     pub fn num_frames(&self) -> usize {
         let c = self.channels_per_frame();
-        if c == 0 { 0 } else { self.motion.len() / c }
+        self.motion.len().checked_div(c).unwrap_or(0)
     }
 
     /// Frames per second (1 / Frame Time).
@@ -158,7 +158,11 @@ pub fn parse(text: &str) -> Result<Bvh, InputError> {
     let mut motion = Vec::with_capacity(frames.saturating_mul(channels).min(1 << 28));
     let mut seen = 0usize;
     let mut last_line = line;
-    for (line, l) in lines {
+    let mut lines = lines.peekable();
+    // A file cut off while being written ends inside a line; a short final
+    // line that does end in a newline is a wrong channel count instead.
+    let cut_short = !text.ends_with('\n');
+    while let Some((line, l)) = lines.next() {
         last_line = line;
         if l.trim().is_empty() {
             continue;
@@ -171,9 +175,14 @@ pub fn parse(text: &str) -> Result<Bvh, InputError> {
         }
         let before = motion.len();
         for tok in l.split_whitespace() {
-            let v: f32 = tok
-                .parse()
-                .map_err(|_| at(line, format!("expected a number, found '{tok}'")))?;
+            let v: f32 = match tok.parse() {
+                Ok(v) => v,
+                // A number cut in half at the very end of the file.
+                Err(_) if cut_short && lines.peek().is_none() => {
+                    return Err(truncated(line, frames, seen));
+                }
+                Err(_) => return Err(at(line, format!("expected a number, found '{tok}'"))),
+            };
             if !v.is_finite() {
                 return Err(at(line, format!("channel value is not finite: '{tok}'")));
             }
@@ -181,6 +190,9 @@ pub fn parse(text: &str) -> Result<Bvh, InputError> {
         }
         let got = motion.len() - before;
         if got != channels {
+            if got < channels && cut_short && lines.peek().is_none() {
+                return Err(truncated(line, frames, seen));
+            }
             return Err(at(
                 line,
                 format!(
@@ -192,16 +204,22 @@ pub fn parse(text: &str) -> Result<Bvh, InputError> {
         seen += 1;
     }
     if seen < frames {
-        return Err(at(
-            last_line,
-            format!("truncated: 'Frames:' declares {frames} frames, the file holds {seen}"),
-        ));
+        return Err(truncated(last_line, frames, seen));
     }
     Ok(Bvh {
         joints,
         frame_time,
         motion,
     })
+}
+
+fn truncated(line: usize, frames: usize, complete: usize) -> InputError {
+    at(
+        line,
+        format!(
+            "truncated: 'Frames:' declares {frames} frames, the file ends after {complete} complete ones"
+        ),
+    )
 }
 
 fn at(line: usize, message: impl Into<String>) -> InputError {
@@ -351,7 +369,7 @@ impl<'a, 'l> Tokens<'a, 'l> {
             }
         }
         self.current = None;
-        while let Some((line, l)) = self.lines.next() {
+        for (line, l) in &mut *self.lines {
             self.last_line = line;
             if !l.trim().is_empty() {
                 return Ok((line, l));
@@ -421,7 +439,18 @@ mod tests {
     fn truncated_file_names_the_frame_count() {
         let cut = &SMALL[..SMALL.rfind("-1 -2").unwrap()];
         let e = err_of(cut);
-        assert!(e.contains("declares 2 frames, the file holds 1"), "{e}");
+        assert!(
+            e.contains("declares 2 frames, the file ends after 1 complete ones"),
+            "{e}"
+        );
+        // Cut in the middle of a line, or of a number.
+        let e = err_of(&cut[..cut.len() - 9]);
+        assert_eq!(
+            e,
+            "line 19: truncated: 'Frames:' declares 2 frames, the file ends after 0 complete ones"
+        );
+        let e = err_of(&SMALL[..SMALL.len() - 4]);
+        assert!(e.starts_with("line 20: truncated"), "{e}");
     }
 
     #[test]

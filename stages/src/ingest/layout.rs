@@ -106,6 +106,7 @@ pub fn discover(files: &[String]) -> Discovery {
                 .filter(|f| has_ext(f, TRANSCRIPT_EXTENSIONS)),
             "",
             None,
+            false,
         );
         merge(&mut d, part);
     }
@@ -147,6 +148,7 @@ fn genea(
         under("Transcripts", TRANSCRIPT_EXTENSIONS),
         prefix,
         subset,
+        true,
     )
 }
 
@@ -156,6 +158,7 @@ fn group<'a>(
     transcripts: impl Iterator<Item = &'a str>,
     prefix: &str,
     subset: Option<&str>,
+    report_stray_txt: bool,
 ) -> (Vec<RecordingFiles>, Vec<(String, InputError)>) {
     let mut recs: BTreeMap<String, RecordingFiles> = BTreeMap::new();
     let mut orphans = Vec::new();
@@ -182,6 +185,8 @@ fn group<'a>(
         match recs.get_mut(stem(t)) {
             Some(r) if r.transcript.is_none() => r.transcript = Some(format!("{prefix}{t}")),
             Some(_) => {}
+            // A stray .txt beside audio files is as likely a README as a transcript.
+            None if !report_stray_txt && has_ext(t, &["txt"]) => {}
             None => orphans.push(orphan(stem(t), &format!("{prefix}{t}"), "transcript")),
         }
     }

@@ -72,7 +72,9 @@ pub(super) fn parse_values(values: &[(Option<usize>, Value)]) -> Result<Transcri
             words.push(Word {
                 word: word.to_string(),
                 start_s: Some(b),
-                end_s: Some(b + d),
+                // b + d in binary floating point gives 3.4400000000000004; the
+                // file's times have 10 ms resolution, so 1 us rounding is exact.
+                end_s: Some(((b + d) * 1e6).round() / 1e6),
                 location: path,
             });
         }

@@ -1,0 +1,58 @@
+# Reproducible builds of the gesture dataset and model. `make demo` runs the
+# main job on the embedded default; `make test` runs every check CI runs.
+
+CARGO    ?= cargo
+GESTURE  := target/release/gesture
+FIXTURES ?= $(or $(GESTURE_FIXTURES),../shared/fixtures)
+VENV     := .venv
+BUILD    ?= build
+
+.PHONY: all build test lint venv demo dataset status bench clean
+
+all: build
+
+build:
+	$(CARGO) build --release --workspace
+
+# Formatting and clippy, warnings as errors.
+lint:
+	$(CARGO) fmt --all --check
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
+
+# Python readers (pyarrow, DuckDB, polars) for the test that reads every table
+# as a data engineer would. Optional: without them that test prints SKIPPED.
+venv: $(VENV)/.installed
+$(VENV)/.installed:
+	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow duckdb polars \
+	  && touch $@ || echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"
+
+# Tests run in release: `cargo test --release` reuses `cargo build --release`.
+test: venv lint
+	@mkdir -p target
+	@set -o pipefail; $(CARGO) test --release --workspace 2>&1 | tee target/test.log
+	@skipped=$$(grep -c '^SKIPPED' target/test.log || true); \
+	  if [ "$$skipped" != "0" ]; then echo "== $$skipped SKIPPED checks:"; grep '^SKIPPED' target/test.log | sort -u; fi
+
+# The main job on the embedded default. Until the project's demo corpus
+# (data/demo) exists, the shared fixtures laid out as a GENEA corpus stand in.
+demo: build
+	@if [ -d data/demo/Audio ]; then corpus=data/demo; else \
+	  [ -d "$(FIXTURES)" ] || { echo "no data/demo and no fixtures at $(FIXTURES) (set GESTURE_FIXTURES)"; exit 2; }; \
+	  tests/fixture_corpus.sh "$(FIXTURES)" $(BUILD)/fixture-corpus >/dev/null; corpus=$(BUILD)/fixture-corpus; fi; \
+	  echo "== corpus: $$corpus"; \
+	  $(GESTURE) run --data $$corpus --build $(BUILD)/demo; rc=$$?; \
+	  $(GESTURE) status --data $$corpus --build $(BUILD)/demo; \
+	  $(GESTURE) inspect sentences --build $(BUILD)/demo --head 5; exit $$rc
+
+# Dataset tables (stages up to the features) for DATA=... (default: paths.data).
+dataset: build
+	$(GESTURE) run $(if $(DATA),--data $(DATA)) --build $(BUILD)
+
+status: build
+	$(GESTURE) status $(if $(DATA),--data $(DATA)) --build $(BUILD)
+
+bench: build
+	pipeline/benches/ingest.sh "$(FIXTURES)"
+
+clean:
+	rm -rf $(BUILD) target/test.log

@@ -1,0 +1,313 @@
+//! The stage graph: what each stage reads, how its shards are planned and run.
+//!
+//! A stage declares its name, code version, output table, upstream stages and
+//! params; `plan` lists its shards with the fingerprints of exactly the inputs
+//! each one reads, and `run` makes one shard by calling the pure stage
+//! function in `gesture-stages`. Everything else (keys, skipping, files,
+//! manifests, threads) is the runner's.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use gesture_schemas::{RECORDINGS, SENTENCES, TableDef};
+use gesture_stages::ingest::{self, RecordingFiles, RecordingSource, SourceFile};
+use gesture_stages::{InputError, Severity, ShardOutput, segment};
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::error::PipelineError;
+use crate::fsutil::list_files;
+use crate::hashes::{FileHashes, blake3_hex};
+use crate::manifest::{IssueRecord, Manifest};
+use crate::parquet_io;
+
+/// What a run needs to know about its surroundings.
+pub struct Ctx<'a> {
+    pub config: &'a Config,
+    /// Corpus folder (absolute).
+    pub data_dir: PathBuf,
+    /// Build folder (absolute).
+    pub build_dir: PathBuf,
+    pub hashes: &'a FileHashes,
+}
+
+impl Ctx<'_> {
+    pub fn stage_dir(&self, stage: &dyn Stage) -> PathBuf {
+        self.build_dir.join(stage.name())
+    }
+
+    pub fn table_dir(&self, stage: &dyn Stage) -> PathBuf {
+        self.stage_dir(stage).join(stage.table().name)
+    }
+
+    pub fn manifest_path(&self, stage: &dyn Stage) -> PathBuf {
+        self.table_dir(stage).join("_manifest.json")
+    }
+
+    pub fn failures_path(&self, stage: &dyn Stage) -> PathBuf {
+        self.stage_dir(stage)
+            .join("_failures")
+            .join("failures.parquet")
+    }
+}
+
+/// The input a shard is made from.
+#[derive(Debug, Clone)]
+pub enum Work {
+    /// A recording's corpus files.
+    Recording(RecordingFiles),
+    /// A shard file of the upstream table.
+    Upstream(PathBuf),
+}
+
+#[derive(Debug, Clone)]
+pub struct PlannedShard {
+    pub id: String,
+    /// Input name -> fingerprint; part of the shard's key.
+    pub inputs: BTreeMap<String, String>,
+    pub work: Work,
+}
+
+#[derive(Debug, Default)]
+pub struct Plan {
+    pub shards: Vec<PlannedShard>,
+    /// Problems that concern no planned shard (e.g. motion without audio).
+    pub warnings: Vec<IssueRecord>,
+}
+
+pub trait Stage: Sync {
+    fn name(&self) -> &'static str;
+    /// Code version; bump when the output changes for the same input.
+    fn version(&self) -> u32;
+    fn table(&self) -> &'static TableDef;
+    /// Stages whose tables this one reads.
+    fn upstream(&self) -> &'static [&'static str];
+    /// This stage's params, as stored in the manifest and hashed into keys.
+    fn params(&self, config: &Config) -> serde_json::Value;
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError>;
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError>;
+    /// One line about the whole table, from the shards' summed stats.
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String;
+}
+
+/// Every stage, in pipeline order.
+pub fn all_stages() -> Vec<Box<dyn Stage>> {
+    vec![Box::new(IngestStage), Box::new(SegmentStage)]
+}
+
+pub fn stage_names() -> String {
+    all_stages()
+        .iter()
+        .map(|s| s.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> serde_json::Value {
+    serde_json::to_value(v).expect("params serialise")
+}
+
+/// ingest: corpus files -> recordings.
+pub struct IngestStage;
+
+impl IngestStage {
+    fn fingerprint(ctx: &Ctx<'_>, rel: &str) -> String {
+        match ctx.hashes.hash(&ctx.data_dir.join(rel)) {
+            Ok(h) => format!("{rel}:{h}"),
+            // Reading it in `run` fails with the reason; the key changes once it is readable.
+            Err(e) => format!("{rel}:unreadable:{e}"),
+        }
+    }
+}
+
+impl Stage for IngestStage {
+    fn name(&self) -> &'static str {
+        "ingest"
+    }
+    fn version(&self) -> u32 {
+        ingest::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &RECORDINGS
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &[]
+    }
+    fn params(&self, config: &Config) -> serde_json::Value {
+        to_json(&config.ingest)
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        if !ctx.data_dir.is_dir() {
+            return Err(PipelineError::NoCorpus {
+                path: ctx.data_dir.clone(),
+                hint: "; pass --data DIR or set paths.data in the config".into(),
+            });
+        }
+        let files = list_files(&ctx.data_dir, 3)?;
+        let found = ingest::discover(&files);
+        if found.recordings.is_empty() {
+            return Err(PipelineError::Other(format!(
+                "no recordings in {}: expected Audio/NAME.wav (GENEA 2020 layout), Training_data/ and \
+                 Test_data/ (release root), or NAME.wav files at the top level",
+                ctx.data_dir.display()
+            )));
+        }
+        let shards = found
+            .recordings
+            .into_par_iter()
+            .map(|r| {
+                let mut inputs = BTreeMap::new();
+                inputs.insert("audio".to_string(), Self::fingerprint(ctx, &r.audio));
+                for (name, f) in [("motion", &r.motion), ("transcript", &r.transcript)] {
+                    if let Some(f) = f {
+                        inputs.insert(name.to_string(), Self::fingerprint(ctx, f));
+                    }
+                }
+                PlannedShard {
+                    id: r.id.clone(),
+                    inputs,
+                    work: Work::Recording(r),
+                }
+            })
+            .collect();
+        let warnings = found
+            .orphans
+            .iter()
+            .map(|(id, e)| IssueRecord::new(id, Severity::Warning, None, e))
+            .collect();
+        Ok(Plan { shards, warnings })
+    }
+
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        let Work::Recording(r) = &shard.work else {
+            return Err(InputError::new(
+                "internal: ingest shard without recording files",
+            ));
+        };
+        struct Read {
+            path: String,
+            bytes: Vec<u8>,
+            blake3: String,
+        }
+        let read = |rel: &str, input: &str| -> Result<Read, InputError> {
+            let bytes = std::fs::read(ctx.data_dir.join(rel))
+                .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+            let blake3 = blake3_hex(&bytes);
+            if shard.inputs.get(input).map(String::as_str)
+                != Some(format!("{rel}:{blake3}").as_str())
+            {
+                return Err(InputError::new("file changed during the run; run again").in_file(rel));
+            }
+            Ok(Read {
+                path: rel.to_string(),
+                bytes,
+                blake3,
+            })
+        };
+        let audio = read(&r.audio, "audio")?;
+        let motion = r.motion.as_deref().map(|m| read(m, "motion")).transpose()?;
+        let transcript = r
+            .transcript
+            .as_deref()
+            .map(|t| read(t, "transcript"))
+            .transpose()?;
+        fn src_of(f: &Read) -> SourceFile<'_> {
+            SourceFile {
+                path: &f.path,
+                bytes: &f.bytes,
+                blake3: &f.blake3,
+            }
+        }
+        let src = RecordingSource {
+            id: &r.id,
+            subset: r.subset.as_deref(),
+            audio: src_of(&audio),
+            motion: motion.as_ref().map(|f| src_of(f)),
+            transcript: transcript.as_ref().map(|f| src_of(f)),
+        };
+        ingest::ingest_recording(&src, &ctx.config.ingest)
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        ingest::summary(stats)
+    }
+}
+
+/// segment: recordings -> sentences.
+pub struct SegmentStage;
+
+/// Plan one shard per successful shard of an upstream per-recording table.
+fn per_upstream_shard(
+    ctx: &Ctx<'_>,
+    me: &dyn Stage,
+    upstream: &dyn Stage,
+) -> Result<Plan, PipelineError> {
+    let path = ctx.manifest_path(upstream);
+    let m = Manifest::load(&path)?.ok_or_else(|| {
+        PipelineError::Other(format!(
+            "{} reads table {} of stage {}, which has not been built in {}; run `gesture run --until {}` first",
+            me.name(),
+            upstream.table().name,
+            upstream.name(),
+            ctx.build_dir.display(),
+            upstream.name()
+        ))
+    })?;
+    let dir = ctx.table_dir(upstream);
+    let shards = m
+        .shards
+        .iter()
+        .filter_map(|(id, e)| {
+            let file = e.file.as_ref()?;
+            let mut inputs = BTreeMap::new();
+            inputs.insert(
+                upstream.table().name.to_string(),
+                e.blake3.clone().unwrap_or_default(),
+            );
+            Some(PlannedShard {
+                id: id.clone(),
+                inputs,
+                work: Work::Upstream(dir.join(file)),
+            })
+        })
+        .collect();
+    Ok(Plan {
+        shards,
+        warnings: Vec::new(),
+    })
+}
+
+fn read_upstream(work: &Work) -> Result<arrow::record_batch::RecordBatch, InputError> {
+    let Work::Upstream(path) = work else {
+        return Err(InputError::new("internal: shard without an upstream file"));
+    };
+    parquet_io::read(Path::new(path)).map_err(|e| InputError::new(e.to_string()))
+}
+
+impl Stage for SegmentStage {
+    fn name(&self) -> &'static str {
+        "segment"
+    }
+    fn version(&self) -> u32 {
+        segment::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &SENTENCES
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &["ingest"]
+    }
+    fn params(&self, config: &Config) -> serde_json::Value {
+        to_json(&config.segment)
+    }
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        per_upstream_shard(ctx, self, &IngestStage)
+    }
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        segment::segment(&read_upstream(&shard.work)?, &ctx.config.segment)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        segment::summary(stats)
+    }
+}

@@ -1,0 +1,41 @@
+"""Read every table of a gesture build folder with pyarrow, DuckDB and polars.
+
+Prints JSON: {"<stage>/<table>": {"pyarrow": rows, "duckdb": rows|null, "polars": rows|null}, "doc": ...}.
+Used by tests/e2e.rs to check the tables are plain, readable Parquet.
+"""
+import glob
+import json
+import os
+import sys
+
+import pyarrow.dataset as ds
+
+try:
+    import duckdb
+except ImportError:
+    duckdb = None
+try:
+    import polars as pl
+except ImportError:
+    pl = None
+
+build = sys.argv[1]
+out = {}
+tables = sorted(
+    os.path.dirname(m) for m in glob.glob(os.path.join(build, "*", "*", "_manifest.json"))
+) + sorted(glob.glob(os.path.join(build, "*", "_failures")))
+for d in tables:
+    key = os.path.relpath(d, build)
+    pattern = os.path.join(d, "*.parquet")
+    table = ds.dataset(d, format="parquet").to_table()
+    entry = {"pyarrow": table.num_rows, "duckdb": None, "polars": None}
+    if duckdb is not None:
+        entry["duckdb"] = duckdb.sql(f"SELECT count(*) FROM read_parquet('{pattern}')").fetchone()[0]
+        # Nested columns must come through too.
+        duckdb.sql(f"SELECT * FROM read_parquet('{pattern}') LIMIT 3").fetchall()
+    if pl is not None:
+        entry["polars"] = pl.read_parquet(pattern).height
+    out[key] = entry
+    if key == "segment/sentences":
+        out["doc"] = table.schema.field("start_s").metadata[b"gesture.doc"].decode()
+print(json.dumps(out))

@@ -1,0 +1,162 @@
+//! Test helpers shared by every crate's tests.
+//!
+//! - [`fixtures`]/[`fixture`]: the one way tests find the real recordings in
+//!   `../shared/fixtures` (override with `GESTURE_FIXTURES`). When they are
+//!   absent the test prints a visible `SKIPPED` line (written straight to the
+//!   process's stderr, which the test harness does not capture) and the
+//!   caller returns early.
+//! - Generators for small WAV, BVH and Google STT JSON files, so the tests
+//!   that must always run have inputs of their own.
+
+use std::io::{Cursor, Write};
+use std::path::PathBuf;
+
+/// Print a line the test harness does not swallow.
+pub fn skipped(test: &str, why: &str) {
+    let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {why}");
+}
+
+/// The fixtures folder, or `None` (after a SKIPPED line) when it is absent.
+pub fn fixtures(test: &str) -> Option<PathBuf> {
+    let dir = match std::env::var_os("GESTURE_FIXTURES") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures"),
+    };
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        skipped(
+            test,
+            &format!(
+                "fixtures not found at {} (set GESTURE_FIXTURES)",
+                dir.display()
+            ),
+        );
+        None
+    }
+}
+
+/// One fixture file, or `None` (after a SKIPPED line) when it is absent.
+pub fn fixture(test: &str, rel: &str) -> Option<PathBuf> {
+    let p = fixtures(test)?.join(rel);
+    if p.is_file() {
+        Some(p)
+    } else {
+        skipped(test, &format!("fixture {} not found", p.display()));
+        None
+    }
+}
+
+/// A 16-bit mono WAV of `seconds` of a voiced-like tone with pauses.
+pub fn wav_bytes(seconds: f64, sample_rate: u32, seed: u32) -> Vec<u8> {
+    let mut buf = Cursor::new(Vec::new());
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::new(&mut buf, spec).expect("wav header");
+    let n = (seconds * f64::from(sample_rate)).round() as usize;
+    let f0 = 110.0 + f64::from(seed % 7) * 15.0;
+    for i in 0..n {
+        let t = i as f64 / f64::from(sample_rate);
+        let envelope = if (t * 1.3).fract() < 0.8 { 0.4 } else { 0.0 };
+        let v = envelope
+            * ((2.0 * std::f64::consts::PI * f0 * t).sin()
+                + 0.3 * (2.0 * std::f64::consts::PI * 2.0 * f0 * t).sin());
+        w.write_sample((v * 20000.0) as i16).expect("sample");
+    }
+    w.finalize().expect("finalize");
+    buf.into_inner()
+}
+
+/// A BVH with a small upper-body skeleton (Trinity joint names, ZXY
+/// rotations, 6-channel root) moving smoothly for `frames` frames.
+pub fn bvh_text(frames: usize, fps: f64) -> String {
+    let mut s = String::from(
+        "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 90 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n\tJOINT Spine\n\t{\n\t\tOFFSET 0 10 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck\n\t\t{\n\t\t\tOFFSET 0 30 0\n\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\tJOINT Head\n\t\t\t{\n\t\t\t\tOFFSET 0 10 0\n\t\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\t\tEnd Site\n\t\t\t\t{\n\t\t\t\t\tOFFSET 0 15 0\n\t\t\t\t}\n\t\t\t}\n\t\t}\n\t\tJOINT RightArm\n\t\t{\n\t\t\tOFFSET -15 25 0\n\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\tEnd Site\n\t\t\t{\n\t\t\t\tOFFSET -25 0 0\n\t\t\t}\n\t\t}\n\t}\n}\nMOTION\n",
+    );
+    s.push_str(&format!("Frames: {frames}\nFrame Time: {:.7}\n", 1.0 / fps));
+    for i in 0..frames {
+        let t = i as f64 / fps;
+        let a = |f: f64, amp: f64| format!("{:.4}", amp * (f * t).sin());
+        s.push_str(&format!(
+            "{} 90 {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}\n",
+            a(0.3, 2.0),
+            a(0.2, 1.0),
+            a(0.5, 3.0),
+            a(0.7, 2.0),
+            a(0.4, 4.0),
+            a(1.1, 5.0),
+            a(0.9, 3.0),
+            a(1.3, 2.0),
+            a(2.0, 4.0),
+            a(1.7, 6.0),
+            a(0.8, 3.0),
+            a(1.5, 8.0),
+            a(1.9, 5.0),
+            a(2.3, 4.0),
+            a(3.0, 30.0),
+            a(2.5, 20.0),
+            a(2.1, 10.0),
+        ));
+    }
+    s
+}
+
+/// Google Speech-to-Text JSON with the given segments of (word, start, end).
+pub fn google_json(segments: &[Vec<(String, f64, f64)>]) -> String {
+    let segs: Vec<String> = segments
+        .iter()
+        .map(|ws| {
+            let words: Vec<String> = ws
+                .iter()
+                .map(|(w, a, b)| format!(r#"{{"start_time": "{a:.1}s", "end_time": "{b:.1}s", "word": "{w}"}}"#))
+                .collect();
+            let text: Vec<&str> = ws.iter().map(|(w, _, _)| w.as_str()).collect();
+            format!(
+                r#"{{"alternatives": [{{"transcript": "{}", "confidence": 0.9, "words": [{}]}}], "language_code": "en-us"}}"#,
+                text.join(" "),
+                words.join(", ")
+            )
+        })
+        .collect();
+    format!("[{}]\n", segs.join(", "))
+}
+
+/// A transcript of `seconds` of speech: words of 0.3 s from 0.2 s on,
+/// sentences of 4-7 words ending in '.' or '?', a new segment every third
+/// sentence. Deterministic in `seed`.
+pub fn transcript_for(seconds: f64, seed: u32) -> Vec<Vec<(String, f64, f64)>> {
+    const WORDS: &[&str] = &[
+        "so", "the", "model", "learns", "gestures", "from", "speech", "and", "text", "we", "see",
+        "hands", "move", "here", "today",
+    ];
+    let mut segments = vec![Vec::new()];
+    let mut t = 0.2;
+    let mut k = seed as usize;
+    let mut sentence = 0;
+    while t + 0.3 < seconds - 0.2 {
+        let len = 4 + k % 4;
+        for i in 0..len {
+            if t + 0.3 >= seconds - 0.2 {
+                break;
+            }
+            k = k.wrapping_mul(1_103_515_245).wrapping_add(12_345) % (1 << 31);
+            let mut w = WORDS[k % WORDS.len()].to_string();
+            if i + 1 == len {
+                w.push(if sentence % 3 == 2 { '?' } else { '.' });
+            }
+            segments.last_mut().expect("segment").push((w, t, t + 0.3));
+            t += 0.3;
+        }
+        t += 0.5;
+        sentence += 1;
+        if sentence % 3 == 0 {
+            segments.push(Vec::new());
+        }
+    }
+    segments.retain(|s| !s.is_empty());
+    segments
+}
