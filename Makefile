@@ -1,6 +1,7 @@
 # Reproducible builds of the gesture dataset and model. `make demo` runs the
 # main job on the embedded default; `make test` runs every check CI runs.
 
+SHELL    := /bin/bash
 CARGO    ?= cargo
 GESTURE  := target/release/gesture
 FIXTURES ?= $(or $(GESTURE_FIXTURES),../shared/fixtures)
@@ -21,9 +22,11 @@ lint:
 
 # Python readers (pyarrow, DuckDB, polars) for the test that reads every table
 # as a data engineer would. Optional: without them that test prints SKIPPED.
+# Pinned, so that a reader's API change cannot break CI unannounced.
+# Pinned: a reader upgrade must not break CI unannounced (duckdb 2 dropped Relation.fetchone).
 venv: $(VENV)/.installed
 $(VENV)/.installed:
-	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow duckdb polars \
+	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 \
 	  && touch $@ || echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"
 
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.

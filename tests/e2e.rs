@@ -311,6 +311,50 @@ fn editing_one_transcript_reruns_only_that_recording() {
 }
 
 #[test]
+fn a_recording_that_disappears_loses_its_shards_downstream() {
+    let c = Corpus::new("a_recording_that_disappears_loses_its_shards_downstream");
+    assert_ok(&c.run(&[]));
+    fs::remove_file(c.data().join("Audio/Recording_003.wav")).unwrap();
+    let st = stdout(&c.gesture(&["status"]));
+    assert!(st.contains("Recording_003: inputs gone"), "{st}");
+    let o = c.run(&[]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(
+        err.contains("[ingest] up to date") && err.contains("1 removed"),
+        "{err}"
+    );
+    // Its motion and transcript are now files without audio: reported, not dropped silently.
+    assert!(
+        err.contains(
+            "warning Recording_003: Motion/Recording_003.bvh: motion file has no audio file"
+        ),
+        "{err}"
+    );
+    for t in ["ingest/recordings", "segment/sentences"] {
+        assert!(
+            !c.build()
+                .join(format!("{t}/Recording_003.parquet"))
+                .exists(),
+            "{t}"
+        );
+        assert!(
+            manifest(
+                &c.build(),
+                t.split('/').next().unwrap(),
+                t.split('/').nth(1).unwrap()
+            )["shards"]
+                .get("Recording_003")
+                .is_none()
+        );
+    }
+    assert_eq!(
+        rows(&c.build(), "ingest", "recordings"),
+        c.recordings() as u64 - 1
+    );
+}
+
+#[test]
 fn a_changed_segment_param_reruns_segment_only() {
     let c = Corpus::new("a_changed_segment_param_reruns_segment_only");
     assert_ok(&c.run(&[]));

@@ -30,9 +30,10 @@ for d in tables:
     table = ds.dataset(d, format="parquet").to_table()
     entry = {"pyarrow": table.num_rows, "duckdb": None, "polars": None}
     if duckdb is not None:
-        entry["duckdb"] = duckdb.sql(f"SELECT count(*) FROM read_parquet('{pattern}')").fetchone()[0]
+        con = duckdb.connect()
+        entry["duckdb"] = con.execute(f"SELECT count(*) FROM read_parquet('{pattern}')").fetchall()[0][0]
         # Nested columns must come through too.
-        duckdb.sql(f"SELECT * FROM read_parquet('{pattern}') LIMIT 3").fetchall()
+        con.execute(f"SELECT * FROM read_parquet('{pattern}') LIMIT 3").fetchall()
     if pl is not None:
         entry["polars"] = pl.read_parquet(pattern).height
     out[key] = entry

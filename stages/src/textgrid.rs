@@ -359,4 +359,19 @@ mod tests {
         }
         assert!(!is_silence("hello"));
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1000))]
+        #[test]
+        fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..300)) {
+            let _ = parse(&bytes);
+        }
+
+        #[test]
+        fn never_panics_on_mutated_files(cut in 0usize..LONG.len(), junk in "[ -~\\n]{0,8}") {
+            let s = format!("{}{junk}{}", &LONG[..cut], &LONG[cut..]);
+            let _ = parse(s.as_bytes());
+            let _ = parse(&s.as_bytes()[..cut]);
+        }
+    }
 }

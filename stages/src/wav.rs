@@ -116,4 +116,21 @@ mod tests {
         );
         assert!(probe(b"RIFF\x10\0\0\0WAVEjunkjunkjunk").is_err());
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1000))]
+        #[test]
+        fn never_panics_on_arbitrary_or_damaged_files(
+            bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..200),
+            at in 0usize..3244,
+            byte in proptest::num::u8::ANY,
+        ) {
+            let _ = probe(&bytes);
+            let mut w = wav(&[1; 1600], 8000, 2);
+            let at = at % w.len();
+            w[at] = byte;
+            let _ = probe(&w);
+            let _ = probe(&w[..at]);
+        }
+    }
 }

@@ -188,4 +188,22 @@ mod tests {
         let e = parse("a.txt", b"ok\nbad \xff here").unwrap_err();
         assert_eq!(e.location.as_deref(), Some("line 2"));
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1000))]
+        #[test]
+        fn never_panics_on_arbitrary_bytes_in_any_form(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..300)) {
+            for name in ["a.json", "a.tsv", "a.TextGrid", "a.txt"] {
+                let _ = parse(name, &bytes);
+            }
+        }
+
+        #[test]
+        fn never_panics_on_mutated_google_json(cut in 0usize..170, junk in "[ -~]{0,6}") {
+            let j = r#"[{"alternatives":[{"transcript":"hi","words":[{"start_time":"0s","end_time":"0.5s","word":"hi."},{"startTime":{"seconds":1},"endTime":"2s","word":"yo"}]}]}]"#;
+            let cut = cut.min(j.len());
+            let s = format!("{}{junk}{}", &j[..cut], &j[cut..]);
+            let _ = parse("a.json", s.as_bytes());
+        }
+    }
 }
