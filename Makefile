@@ -23,7 +23,6 @@ lint:
 # Python readers (pyarrow, DuckDB, polars) for the test that reads every table
 # as a data engineer would. Optional: without them that test prints SKIPPED.
 # Pinned, so that a reader's API change cannot break CI unannounced.
-# Pinned: a reader upgrade must not break CI unannounced (duckdb 2 dropped Relation.fetchone).
 venv: $(VENV)/.installed
 $(VENV)/.installed:
 	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 \
@@ -35,6 +34,7 @@ test: venv lint
 	@set -o pipefail; $(CARGO) test --release --workspace 2>&1 | tee target/test.log
 	@skipped=$$(grep -c '^SKIPPED' target/test.log || true); \
 	  if [ "$$skipped" != "0" ]; then echo "== $$skipped SKIPPED checks:"; grep '^SKIPPED' target/test.log | sort -u; fi
+	@awk '/^test result:/ { p += $$4; f += $$6 } END { printf "%d passed, %d failed\n", p, f }' target/test.log
 
 # The main job on the embedded default. Until the project's demo corpus
 # (data/demo) exists, the shared fixtures laid out as a GENEA corpus stand in.
