@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use gesture_stages::ingest::IngestParams;
+use gesture_stages::motion::MotionParams;
 use gesture_stages::segment::SegmentParams;
 use serde::{Deserialize, Serialize};
 
@@ -34,6 +35,7 @@ pub struct Config {
     pub paths: Paths,
     pub ingest: IngestParams,
     pub segment: SegmentParams,
+    pub motion: MotionParams,
 }
 
 impl Config {

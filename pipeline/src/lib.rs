@@ -15,6 +15,7 @@ pub mod progress;
 pub mod runner;
 pub mod stage;
 pub mod status;
+pub mod tools;
 
 pub use config::Config;
 pub use error::PipelineError;

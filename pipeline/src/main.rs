@@ -12,7 +12,7 @@ use gesture_pipeline::hashes::FileHashes;
 use gesture_pipeline::progress::Progress;
 use gesture_pipeline::runner::{self, Selection};
 use gesture_pipeline::stage::Ctx;
-use gesture_pipeline::{PipelineError, inspect, status};
+use gesture_pipeline::{PipelineError, inspect, status, tools};
 
 /// Exit status of a run that finished but left failed shards.
 const EXIT_FAILED_SHARDS: u8 = 1;
@@ -76,6 +76,43 @@ enum Command {
         /// Build folder to look table names up in.
         #[arg(long, value_name = "DIR", default_value = "build")]
         build: PathBuf,
+    },
+    /// One BVH file to a motion table (exponential maps, one row per frame, with time).
+    Bvh2features {
+        /// Input BVH.
+        input: PathBuf,
+        /// Output Parquet file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate of the features: a number, or `source` for the BVH's own rate.
+        #[arg(long, default_value = "20")]
+        fps: String,
+        /// Joints, comma-separated (default: the paper's 15 upper-body joints).
+        #[arg(long, value_delimiter = ',')]
+        joints: Option<Vec<String>>,
+    },
+    /// A motion table back to BVH on a reference skeleton.
+    Features2bvh {
+        /// Input Parquet motion table (from bvh2features, the motion stage or predictions).
+        input: PathBuf,
+        /// BVH whose hierarchy (and, unless --reference-pose, first frame) the output uses.
+        #[arg(long)]
+        skeleton: PathBuf,
+        /// Output BVH.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Output frame rate (default: the skeleton file's rate).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Savitzky-Golay smoothing WINDOW,ORDER at the features' rate (e.g. 9,3).
+        #[arg(long, value_name = "WINDOW,ORDER")]
+        smooth: Option<String>,
+        /// Sentence to render when the table holds several.
+        #[arg(long)]
+        sentence: Option<String>,
+        /// BVH whose first frame gives every channel the features do not drive.
+        #[arg(long)]
+        reference_pose: Option<PathBuf>,
     },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
@@ -159,6 +196,59 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 inspect::inspect(&path, head)
                     .with_context(|| format!("inspecting {}", path.display()))?
             );
+            Ok(0)
+        }
+        Command::Bvh2features {
+            input,
+            output,
+            fps,
+            joints,
+        } => {
+            let fps = match fps.as_str() {
+                "source" => None,
+                n => Some(n.parse::<f64>().ok().filter(|f| *f > 0.0).ok_or_else(|| {
+                    anyhow::anyhow!("--fps must be a positive number or `source`, got '{n}'")
+                })?),
+            };
+            let joints = joints.unwrap_or_else(|| {
+                gesture_stages::motion::PAPER_JOINTS
+                    .map(String::from)
+                    .to_vec()
+            });
+            eprintln!("{}", tools::bvh_to_features(&input, &output, fps, &joints)?);
+            Ok(0)
+        }
+        Command::Features2bvh {
+            input,
+            skeleton,
+            output,
+            fps,
+            smooth,
+            sentence,
+            reference_pose,
+        } => {
+            let smooth = smooth
+                .map(|s| {
+                    let parts: Vec<Option<usize>> =
+                        s.split(',').map(|x| x.trim().parse().ok()).collect();
+                    match parts.as_slice() {
+                        [Some(w), Some(o)] => Ok((*w, *o)),
+                        _ => Err(anyhow::anyhow!(
+                            "--smooth takes WINDOW,ORDER such as 9,3, got '{s}'"
+                        )),
+                    }
+                })
+                .transpose()?;
+            let job = tools::Features2Bvh {
+                input: &input,
+                skeleton: &skeleton,
+                output: &output,
+                fps,
+                smooth,
+                sentence: sentence.as_deref(),
+                reference_pose,
+            };
+            eprintln!("{}", tools::features_to_bvh(&job)?);
             Ok(0)
         }
         Command::Schema { table, markdown } => {

@@ -290,11 +290,12 @@ fn make_shard(
         batch,
         issues,
         stats,
+        metadata,
     } = match result {
         Ok(out) => out,
         Err(e) => return Ok(failed(e)),
     };
-    let meta = [
+    let mut meta = vec![
         (META_TABLE, stage.table().name.to_string()),
         (META_SCHEMA_VERSION, stage.table().version.to_string()),
         (META_FORMAT_VERSION, FORMAT_VERSION.to_string()),
@@ -302,6 +303,7 @@ fn make_shard(
         (META_STAGE_VERSION, stage.version().to_string()),
         (META_PARAMS_HASH, phash.to_string()),
     ];
+    meta.extend(metadata.iter().map(|(k, v)| (k.as_str(), v.clone())));
     let bytes = match parquet_io::encode(&batch, &meta) {
         Ok(b) => b,
         Err(e) => {

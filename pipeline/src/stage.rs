@@ -7,11 +7,14 @@
 //! manifests, threads) is the runner's.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use gesture_schemas::{RECORDINGS, SENTENCES, TableDef};
+use arrow::array::{Array, StringArray};
+use arrow::record_batch::RecordBatch;
+
+use gesture_schemas::{MOTION, MOTION_STATS, RECORDINGS, SENTENCES, TableDef};
 use gesture_stages::ingest::{self, RecordingFiles, RecordingSource, SourceFile};
-use gesture_stages::{InputError, Severity, ShardOutput, segment};
+use gesture_stages::{InputError, Severity, ShardOutput, bvh, motion, segment};
 use rayon::prelude::*;
 
 use crate::config::Config;
@@ -56,8 +59,8 @@ impl Ctx<'_> {
 pub enum Work {
     /// A recording's corpus files.
     Recording(RecordingFiles),
-    /// A shard file of the upstream table.
-    Upstream(PathBuf),
+    /// Shard files of upstream tables, in the order the stage expects them.
+    Tables(Vec<PathBuf>),
 }
 
 #[derive(Debug, Clone)]
@@ -92,7 +95,12 @@ pub trait Stage: Sync {
 
 /// Every stage, in pipeline order.
 pub fn all_stages() -> Vec<Box<dyn Stage>> {
-    vec![Box::new(IngestStage), Box::new(SegmentStage)]
+    vec![
+        Box::new(IngestStage),
+        Box::new(SegmentStage),
+        Box::new(MotionStage),
+        Box::new(MotionStatsStage),
+    ]
 }
 
 pub fn stage_names() -> String {
@@ -268,7 +276,7 @@ fn per_upstream_shard(
             Some(PlannedShard {
                 id: id.clone(),
                 inputs,
-                work: Work::Upstream(dir.join(file)),
+                work: Work::Tables(vec![dir.join(file)]),
             })
         })
         .collect();
@@ -278,11 +286,22 @@ fn per_upstream_shard(
     })
 }
 
-fn read_upstream(work: &Work) -> Result<arrow::record_batch::RecordBatch, InputError> {
-    let Work::Upstream(path) = work else {
-        return Err(InputError::new("internal: shard without an upstream file"));
+/// The upstream shard files of a shard, read.
+fn read_upstream(work: &Work) -> Result<Vec<RecordBatch>, InputError> {
+    let Work::Tables(paths) = work else {
+        return Err(InputError::new("internal: shard without upstream files"));
     };
-    parquet_io::read(Path::new(path)).map_err(|e| InputError::new(e.to_string()))
+    paths
+        .iter()
+        .map(|p| parquet_io::read(p).map_err(|e| InputError::new(e.to_string())))
+        .collect()
+}
+
+fn read_one(work: &Work) -> Result<RecordBatch, InputError> {
+    read_upstream(work)?
+        .into_iter()
+        .next()
+        .ok_or_else(|| InputError::new("internal: no upstream file"))
 }
 
 impl Stage for SegmentStage {
@@ -305,9 +324,174 @@ impl Stage for SegmentStage {
         per_upstream_shard(ctx, self, &IngestStage)
     }
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
-        segment::segment(&read_upstream(&shard.work)?, &ctx.config.segment)
+        segment::segment(&read_one(&shard.work)?, &ctx.config.segment)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         segment::summary(stats)
+    }
+}
+
+/// Load an upstream stage's manifest, or say which stage to run first.
+fn upstream_manifest(
+    ctx: &Ctx<'_>,
+    me: &dyn Stage,
+    upstream: &dyn Stage,
+) -> Result<Manifest, PipelineError> {
+    Manifest::load(&ctx.manifest_path(upstream))?.ok_or_else(|| {
+        PipelineError::Other(format!(
+            "{} reads table {} of stage {}, which has not been built in {}; run `gesture run --until {}` first",
+            me.name(),
+            upstream.table().name,
+            upstream.name(),
+            ctx.build_dir.display(),
+            upstream.name()
+        ))
+    })
+}
+
+/// motion: sentences + recordings + the BVH file -> motion.
+pub struct MotionStage;
+
+impl Stage for MotionStage {
+    fn name(&self) -> &'static str {
+        "motion"
+    }
+    fn version(&self) -> u32 {
+        motion::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &MOTION
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &["segment", "ingest"]
+    }
+    fn params(&self, config: &Config) -> serde_json::Value {
+        to_json(&config.motion)
+    }
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        let sentences = upstream_manifest(ctx, self, &SegmentStage)?;
+        let recordings = upstream_manifest(ctx, self, &IngestStage)?;
+        let (sdir, rdir) = (ctx.table_dir(&SegmentStage), ctx.table_dir(&IngestStage));
+        let shards = sentences
+            .shards
+            .iter()
+            .filter_map(|(id, s)| {
+                let r = recordings.shards.get(id)?;
+                let (sf, rf) = (s.file.as_ref()?, r.file.as_ref()?);
+                let mut inputs = BTreeMap::new();
+                inputs.insert(
+                    "sentences".to_string(),
+                    s.blake3.clone().unwrap_or_default(),
+                );
+                inputs.insert(
+                    "recordings".to_string(),
+                    r.blake3.clone().unwrap_or_default(),
+                );
+                Some(PlannedShard {
+                    id: id.clone(),
+                    inputs,
+                    work: Work::Tables(vec![sdir.join(sf), rdir.join(rf)]),
+                })
+            })
+            .collect();
+        Ok(Plan {
+            shards,
+            warnings: Vec::new(),
+        })
+    }
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        let tables = read_upstream(&shard.work)?;
+        let (sentences, recordings) = (&tables[0], &tables[1]);
+        let text = |name: &str| {
+            recordings
+                .column_by_name(name)
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+                .and_then(|c| (c.len() == 1 && !c.is_null(0)).then(|| c.value(0).to_string()))
+        };
+        let Some(file) = text("motion_file") else {
+            return motion::motion_table(sentences, None, &ctx.config.motion);
+        };
+        let bytes = std::fs::read(ctx.data_dir.join(&file))
+            .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&file))?;
+        if Some(blake3_hex(&bytes)) != text("motion_blake3") {
+            return Err(InputError::new("changed since ingest read it; run again").in_file(&file));
+        }
+        let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
+        motion::motion_table(sentences, Some(&b), &ctx.config.motion).map_err(|e| e.in_file(&file))
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        motion::summary(stats)
+    }
+}
+
+/// motion_stats: the training split's motion -> per-dimension mean and std.
+pub struct MotionStatsStage;
+
+impl MotionStatsStage {
+    /// Ids of the recordings in the train split, from the recordings shards.
+    fn train_ids(ctx: &Ctx<'_>, recordings: &Manifest) -> Result<Vec<String>, PipelineError> {
+        let dir = ctx.table_dir(&IngestStage);
+        let mut ids = Vec::new();
+        for (id, e) in &recordings.shards {
+            let Some(f) = &e.file else { continue };
+            let b = parquet_io::read(&dir.join(f))?;
+            let split = b
+                .column_by_name("split")
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
+            if split.is_some_and(|s| s.len() == 1 && s.value(0) == "train") {
+                ids.push(id.clone());
+            }
+        }
+        Ok(ids)
+    }
+}
+
+impl Stage for MotionStatsStage {
+    fn name(&self) -> &'static str {
+        "motion_stats"
+    }
+    fn version(&self) -> u32 {
+        motion::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &MOTION_STATS
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &["motion", "ingest"]
+    }
+    fn params(&self, config: &Config) -> serde_json::Value {
+        to_json(&config.motion.joints)
+    }
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        let m = upstream_manifest(ctx, self, &MotionStage)?;
+        let recordings = upstream_manifest(ctx, self, &IngestStage)?;
+        let dir = ctx.table_dir(&MotionStage);
+        let mut inputs = BTreeMap::new();
+        let mut paths = Vec::new();
+        for id in Self::train_ids(ctx, &recordings)? {
+            if let Some(e) = m.shards.get(&id)
+                && let Some(f) = &e.file
+            {
+                inputs.insert(format!("motion/{id}"), e.blake3.clone().unwrap_or_default());
+                paths.push(dir.join(f));
+            }
+        }
+        Ok(Plan {
+            shards: vec![PlannedShard {
+                id: "all".into(),
+                inputs,
+                work: Work::Tables(paths),
+            }],
+            warnings: Vec::new(),
+        })
+    }
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        motion::motion_stats(&read_upstream(&shard.work)?, &ctx.config.motion.joints)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        format!(
+            "normalisation statistics over {} train frames",
+            stats.get("frames").copied().unwrap_or(0.0)
+        )
     }
 }

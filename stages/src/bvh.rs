@@ -100,6 +100,66 @@ impl Bvh {
     }
 }
 
+/// BVH text for `b`: the same hierarchy and channel order, tab-indented,
+/// `Frame Time` as parsed, channel values in the shortest form that reads
+/// back to the same f32 (so `parse(write(b)) == b`).
+pub fn write(b: &Bvh) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(b.motion.len() * 10 + 4096);
+    s.push_str("HIERARCHY\n");
+    let children = |j: usize| (0..b.joints.len()).filter(move |&c| b.joints[c].parent == Some(j));
+    fn joint(
+        b: &Bvh,
+        j: usize,
+        depth: usize,
+        s: &mut String,
+        children: &dyn Fn(usize) -> Vec<usize>,
+    ) {
+        let ind = "\t".repeat(depth);
+        let jt = &b.joints[j];
+        let kind = if jt.parent.is_none() { "ROOT" } else { "JOINT" };
+        let _ = writeln!(s, "{ind}{kind} {}", jt.name);
+        let _ = writeln!(s, "{ind}{{");
+        let [x, y, z] = jt.offset;
+        let _ = writeln!(s, "{ind}\tOFFSET {x} {y} {z}");
+        let names: Vec<&str> = jt.channels.iter().map(|c| c.name()).collect();
+        let _ = writeln!(s, "{ind}\tCHANNELS {} {}", names.len(), names.join(" "));
+        for c in children(j) {
+            joint(b, c, depth + 1, s, children);
+        }
+        if let Some([x, y, z]) = jt.end_site {
+            let _ = writeln!(
+                s,
+                "{ind}\tEnd Site\n{ind}\t{{\n{ind}\t\tOFFSET {x} {y} {z}\n{ind}\t}}"
+            );
+        }
+        let _ = writeln!(s, "{ind}}}");
+    }
+    let kids = |j: usize| children(j).collect::<Vec<_>>();
+    if !b.joints.is_empty() {
+        joint(b, 0, 0, &mut s, &kids);
+    }
+    let _ = writeln!(
+        s,
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        b.num_frames(),
+        b.frame_time
+    );
+    let c = b.channels_per_frame();
+    if c > 0 {
+        for frame in b.motion.chunks(c) {
+            for (i, v) in frame.iter().enumerate() {
+                if i > 0 {
+                    s.push(' ');
+                }
+                let _ = write!(s, "{v}");
+            }
+            s.push('\n');
+        }
+    }
+    s
+}
+
 /// Parse BVH text.
 pub fn parse(text: &str) -> Result<Bvh, InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -487,8 +547,25 @@ mod tests {
         assert!(err_of(&extra).contains("more frame lines"));
     }
 
+    #[test]
+    fn write_then_parse_is_identity() {
+        let b = parse(SMALL).unwrap();
+        let text = write(&b);
+        assert_eq!(parse(&text).unwrap(), b);
+        assert!(text.contains("Frame Time: 0.0166667\n"), "{text}");
+        assert!(text.contains("\tJOINT Spine\n\t{\n\t\tOFFSET 0 10 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"), "{text}");
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+        #[test]
+        fn any_f32_channel_value_survives_write_and_parse(v in proptest::num::f32::NORMAL | proptest::num::f32::SUBNORMAL | proptest::num::f32::ZERO) {
+            let mut b = parse(SMALL).unwrap();
+            b.motion[4] = v;
+            let back = parse(&write(&b)).unwrap();
+            proptest::prop_assert_eq!(back.motion[4].to_bits(), v.to_bits());
+        }
+
         #[test]
         fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..400)) {
             let _ = parse(&String::from_utf8_lossy(&bytes));

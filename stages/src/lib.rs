@@ -8,8 +8,12 @@
 
 pub mod bvh;
 pub mod error;
+pub mod fk;
 pub mod ingest;
+pub mod motion;
 pub mod output;
+pub mod rotation;
+pub mod savgol;
 pub mod segment;
 pub mod textgrid;
 pub mod transcript;

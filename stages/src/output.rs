@@ -13,4 +13,17 @@ pub struct ShardOutput {
     pub batch: RecordBatch,
     pub issues: Vec<Issue>,
     pub stats: BTreeMap<String, f64>,
+    /// Extra Parquet key-value metadata for the shard file (e.g. `gesture.joints`).
+    pub metadata: BTreeMap<String, String>,
+}
+
+impl ShardOutput {
+    pub fn new(batch: RecordBatch, issues: Vec<Issue>, stats: BTreeMap<String, f64>) -> Self {
+        Self {
+            batch,
+            issues,
+            stats,
+            metadata: BTreeMap::new(),
+        }
+    }
 }

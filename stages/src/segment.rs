@@ -166,11 +166,7 @@ pub fn segment(
         }
     }
     let batch = out.finish(params.fps)?;
-    Ok(ShardOutput {
-        batch,
-        issues,
-        stats,
-    })
+    Ok(ShardOutput::new(batch, issues, stats))
 }
 
 /// Human summary of the stage's stats, summed over shards.

@@ -186,3 +186,142 @@ fn real_textgrids_long_and_short_forms() {
         }
     }
 }
+
+mod motion_round_trips {
+    use gesture_stages::bvh::{self, Bvh};
+    use gesture_stages::fk::{global_transforms, local_rotation, rotation_channels};
+    use gesture_stages::motion::{self, InverseParams, PAPER_JOINTS};
+    use gesture_stages::rotation::angle_between;
+
+    const FILES: [&str; 4] = [
+        "trinity-gesticulator/gesticulator_jeremy_howard_20fps.bvh",
+        "zeggs-067/067_Speech_2_x_1_0.bvh",
+        "cmu-assimp/01_01.bvh",
+        "geno-zeggs-skeleton/Geno_stance.bvh",
+    ];
+
+    fn load(test: &str, rel: &str) -> Option<Bvh> {
+        let bytes = super::read(test, rel)?;
+        Some(bvh::parse(&String::from_utf8_lossy(&bytes)).unwrap())
+    }
+
+    /// The paper's joints where the skeleton has them all, else every joint with three rotations.
+    fn joints_for(b: &Bvh) -> Vec<String> {
+        if PAPER_JOINTS.iter().all(|j| b.joint_index(j).is_some()) {
+            return PAPER_JOINTS.map(String::from).to_vec();
+        }
+        b.joints
+            .iter()
+            .skip(1)
+            .filter(|j| rotation_channels(j).len() == 3)
+            .map(|j| j.name.clone())
+            .collect()
+    }
+
+    fn hip_centric(b: &Bvh, f: usize) -> Vec<[f64; 3]> {
+        let mut v = b.frame(f).to_vec();
+        for c in &b.joints[0]
+            .channels
+            .iter()
+            .enumerate()
+            .map(|(i, _)| i)
+            .collect::<Vec<_>>()
+        {
+            v[b.joints[0].first_channel + c] = 0.0;
+        }
+        global_transforms(b, &v).into_iter().map(|t| t.1).collect()
+    }
+
+    #[test]
+    fn parse_write_parse_keeps_every_channel_value() {
+        let t = "parse_write_parse_keeps_every_channel_value";
+        for rel in FILES {
+            let Some(b) = load(t, rel) else { continue };
+            let back = bvh::parse(&bvh::write(&b)).unwrap();
+            assert_eq!(back.joints, b.joints, "{rel}");
+            assert_eq!(back.frame_time, b.frame_time, "{rel}");
+            assert!(
+                back.motion
+                    .iter()
+                    .zip(&b.motion)
+                    .all(|(a, c)| a.to_bits() == c.to_bits()),
+                "{rel}"
+            );
+        }
+    }
+
+    #[test]
+    fn bvh_to_expmaps_to_bvh_reproduces_rotations_and_positions() {
+        let t = "bvh_to_expmaps_to_bvh_reproduces_rotations_and_positions";
+        for rel in FILES {
+            let Some(b) = load(t, rel) else { continue };
+            let names = joints_for(&b);
+            let joints = motion::select_joints(&b, &names).unwrap();
+            let fps = b.fps();
+            let g = motion::sample_on_grid(&b, &joints, fps, motion::grid_frames(&b, fps));
+            assert_eq!(g.frames, b.num_frames(), "{rel}");
+            // Continuity: no jump of pi or more between consecutive frames,
+            // except where the capture itself turns the joint by more than
+            // 1.5 rad in one frame (ZEGGS has such a glitch in LeftHand at
+            // frame 1731, 3.09 rad in 33 ms, where no representation can
+            // stay within pi); those must be rare.
+            let dims = joints.len() * 3;
+            let mut glitches = 0;
+            for f in 1..g.frames {
+                for (j, &ji) in joints.iter().enumerate() {
+                    let d: f64 = (0..3)
+                        .map(|k| {
+                            (g.expmap[f * dims + 3 * j + k] - g.expmap[(f - 1) * dims + 3 * j + k])
+                                .powi(2)
+                        })
+                        .sum::<f64>()
+                        .sqrt();
+                    if d >= std::f64::consts::PI {
+                        let step = angle_between(
+                            local_rotation(&b.joints[ji], b.frame(f - 1)),
+                            local_rotation(&b.joints[ji], b.frame(f)),
+                        );
+                        assert!(
+                            step > 1.5,
+                            "{rel}: {} jumps {d} at frame {f} on a {step} rad step",
+                            names[j]
+                        );
+                        glitches += 1;
+                    }
+                }
+            }
+            assert!(
+                glitches * 1000 <= g.frames * joints.len(),
+                "{rel}: {glitches} jumps"
+            );
+            let p = InverseParams {
+                fps_in: fps,
+                fps_out: fps,
+                smooth: None,
+            };
+            let back = motion::expmaps_to_bvh(&b, &joints, &g.expmap, b.frame(0), &p).unwrap();
+            assert_eq!(back.num_frames(), b.num_frames(), "{rel}");
+            let mut worst_rot: f64 = 0.0;
+            let mut worst_pos: f64 = 0.0;
+            for f in 0..b.num_frames() {
+                for &j in &joints {
+                    worst_rot = worst_rot.max(angle_between(
+                        local_rotation(&b.joints[j], b.frame(f)),
+                        local_rotation(&back.joints[j], back.frame(f)),
+                    ));
+                }
+                let (pa, pb) = (hip_centric(&b, f), hip_centric(&back, f));
+                // Positions of the selected joints (their chains hang off the root).
+                for &j in &joints {
+                    let d: f64 = (0..3)
+                        .map(|k| (pa[j][k] - pb[j][k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    worst_pos = worst_pos.max(d);
+                }
+            }
+            assert!(worst_rot < 1e-4, "{rel}: rotation error {worst_rot} rad");
+            assert!(worst_pos < 1e-3, "{rel}: position error {worst_pos} cm");
+        }
+    }
+}

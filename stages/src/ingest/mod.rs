@@ -147,11 +147,7 @@ pub fn ingest_recording(
         "words".into(),
         transcript.as_ref().map_or(0, |t| t.words().count()) as f64,
     );
-    Ok(ShardOutput {
-        batch,
-        issues,
-        stats,
-    })
+    Ok(ShardOutput::new(batch, issues, stats))
 }
 
 /// Human summary of the stage's stats, summed over shards.

@@ -71,36 +71,82 @@ pub fn wav_bytes(seconds: f64, sample_rate: u32, seed: u32) -> Vec<u8> {
     buf.into_inner()
 }
 
-/// A BVH with a small upper-body skeleton (Trinity joint names, ZXY
-/// rotations, 6-channel root) moving smoothly for `frames` frames.
+/// A BVH with the Trinity upper-body joint names (ZXY rotations, 6-channel
+/// root) moving smoothly for `frames` frames.
 pub fn bvh_text(frames: usize, fps: f64) -> String {
-    let mut s = String::from(
-        "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 90 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n\tJOINT Spine\n\t{\n\t\tOFFSET 0 10 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck\n\t\t{\n\t\t\tOFFSET 0 30 0\n\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\tJOINT Head\n\t\t\t{\n\t\t\t\tOFFSET 0 10 0\n\t\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\t\tEnd Site\n\t\t\t\t{\n\t\t\t\t\tOFFSET 0 15 0\n\t\t\t\t}\n\t\t\t}\n\t\t}\n\t\tJOINT RightArm\n\t\t{\n\t\t\tOFFSET -15 25 0\n\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\t\tEnd Site\n\t\t\t{\n\t\t\t\tOFFSET -25 0 0\n\t\t\t}\n\t\t}\n\t}\n}\nMOTION\n",
-    );
-    s.push_str(&format!("Frames: {frames}\nFrame Time: {:.7}\n", 1.0 / fps));
+    // (name, parent index, offset)
+    let joints: [(&str, usize, [f64; 3]); 16] = [
+        ("Hips", 0, [0.0, 90.0, 0.0]),
+        ("Spine", 0, [0.0, 10.0, 0.0]),
+        ("Spine1", 1, [0.0, 8.0, 0.0]),
+        ("Spine2", 2, [0.0, 8.0, 0.0]),
+        ("Spine3", 3, [0.0, 8.0, 0.0]),
+        ("Neck", 4, [0.0, 11.0, 1.0]),
+        ("Neck1", 5, [0.0, 7.0, 0.0]),
+        ("Head", 6, [0.0, 7.0, 0.0]),
+        ("RightShoulder", 4, [-3.0, 8.0, 0.0]),
+        ("RightArm", 8, [-14.0, 0.0, 0.0]),
+        ("RightForeArm", 9, [-28.0, 0.0, 0.0]),
+        ("RightHand", 10, [-26.0, 0.0, 0.0]),
+        ("LeftShoulder", 4, [3.0, 8.0, 0.0]),
+        ("LeftArm", 12, [14.0, 0.0, 0.0]),
+        ("LeftForeArm", 13, [28.0, 0.0, 0.0]),
+        ("LeftHand", 14, [26.0, 0.0, 0.0]),
+    ];
+    fn emit(s: &mut String, joints: &[(&str, usize, [f64; 3])], j: usize, depth: usize) {
+        let ind = "\t".repeat(depth);
+        let (name, _, o) = joints[j];
+        let kind = if j == 0 { "ROOT" } else { "JOINT" };
+        let channels = if j == 0 {
+            "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+        } else {
+            "3 Zrotation Xrotation Yrotation"
+        };
+        s.push_str(&format!(
+            "{ind}{kind} {name}\n{ind}{{\n{ind}\tOFFSET {} {} {}\n{ind}\tCHANNELS {channels}\n",
+            o[0], o[1], o[2]
+        ));
+        let children: Vec<usize> = (1..joints.len())
+            .filter(|&c| c != j && joints[c].1 == j)
+            .collect();
+        if children.is_empty() {
+            s.push_str(&format!(
+                "{ind}\tEnd Site\n{ind}\t{{\n{ind}\t\tOFFSET 0 5 0\n{ind}\t}}\n"
+            ));
+        }
+        for c in children {
+            emit(s, joints, c, depth + 1);
+        }
+        s.push_str(&format!("{ind}}}\n"));
+    }
+    let mut s = String::from("HIERARCHY\n");
+    emit(&mut s, &joints, 0, 0);
+    s.push_str(&format!(
+        "MOTION\nFrames: {frames}\nFrame Time: {:.7}\n",
+        1.0 / fps
+    ));
     for i in 0..frames {
         let t = i as f64 / fps;
-        let a = |f: f64, amp: f64| format!("{:.4}", amp * (f * t).sin());
-        s.push_str(&format!(
-            "{} 90 {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}\n",
-            a(0.3, 2.0),
-            a(0.2, 1.0),
-            a(0.5, 3.0),
-            a(0.7, 2.0),
-            a(0.4, 4.0),
-            a(1.1, 5.0),
-            a(0.9, 3.0),
-            a(1.3, 2.0),
-            a(2.0, 4.0),
-            a(1.7, 6.0),
-            a(0.8, 3.0),
-            a(1.5, 8.0),
-            a(1.9, 5.0),
-            a(2.3, 4.0),
-            a(3.0, 30.0),
-            a(2.5, 20.0),
-            a(2.1, 10.0),
-        ));
+        let mut v = vec![
+            2.0 * (0.3 * t).sin(),
+            90.0,
+            (0.2 * t).sin(),
+            3.0 * (0.5 * t).sin(),
+            2.0 * (0.7 * t).sin(),
+            4.0 * (0.4 * t).sin(),
+        ];
+        for j in 1..joints.len() {
+            let w = 0.5 + 0.15 * j as f64;
+            let amp = if j >= 8 { 25.0 } else { 4.0 };
+            v.extend([
+                amp * (w * t).sin(),
+                0.6 * amp * (1.3 * w * t + 1.0).cos(),
+                0.8 * amp * (0.7 * w * t).sin(),
+            ]);
+        }
+        let line: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+        s.push_str(&line.join(" "));
+        s.push('\n');
     }
     s
 }

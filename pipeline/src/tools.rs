@@ -1,0 +1,163 @@
+//! One-file tools for data engineers: `gesture bvh2features` and
+//! `gesture features2bvh` (the baselines' bvh2features / features2bvh).
+
+use std::path::{Path, PathBuf};
+
+use arrow::array::{Array, Float64Array, StringArray};
+use gesture_schemas::{
+    FORMAT_VERSION, META_FORMAT_VERSION, META_SCHEMA_VERSION, META_TABLE, MOTION,
+};
+use gesture_stages::bvh::{self, Bvh};
+use gesture_stages::motion::{self, InverseParams, JOINTS_KEY};
+
+use crate::error::PipelineError;
+use crate::fsutil::write_atomic;
+use crate::parquet_io;
+
+fn read_bvh(path: &Path) -> Result<Bvh, PipelineError> {
+    let text = std::fs::read(path).map_err(PipelineError::io(path))?;
+    bvh::parse(&String::from_utf8_lossy(&text))
+        .map_err(|e| PipelineError::Other(e.in_file(&path.display().to_string()).to_string()))
+}
+
+fn input_error(path: &Path, e: gesture_stages::InputError) -> PipelineError {
+    PipelineError::Other(e.in_file(&path.display().to_string()).to_string())
+}
+
+/// BVH -> motion table (one row per frame, all frames as one sentence named
+/// after the file). `fps`: None keeps the source rate.
+pub fn bvh_to_features(
+    input: &Path,
+    output: &Path,
+    fps: Option<f64>,
+    joints: &[String],
+) -> Result<String, PipelineError> {
+    let b = read_bvh(input)?;
+    let ids = motion::select_joints(&b, joints).map_err(|e| input_error(input, e))?;
+    let fps = fps.unwrap_or_else(|| b.fps());
+    let g = motion::sample_on_grid(&b, &ids, fps, motion::grid_frames(&b, fps));
+    let stem = input
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("motion");
+    let batch = motion::grid_table(stem, &g).map_err(|e| input_error(input, e))?;
+    let meta = [
+        (META_TABLE, MOTION.name.to_string()),
+        (META_SCHEMA_VERSION, MOTION.version.to_string()),
+        (META_FORMAT_VERSION, FORMAT_VERSION.to_string()),
+        (JOINTS_KEY, joints.join(",")),
+    ];
+    let bytes = parquet_io::encode(&batch, &meta).map_err(|m| PipelineError::Parquet {
+        path: output.to_path_buf(),
+        message: m,
+    })?;
+    write_atomic(output, &bytes)?;
+    Ok(format!(
+        "{}: {} frames at {fps} fps, {} joints -> {}",
+        input.display(),
+        g.frames,
+        ids.len(),
+        output.display()
+    ))
+}
+
+pub struct Features2Bvh<'a> {
+    pub input: &'a Path,
+    pub skeleton: &'a Path,
+    pub output: &'a Path,
+    pub fps: Option<f64>,
+    pub smooth: Option<(usize, usize)>,
+    pub sentence: Option<&'a str>,
+    pub reference_pose: Option<PathBuf>,
+}
+
+/// Motion table -> BVH on the skeleton of `skeleton`, unselected channels
+/// from the reference pose (its first frame).
+pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
+    let batch = parquet_io::read(a.input)?;
+    let info = parquet_io::file_info(a.input)?;
+    let joints: Vec<String> = info
+        .key_values
+        .iter()
+        .find(|(k, _)| k == JOINTS_KEY)
+        .map(|(_, v)| v.split(',').map(str::to_string).collect())
+        .unwrap_or_else(|| motion::PAPER_JOINTS.map(String::from).to_vec());
+    let other = |m: String| PipelineError::Other(format!("{}: {m}", a.input.display()));
+    let sentences = batch
+        .column_by_name("sentence_id")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
+        .ok_or_else(|| other("no sentence_id column: not a motion table".into()))?;
+    let mut ids: Vec<&str> = (0..sentences.len()).map(|i| sentences.value(i)).collect();
+    ids.dedup();
+    let chosen = match (a.sentence, ids.as_slice()) {
+        (Some(s), _) if ids.contains(&s) => s.to_string(),
+        (Some(s), _) => {
+            return Err(other(format!(
+                "no sentence '{s}'; it holds: {}",
+                ids.join(", ")
+            )));
+        }
+        (None, [one]) => one.to_string(),
+        (None, []) => return Err(other("no rows".into())),
+        (None, many) => {
+            return Err(other(format!(
+                "holds {} sentences; pick one with --sentence ({}, ...)",
+                many.len(),
+                many[0]
+            )));
+        }
+    };
+    let mask: arrow::array::BooleanArray = (0..sentences.len())
+        .map(|i| Some(sentences.value(i) == chosen))
+        .collect();
+    let rows =
+        arrow::compute::filter_record_batch(&batch, &mask).map_err(|e| other(e.to_string()))?;
+    let (expmap, width) = motion::expmap_rows(&rows).map_err(|e| input_error(a.input, e))?;
+    if width != joints.len() * 3 {
+        return Err(other(format!(
+            "expmap rows have {width} values; joints {} need {}",
+            joints.join(","),
+            joints.len() * 3
+        )));
+    }
+    let times = rows
+        .column_by_name("time_s")
+        .and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned());
+    let fps_in = match times {
+        Some(t) if t.len() >= 2 && t.value(1) > t.value(0) => 1.0 / (t.value(1) - t.value(0)),
+        _ => {
+            return Err(other(
+                "needs at least two frames with increasing time_s to know its frame rate".into(),
+            ));
+        }
+    };
+    let skeleton = read_bvh(a.skeleton)?;
+    let reference = match &a.reference_pose {
+        Some(p) => read_bvh(p)?,
+        None => skeleton.clone(),
+    };
+    if reference.num_frames() == 0
+        || reference.channels_per_frame() != skeleton.channels_per_frame()
+    {
+        return Err(PipelineError::Other(
+            "reference pose must have a frame of the skeleton's channels".into(),
+        ));
+    }
+    let ids = motion::select_joints(&skeleton, &joints).map_err(|e| input_error(a.skeleton, e))?;
+    let p = InverseParams {
+        fps_in,
+        fps_out: a.fps.unwrap_or_else(|| skeleton.fps()),
+        smooth: a.smooth,
+    };
+    let out = motion::expmaps_to_bvh(&skeleton, &ids, &expmap, reference.frame(0), &p)
+        .map_err(|e| input_error(a.input, e))?;
+    write_atomic(a.output, bvh::write(&out).as_bytes())?;
+    Ok(format!(
+        "{} ({chosen}, {} frames at {fps_in:.3} fps) -> {}: {} frames at {} fps",
+        a.input.display(),
+        expmap.len() / width.max(1),
+        a.output.display(),
+        out.num_frames(),
+        p.fps_out
+    ))
+}
