@@ -55,6 +55,7 @@ status: build
 	$(GESTURE) status $(if $(DATA),--data $(DATA)) --build $(BUILD)
 
 bench: build
+	GESTURE_FIXTURES="$(FIXTURES)" $(CARGO) bench -p gesture-stages --bench motion
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 
 clean:

@@ -110,9 +110,12 @@ enum Command {
         /// Sentence to render when the table holds several.
         #[arg(long)]
         sentence: Option<String>,
-        /// BVH whose first frame gives every channel the features do not drive.
+        /// BVH whose first frame gives every channel the features do not drive (default: the skeleton file).
         #[arg(long)]
         reference_pose: Option<PathBuf>,
+        /// Take the mean pose over the reference's frames instead of its first frame.
+        #[arg(long)]
+        mean_pose: bool,
     },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
@@ -226,6 +229,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             smooth,
             sentence,
             reference_pose,
+            mean_pose,
         } => {
             let smooth = smooth
                 .map(|s| {
@@ -247,6 +251,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 smooth,
                 sentence: sentence.as_deref(),
                 reference_pose,
+                mean_pose,
             };
             eprintln!("{}", tools::features_to_bvh(&job)?);
             Ok(0)

@@ -69,6 +69,8 @@ pub struct Features2Bvh<'a> {
     pub smooth: Option<(usize, usize)>,
     pub sentence: Option<&'a str>,
     pub reference_pose: Option<PathBuf>,
+    /// Use the mean pose of the reference's frames instead of its first frame.
+    pub mean_pose: bool,
 }
 
 /// Motion table -> BVH on the skeleton of `skeleton`, unselected channels

@@ -539,6 +539,15 @@ mod tests {
             "Zrot Xrotation Yrotation\r\n\t\tEnd",
         );
         assert!(err_of(&bad).contains("line 9: unknown channel 'Zrot'"));
+        // CHANNELS promises three names and lists two.
+        let bad = SMALL.replace(
+            "CHANNELS 3 Zrotation Xrotation Yrotation",
+            "CHANNELS 3 Zrotation Xrotation",
+        );
+        assert_eq!(
+            err_of(&bad),
+            "line 10: unknown channel 'End' (expected X/Y/Z position or rotation)"
+        );
         let bad = SMALL.replace("Frames: 2", "Frames: two");
         assert!(err_of(&bad).starts_with("line 17: expected a frame count"));
         let bad = SMALL.replace("Frame Time: 0.0166667", "Frame Time: 0");

@@ -479,6 +479,53 @@ pub fn motion_stats(tables: &[RecordBatch], joints: &[String]) -> Result<ShardOu
     Ok(out)
 }
 
+/// The mean pose of `b`'s frames, as one frame of channel values: each
+/// joint's rotation is the normalised sum of its quaternions (signs aligned
+/// to the first frame's), written back in the joint's channel order;
+/// position channels are averaged. A reference pose for the inverse path.
+pub fn mean_pose(b: &Bvh) -> Vec<f32> {
+    let n = b.num_frames();
+    let mut out = vec![0.0f32; b.channels_per_frame()];
+    if n == 0 {
+        return out;
+    }
+    for j in &b.joints {
+        let rot = rotation_channels(j);
+        if rot.len() == 3 {
+            let first = local_rotation(j, b.frame(0));
+            let mut sum = [0.0; 4];
+            for f in 0..n {
+                let q = local_rotation(j, b.frame(f));
+                let sign = if q.iter().zip(first).map(|(a, c)| a * c).sum::<f64>() < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                for k in 0..4 {
+                    sum[k] += sign * q[k];
+                }
+            }
+            let near = [0, 1, 2].map(|c| f64::from(b.frame(0)[rot[c].1]));
+            let e = rotation::quat_to_euler(
+                rotation::normalize(sum),
+                &[rot[0].0, rot[1].0, rot[2].0],
+                near,
+            );
+            for c in 0..3 {
+                out[rot[c].1] = e[c] as f32;
+            }
+        }
+        for (i, ch) in j.channels.iter().enumerate() {
+            let idx = j.first_channel + i;
+            if !ch.is_rotation() || rot.len() != 3 {
+                out[idx] =
+                    ((0..n).map(|f| f64::from(b.frame(f)[idx])).sum::<f64>() / n as f64) as f32;
+            }
+        }
+    }
+    out
+}
+
 /// How to turn exponential maps back into a BVH.
 #[derive(Debug, Clone)]
 pub struct InverseParams {
@@ -708,6 +755,26 @@ mod tests {
                 .sqrt();
             assert!(d < 1e-3, "{d}");
         }
+    }
+
+    #[test]
+    fn mean_pose_of_a_symmetric_swing_is_the_middle() {
+        let b = smooth_bvh(2);
+        let mut two = b.clone();
+        // Frame 0 and frame 1 differ only by +-10 deg about Spine's Z.
+        let spine = b.joint_index("Spine").unwrap();
+        let c = b.joints[spine].first_channel;
+        let frames = two.motion.len() / 2;
+        two.motion[c] = 10.0;
+        two.motion[frames + c] = -10.0;
+        for k in 0..frames {
+            if k != c {
+                two.motion[frames + k] = two.motion[k];
+            }
+        }
+        let m = mean_pose(&two);
+        assert!(m[c].abs() < 1e-4, "{}", m[c]);
+        assert_eq!(m[c + 1], two.motion[c + 1]);
     }
 
     #[test]
