@@ -36,8 +36,8 @@ test: venv lint
 	  if [ "$$skipped" != "0" ]; then echo "== $$skipped SKIPPED checks:"; grep '^SKIPPED' target/test.log | sort -u; fi
 	@awk '/^test result:/ { p += $$4; f += $$6 } END { printf "%d passed, %d failed\n", p, f }' target/test.log
 
-# The main job on the embedded default. Until the project's demo corpus
-# (data/demo) exists, the shared fixtures laid out as a GENEA corpus stand in.
+# The main job on the embedded default corpus (data/demo); the shared fixtures
+# laid out as a GENEA corpus stand in when it is missing.
 demo: build
 	@if [ -d data/demo/Audio ]; then corpus=data/demo; else \
 	  [ -d "$(FIXTURES)" ] || { echo "no data/demo and no fixtures at $(FIXTURES) (set GESTURE_FIXTURES)"; exit 2; }; \

@@ -308,7 +308,7 @@ fn editing_one_transcript_reruns_only_that_recording() {
     }
     let st = stdout(&c.gesture(&["status"]));
     assert!(
-        st.starts_with("ingest     up to date") && st.contains("\nsegment    up to date"),
+        st.starts_with("ingest        up to date") && st.contains("\nsegment       up to date"),
         "{st}"
     );
 }
@@ -887,6 +887,47 @@ fn inspect_and_schema_describe_the_tables() {
     );
     let o = c.gesture(&["schema", "nope"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo");
+    let dir = tempfile::tempdir().unwrap();
+    let build = dir.path().join("build");
+    let o = Command::new(BIN)
+        .args(["run", "--until", "segment", "--data"])
+        .arg(&demo)
+        .arg("--build")
+        .arg(&build)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(
+        !err.contains("failed,") && !err.contains("warning "),
+        "{err}"
+    );
+    assert_eq!(rows(&build, "ingest", "recordings"), 7);
+    assert_eq!(rows(&build, "segment", "sentences"), 85, "{err}");
+    assert!(
+        read_failures(&build, "ingest").is_empty() && read_failures(&build, "segment").is_empty()
+    );
+    // corpus.toml makes one recording test; the default rule makes Recording_001 dev.
+    let out = stdout(
+        &Command::new(BIN)
+            .args(["inspect", "recordings", "--head", "10", "--build"])
+            .arg(&build)
+            .output()
+            .unwrap(),
+    );
+    let split = |id: &str| {
+        out.lines()
+            .find(|l| l.starts_with(&format!("| {id} ")))
+            .map(|l| l.split('|').nth(3).unwrap().trim().to_string())
+    };
+    assert_eq!(split("Recording_001").as_deref(), Some("dev"), "{out}");
+    assert_eq!(split("Recording_007").as_deref(), Some("test"), "{out}");
+    assert_eq!(split("Recording_004").as_deref(), Some("train"), "{out}");
 }
 
 #[test]

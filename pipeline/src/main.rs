@@ -142,14 +142,20 @@ fn main() -> ExitCode {
 }
 
 fn load(paths: &Paths) -> anyhow::Result<Config> {
-    let mut config = Config::load(paths.config.as_deref())?;
-    if let Some(d) = &paths.data {
-        config.paths.data = d.clone();
-    }
+    let mut config = Config::layered(paths.config.as_deref(), paths.data.as_deref())?;
     if let Some(b) = &paths.build {
         config.paths.build = b.clone();
     }
     Ok(config)
+}
+
+fn context<'a>(config: &'a Config, hashes: &'a FileHashes) -> Ctx<'a> {
+    Ctx {
+        config,
+        data_dir: absolute(&config.paths.data),
+        build_dir: absolute(&config.paths.build),
+        hashes,
+    }
 }
 
 fn dispatch(command: Command) -> anyhow::Result<u8> {
@@ -161,27 +167,15 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             wait,
         } => {
             let config = load(&paths)?;
-            let build = absolute(&config.paths.build);
-            let hashes = FileHashes::open(&build);
-            let ctx = Ctx {
-                config: &config,
-                data_dir: absolute(&config.paths.data),
-                build_dir: build,
-                hashes: &hashes,
-            };
+            let hashes = FileHashes::open(&absolute(&config.paths.build));
+            let ctx = context(&config, &hashes);
             let reports = runner::run(&ctx, &Selection { until, only }, wait, Progress::auto())?;
             Ok(print_run_summary(&ctx, &reports))
         }
         Command::Status { paths } => {
             let config = load(&paths)?;
-            let build = absolute(&config.paths.build);
-            let hashes = FileHashes::open(&build);
-            let ctx = Ctx {
-                config: &config,
-                data_dir: absolute(&config.paths.data),
-                build_dir: build,
-                hashes: &hashes,
-            };
+            let hashes = FileHashes::open(&absolute(&config.paths.build));
+            let ctx = context(&config, &hashes);
             let st = status::status(&ctx);
             // Saving the hash cache only spares the next command re-reading files.
             let _ = hashes.save();

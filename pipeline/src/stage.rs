@@ -251,17 +251,7 @@ fn per_upstream_shard(
     me: &dyn Stage,
     upstream: &dyn Stage,
 ) -> Result<Plan, PipelineError> {
-    let path = ctx.manifest_path(upstream);
-    let m = Manifest::load(&path)?.ok_or_else(|| {
-        PipelineError::Other(format!(
-            "{} reads table {} of stage {}, which has not been built in {}; run `gesture run --until {}` first",
-            me.name(),
-            upstream.table().name,
-            upstream.name(),
-            ctx.build_dir.display(),
-            upstream.name()
-        ))
-    })?;
+    let m = upstream_manifest(ctx, me, upstream)?;
     let dir = ctx.table_dir(upstream);
     let shards = m
         .shards

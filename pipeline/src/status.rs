@@ -188,11 +188,11 @@ pub fn render(statuses: &[StageStatus]) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "{:<10} {state} ({} shards{failed})\n",
+            "{:<13} {state} ({} shards{failed})\n",
             st.stage, st.shards
         ));
         for r in &st.reasons {
-            s.push_str(&format!("           - {r}\n"));
+            s.push_str(&format!("              - {r}\n"));
         }
     }
     s

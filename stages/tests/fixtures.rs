@@ -37,23 +37,7 @@ fn real_bvh_files_parse_with_their_frame_counts_and_rates() {
         "trinity-gesticulator/gesticulator_jeremy_howard_20fps.bvh",
     ) {
         let b = bvh::parse(&String::from_utf8_lossy(&bytes)).unwrap();
-        for j in [
-            "Spine",
-            "Spine1",
-            "Spine2",
-            "Spine3",
-            "Neck",
-            "Neck1",
-            "Head",
-            "RightShoulder",
-            "RightArm",
-            "RightForeArm",
-            "RightHand",
-            "LeftShoulder",
-            "LeftArm",
-            "LeftForeArm",
-            "LeftHand",
-        ] {
+        for j in gesture_stages::motion::PAPER_JOINTS {
             assert!(b.joint_index(j).is_some(), "{j}");
         }
     }
