@@ -25,7 +25,7 @@ lint:
 # Pinned, so that a reader's API change cannot break CI unannounced.
 venv: $(VENV)/.installed
 $(VENV)/.installed:
-	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 \
+	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 \
 	  && touch $@ || echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"
 
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.
@@ -39,7 +39,7 @@ test: venv lint
 # The main job on the embedded default corpus (data/demo); the shared fixtures
 # laid out as a GENEA corpus stand in when it is missing.
 demo: build
-	@if [ -d data/demo/Audio ]; then corpus=data/demo; else \
+	@if [ -d data/demo/Audio ]; then corpus=data/demo; $(GESTURE) demo-motion data/demo >/dev/null || exit 2; else \
 	  [ -d "$(FIXTURES)" ] || { echo "no data/demo and no fixtures at $(FIXTURES) (set GESTURE_FIXTURES)"; exit 2; }; \
 	  tests/fixture_corpus.sh "$(FIXTURES)" $(BUILD)/fixture-corpus >/dev/null; corpus=$(BUILD)/fixture-corpus; fi; \
 	  echo "== corpus: $$corpus"; \

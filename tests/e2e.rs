@@ -889,10 +889,29 @@ fn inspect_and_schema_describe_the_tables() {
     assert_eq!(o.status.code(), Some(2));
 }
 
-#[test]
-fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
+/// The demo corpus as committed, in a temporary folder (links), with its
+/// procedural motion generated there by `gesture demo-motion`.
+fn demo_with_motion() -> (tempfile::TempDir, PathBuf) {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo");
     let dir = tempfile::tempdir().unwrap();
+    let corpus = dir.path().join("demo");
+    fs::create_dir_all(&corpus).unwrap();
+    for sub in ["Audio", "Transcripts", "Alignments"] {
+        std::os::unix::fs::symlink(demo.join(sub), corpus.join(sub)).unwrap();
+    }
+    fs::copy(demo.join("corpus.toml"), corpus.join("corpus.toml")).unwrap();
+    let o = Command::new(BIN)
+        .arg("demo-motion")
+        .arg(&corpus)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    (dir, corpus)
+}
+
+#[test]
+fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
+    let (dir, demo) = demo_with_motion();
     let build = dir.path().join("build");
     let o = Command::new(BIN)
         .args(["run", "--until", "segment", "--data"])
@@ -907,11 +926,36 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
         !err.contains("failed,") && !err.contains("warning "),
         "{err}"
     );
+    assert!(
+        err.contains("7 recordings, 5.7 min of audio; 7 with motion"),
+        "{err}"
+    );
     assert_eq!(rows(&build, "ingest", "recordings"), 7);
     assert_eq!(rows(&build, "segment", "sentences"), 85, "{err}");
     assert!(
         read_failures(&build, "ingest").is_empty() && read_failures(&build, "segment").is_empty()
     );
+    // Audio and motion durations agree within one motion frame.
+    for e in fs::read_dir(build.join("ingest/recordings"))
+        .unwrap()
+        .flatten()
+    {
+        if e.path().extension().is_some_and(|x| x == "parquet") {
+            let b = gesture_pipeline::parquet_io::read(&e.path()).unwrap();
+            let d = b
+                .column_by_name("duration_mismatch_s")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow::array::Float64Array>()
+                .unwrap()
+                .value(0);
+            assert!(
+                d.abs() <= 1.0 / 60.0 + 1e-9,
+                "{}: {d} s",
+                e.path().display()
+            );
+        }
+    }
     // corpus.toml makes one recording test; the default rule makes Recording_001 dev.
     let out = stdout(
         &Command::new(BIN)
@@ -928,6 +972,182 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
     assert_eq!(split("Recording_001").as_deref(), Some("dev"), "{out}");
     assert_eq!(split("Recording_007").as_deref(), Some("test"), "{out}");
     assert_eq!(split("Recording_004").as_deref(), Some("train"), "{out}");
+    // The whole pipeline runs on it.
+    assert_ok(
+        &Command::new(BIN)
+            .args(["run", "--data"])
+            .arg(&demo)
+            .arg("--build")
+            .arg(&build)
+            .output()
+            .unwrap(),
+    );
+}
+
+#[test]
+fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vowels() {
+    use gesture_stages::{bvh, demo_motion, fk, textgrid, transcript, wav};
+    let (dir, demo) = demo_with_motion();
+    let first: Vec<Vec<u8>> = (1..=7)
+        .map(|i| fs::read(demo.join(format!("Motion/Recording_00{i}.bvh"))).unwrap())
+        .collect();
+    assert_ok(
+        &Command::new(BIN)
+            .arg("demo-motion")
+            .arg(&demo)
+            .output()
+            .unwrap(),
+    );
+    for (i, bytes) in first.iter().enumerate() {
+        assert!(
+            bytes == &fs::read(demo.join(format!("Motion/Recording_00{}.bvh", i + 1))).unwrap(),
+            "regenerated motion differs"
+        );
+    }
+    // Expectation: for at least 80% of the beats, the beating hand's speed has
+    // a local maximum within 150 ms of the vowel onset that triggered it.
+    let (mut hit, mut total) = (0, 0);
+    for i in 1..=7 {
+        let name = format!("Recording_00{i}");
+        let b = bvh::parse(&String::from_utf8_lossy(&first[i - 1])).unwrap();
+        let tg =
+            textgrid::parse(&fs::read(demo.join(format!("Alignments/{name}.TextGrid"))).unwrap())
+                .unwrap();
+        let (audio, rate) =
+            wav::read_mono(&fs::read(demo.join(format!("Audio/{name}.wav"))).unwrap()).unwrap();
+        let tr = transcript::parse(
+            "t.json",
+            &fs::read(demo.join(format!("Transcripts/{name}.json"))).unwrap(),
+        )
+        .unwrap();
+        let words: Vec<_> = tg
+            .tier("words")
+            .unwrap()
+            .items
+            .iter()
+            .filter(|w| !textgrid::is_silence(&w.text))
+            .collect();
+        let ends: Vec<f64> = tr
+            .words()
+            .zip(&words)
+            .filter(|(w, _)| w.word.ends_with(['.', '?', '!']))
+            .map(|(_, g)| g.xmax)
+            .collect();
+        let (again, beats) = demo_motion::generate(
+            &tg,
+            &audio,
+            rate,
+            &ends,
+            demo_motion::seed_of(&name, gesture_pipeline::tools::DEMO_MOTION_SEED),
+        )
+        .unwrap();
+        assert_eq!(
+            again.motion, b.motion,
+            "{name}: the file is not the model's output"
+        );
+        let speed = |hand: &str| -> Vec<f64> {
+            let j = b.joint_index(hand).unwrap();
+            let pos: Vec<[f64; 3]> = (0..b.num_frames())
+                .map(|f| fk::global_positions(&b, f)[j])
+                .collect();
+            let mut v = vec![0.0; pos.len()];
+            for f in 1..pos.len() - 1 {
+                v[f] = (0..3)
+                    .map(|k| (pos[f + 1][k] - pos[f - 1][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    * b.fps()
+                    / 2.0;
+            }
+            v
+        };
+        let (right, left) = (speed("RightHand"), speed("LeftHand"));
+        // A peak counts when it is a real stroke: at least a quarter of the
+        // hand's 95th-percentile speed (breathing and sway stay far below).
+        let p95 = |v: &Vec<f64>| {
+            let mut s = v.clone();
+            s.sort_by(f64::total_cmp);
+            s[s.len() * 95 / 100]
+        };
+        let (floor_r, floor_l) = (0.25 * p95(&right), 0.25 * p95(&left));
+        for beat in &beats {
+            let (v, floor) = match beat.hand {
+                demo_motion::Hand::Left => (&left, floor_l),
+                _ => (&right, floor_r),
+            };
+            let c = (beat.onset_s * b.fps()).round() as usize;
+            let (a, z) = (c.saturating_sub(9), (c + 9).min(v.len() - 2));
+            let peak = (a.max(1)..=z).any(|f| v[f] > v[f - 1] && v[f] >= v[f + 1] && v[f] > floor);
+            total += 1;
+            hit += usize::from(peak);
+        }
+        // Smooth: no frame-to-frame change of any rotation channel above 10
+        // degrees (600 deg/s, about the fastest a forearm beats).
+        let c = b.channels_per_frame();
+        for f in 1..b.num_frames() {
+            for k in 6..c {
+                assert!(
+                    (b.motion[f * c + k] - b.motion[(f - 1) * c + k]).abs() < 10.0,
+                    "{name}: jump at frame {f}"
+                );
+            }
+        }
+    }
+    assert!(total > 400, "{total} beats");
+    assert!(
+        hit * 100 >= total * 80,
+        "{hit} of {total} beats have a wrist speed peak within 150 ms"
+    );
+    eprintln!(
+        "demo motion: {hit} of {total} beats ({:.1}%) have a wrist speed peak within 150 ms",
+        100.0 * hit as f64 / total as f64
+    );
+    drop(dir);
+}
+
+#[test]
+fn demo_motion_reads_in_an_independent_bvh_parser() {
+    let test = "demo_motion_reads_in_an_independent_bvh_parser";
+    let Some(py) = python_with_pyarrow(test) else {
+        return;
+    };
+    if !Command::new(&py)
+        .args(["-c", "import bvh"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        support::skipped(
+            test,
+            "python package bvh not installed (make test installs it in .venv)",
+        );
+        return;
+    }
+    let (_dir, demo) = demo_with_motion();
+    let script = "import sys\nfrom bvh import Bvh\nfor p in sys.argv[1:]:\n    m = Bvh(open(p).read())\n    print(m.nframes, m.frame_time, len(m.get_joints_names()), m.frame_joint_channel(m.nframes - 1, 'RightForeArm', 'Yrotation'))\n";
+    let files: Vec<PathBuf> = (1..=7)
+        .map(|i| demo.join(format!("Motion/Recording_00{i}.bvh")))
+        .collect();
+    let o = Command::new(&py)
+        .arg("-c")
+        .arg(script)
+        .args(&files)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    for (line, f) in stdout(&o).lines().zip(&files) {
+        let ours = gesture_stages::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
+        let parts: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(parts[0].parse::<usize>().unwrap(), ours.num_frames());
+        assert!((parts[1].parse::<f64>().unwrap() - ours.frame_time).abs() < 1e-12);
+        assert_eq!(parts[2].parse::<usize>().unwrap(), ours.joints.len());
+        let j = ours.joint_index("RightForeArm").unwrap();
+        let want = ours.frame(ours.num_frames() - 1)[ours.joints[j].first_channel + 2];
+        // The file holds 4 decimals; our f32 and Python's float agree to f32 precision.
+        assert!(
+            (parts[3].parse::<f64>().unwrap() - f64::from(want)).abs() < 1e-4,
+            "{line}"
+        );
+    }
 }
 
 #[test]

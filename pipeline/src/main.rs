@@ -117,6 +117,12 @@ enum Command {
         #[arg(long)]
         mean_pose: bool,
     },
+    /// Generate the demo corpus's procedural motion (Motion/*.bvh) from its exact alignments and audio.
+    DemoMotion {
+        /// Corpus folder with Audio/, Transcripts/ and Alignments/.
+        #[arg(default_value = "data/demo")]
+        data: PathBuf,
+    },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
         /// Table name; all tables when omitted.
@@ -248,6 +254,10 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 mean_pose,
             };
             eprintln!("{}", tools::features_to_bvh(&job)?);
+            Ok(0)
+        }
+        Command::DemoMotion { data } => {
+            eprintln!("{}", tools::demo_motion(&data)?);
             Ok(0)
         }
         Command::Schema { table, markdown } => {

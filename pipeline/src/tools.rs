@@ -163,3 +163,86 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
         p.fps_out
     ))
 }
+
+/// Seed of the demo corpus's motion (per recording, mixed with its name).
+pub const DEMO_MOTION_SEED: u64 = 2020;
+
+/// Write `Motion/NAME.bvh` for every recording of a corpus that has an exact
+/// alignment (`Alignments/NAME.TextGrid`), its audio and its transcript: the
+/// demo corpus's procedural motion (`gesture_stages::demo_motion`).
+pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
+    use gesture_stages::demo_motion;
+    use gesture_stages::{textgrid, transcript, wav};
+    let dir = data.join("Alignments");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .map_err(PipelineError::io(&dir))?
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()?
+                .strip_suffix(".TextGrid")
+                .map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    let mut report = Vec::new();
+    for name in &names {
+        let read = |rel: String| {
+            std::fs::read(data.join(&rel)).map_err(PipelineError::io(data.join(&rel)))
+        };
+        let fail = |rel: &str, e: String| {
+            PipelineError::Other(format!("{}: {e}", data.join(rel).display()))
+        };
+        let tg_rel = format!("Alignments/{name}.TextGrid");
+        let tg =
+            textgrid::parse(&read(tg_rel.clone())?).map_err(|e| fail(&tg_rel, e.to_string()))?;
+        let audio_rel = format!("Audio/{name}.wav");
+        let (audio, rate) = wav::read_mono(&read(audio_rel.clone())?)
+            .map_err(|e| fail(&audio_rel, e.to_string()))?;
+        let tr_rel = format!("Transcripts/{name}.json");
+        let tr = transcript::parse(&tr_rel, &read(tr_rel.clone())?)
+            .map_err(|e| fail(&tr_rel, e.to_string()))?;
+        let words: Vec<_> = tg
+            .tier("words")
+            .map(|t| {
+                t.items
+                    .iter()
+                    .filter(|w| !textgrid::is_silence(&w.text))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let written: Vec<_> = tr.words().collect();
+        if words.len() != written.len() {
+            return Err(fail(
+                &tg_rel,
+                format!(
+                    "{} words, the transcript has {}",
+                    words.len(),
+                    written.len()
+                ),
+            ));
+        }
+        let ends: Vec<f64> = written
+            .iter()
+            .zip(&words)
+            .filter(|(w, _)| w.word.ends_with(['.', '?', '!']))
+            .map(|(_, g)| g.xmax)
+            .collect();
+        let (b, beats) = demo_motion::generate(
+            &tg,
+            &audio,
+            rate,
+            &ends,
+            demo_motion::seed_of(name, DEMO_MOTION_SEED),
+        )
+        .map_err(|e| fail(&tg_rel, e))?;
+        let out = data.join(format!("Motion/{name}.bvh"));
+        write_atomic(&out, bvh::write(&b).as_bytes())?;
+        report.push(format!(
+            "{name}: {} frames, {} beats",
+            b.num_frames(),
+            beats.len()
+        ));
+    }
+    Ok(report.join("\n"))
+}

@@ -7,6 +7,7 @@
 //! in their own modules with their own tests.
 
 pub mod bvh;
+pub mod demo_motion;
 pub mod error;
 pub mod fk;
 pub mod ingest;

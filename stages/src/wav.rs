@@ -61,6 +61,31 @@ pub fn probe(bytes: &[u8]) -> Result<WavInfo, InputError> {
     })
 }
 
+/// All samples as f32 in [-1, 1], channels averaged, with the sample rate.
+pub fn read_mono(bytes: &[u8]) -> Result<(Vec<f32>, u32), InputError> {
+    let info = probe(bytes)?;
+    let mut reader = hound::WavReader::new(Cursor::new(bytes))
+        .map_err(|e| InputError::new(format!("not a readable WAV file: {e}")))?;
+    let spec = reader.spec();
+    let channels = usize::from(spec.channels.max(1));
+    let interleaved: Vec<f32> = match spec.sample_format {
+        hound::SampleFormat::Float => reader.samples::<f32>().map_while(Result::ok).collect(),
+        hound::SampleFormat::Int => {
+            let scale = 1.0 / (1u64 << (spec.bits_per_sample - 1)) as f32;
+            reader
+                .samples::<i32>()
+                .map_while(Result::ok)
+                .map(|v| v as f32 * scale)
+                .collect()
+        }
+    };
+    let mono = interleaved
+        .chunks_exact(channels)
+        .map(|c| c.iter().sum::<f32>() / channels as f32)
+        .collect();
+    Ok((mono, info.sample_rate))
+}
+
 fn count<S: hound::Sample, I: Iterator<Item = hound::Result<S>>>(samples: I) -> u64 {
     // hound stops with an error where the data chunk is cut short; the caller
     // compares what was read with what the header declares.
@@ -95,6 +120,13 @@ mod tests {
             (16000, 2, 1600)
         );
         assert!((info.duration_s() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reads_samples_scaled_and_channels_averaged() {
+        let (x, rate) = read_mono(&wav(&[16384, -16384, 8192, 8192], 8000, 2)).unwrap();
+        assert_eq!(rate, 8000);
+        assert_eq!(x, vec![0.0, 0.25]);
     }
 
     #[test]

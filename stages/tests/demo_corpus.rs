@@ -137,9 +137,10 @@ fn transcript_words_match_the_textgrid_within_50_ms_and_phones_cover_every_word(
 }
 
 #[test]
-fn the_demo_corpus_is_at_most_15_mb() {
+fn the_committed_demo_corpus_is_at_most_15_mb() {
+    // Motion/ is generated at build time (gesture demo-motion) and not committed.
     let mut bytes = 0;
-    for sub in ["Audio", "Transcripts", "Alignments", "Motion"] {
+    for sub in ["Audio", "Transcripts", "Alignments"] {
         let Ok(dir) = std::fs::read_dir(demo().join(sub)) else {
             continue;
         };

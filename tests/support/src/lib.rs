@@ -76,7 +76,7 @@ pub fn wav_bytes(seconds: f64, sample_rate: u32, seed: u32) -> Vec<u8> {
 pub fn bvh_text(frames: usize, fps: f64) -> String {
     // (name, parent index, offset)
     let joints: [(&str, usize, [f64; 3]); 16] = [
-        ("Hips", 0, [0.0, 90.0, 0.0]),
+        ("Hips", 0, [0.0, 0.0, 0.0]),
         ("Spine", 0, [0.0, 10.0, 0.0]),
         ("Spine1", 1, [0.0, 8.0, 0.0]),
         ("Spine2", 2, [0.0, 8.0, 0.0]),
