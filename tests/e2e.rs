@@ -1151,6 +1151,76 @@ fn demo_motion_reads_in_an_independent_bvh_parser() {
 }
 
 #[test]
+fn audio_features_cli_writes_a_table_and_names_bad_files() {
+    let c = Corpus::new("audio_features_cli_writes_a_table_and_names_bad_files");
+    let d = c.dir.path();
+    let wav = c.data().join("Audio/Recording_001.wav");
+    let out = d.join("a.parquet");
+    assert_ok(&c.gesture(&[
+        "audio-features",
+        wav.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    let b = gesture_pipeline::parquet_io::read(&out).unwrap();
+    assert_eq!(b.num_rows(), 120, "6 s at 20 fps");
+    assert_ok(&c.gesture(&[
+        "audio-features",
+        wav.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--fps",
+        "100",
+    ]));
+    // python_speech_features framing: 1 + ceil((96000 - 400) / 160).
+    assert_eq!(
+        gesture_pipeline::parquet_io::read(&out).unwrap().num_rows(),
+        599
+    );
+    let full = support::wav_bytes(1.0, 16000, 1);
+    let cases: [(&str, Vec<u8>, &str); 5] = [
+        ("empty.wav", Vec::new(), "not a readable WAV file"),
+        (
+            "truncated.wav",
+            full[..full.len() / 2].to_vec(),
+            "truncated",
+        ),
+        (
+            "text.wav",
+            b"this is not audio at all, just text".to_vec(),
+            "not a readable WAV file",
+        ),
+        (
+            "zero.wav",
+            support::wav_bytes(0.0, 16000, 1),
+            "audio has no samples",
+        ),
+        (
+            "short.wav",
+            support::wav_bytes(0.01, 16000, 1),
+            "shorter than one 25 ms analysis window",
+        ),
+    ];
+    for (name, bytes, want) in cases {
+        let p = d.join(name);
+        fs::write(&p, bytes).unwrap();
+        let o = c.gesture(&[
+            "audio-features",
+            p.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(name) && stderr(&o).contains(want),
+            "{name}: {}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("panicked"), "{name}");
+    }
+}
+
+#[test]
 fn schemas_readme_is_current() {
     let o = Command::new(BIN)
         .args(["schema", "--markdown"])

@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use gesture_stages::audio::AudioParams;
 use gesture_stages::ingest::IngestParams;
 use gesture_stages::motion::MotionParams;
 use gesture_stages::segment::SegmentParams;
@@ -36,6 +37,7 @@ pub struct Config {
     pub ingest: IngestParams,
     pub segment: SegmentParams,
     pub motion: MotionParams,
+    pub audio_features: AudioParams,
 }
 
 impl Config {

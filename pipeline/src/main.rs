@@ -117,6 +117,20 @@ enum Command {
         #[arg(long)]
         mean_pose: bool,
     },
+    /// One WAV file to an audio feature table (MFCC, F0, energy, deltas; one row per frame, with time).
+    AudioFeatures {
+        /// Input WAV.
+        input: PathBuf,
+        /// Output Parquet file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate: 20 (the model rate, 5-frame means) or 100 (the analysis frames).
+        #[arg(long, default_value_t = 20)]
+        fps: u32,
+        /// Config whose [audio_features] section to use (default: the built-in one).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Generate the demo corpus's procedural motion (Motion/*.bvh) from its exact alignments and audio.
     DemoMotion {
         /// Corpus folder with Audio/, Transcripts/ and Alignments/.
@@ -254,6 +268,27 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 mean_pose,
             };
             eprintln!("{}", tools::features_to_bvh(&job)?);
+            Ok(0)
+        }
+        Command::AudioFeatures {
+            input,
+            output,
+            fps,
+            config,
+        } => {
+            if fps != 20 && fps != 100 {
+                anyhow::bail!("--fps must be 20 or 100, got {fps}");
+            }
+            let config = Config::layered(config.as_deref(), None)?;
+            eprintln!(
+                "{}",
+                tools::audio_features_file(
+                    &input,
+                    &output,
+                    f64::from(fps),
+                    &config.audio_features
+                )?
+            );
             Ok(0)
         }
         Command::DemoMotion { data } => {

@@ -12,9 +12,13 @@ use std::path::PathBuf;
 use arrow::array::{Array, StringArray};
 use arrow::record_batch::RecordBatch;
 
-use gesture_schemas::{MOTION, MOTION_STATS, RECORDINGS, SENTENCES, TableDef};
+use gesture_schemas::{
+    AUDIO_FEATURES, AUDIO_STATS, MOTION, MOTION_STATS, RECORDINGS, SENTENCES, TableDef,
+};
 use gesture_stages::ingest::{self, RecordingFiles, RecordingSource, SourceFile};
-use gesture_stages::{InputError, Severity, ShardOutput, bvh, motion, segment};
+use gesture_stages::{
+    InputError, Severity, ShardOutput, audio_features, bvh, motion, segment, wav,
+};
 use rayon::prelude::*;
 
 use crate::config::Config;
@@ -100,6 +104,8 @@ pub fn all_stages() -> Vec<Box<dyn Stage>> {
         Box::new(SegmentStage),
         Box::new(MotionStage),
         Box::new(MotionStatsStage),
+        Box::new(AudioFeaturesStage),
+        Box::new(AudioStatsStage),
     ]
 }
 
@@ -339,6 +345,121 @@ fn upstream_manifest(
     })
 }
 
+/// One shard per recording that has both a sentences and a recordings shard:
+/// inputs `sentences` and `recordings` (the latter names and hashes the
+/// recording's corpus files), in that order in the work.
+fn per_sentences_and_recording(ctx: &Ctx<'_>, me: &dyn Stage) -> Result<Plan, PipelineError> {
+    let sentences = upstream_manifest(ctx, me, &SegmentStage)?;
+    let recordings = upstream_manifest(ctx, me, &IngestStage)?;
+    let (sdir, rdir) = (ctx.table_dir(&SegmentStage), ctx.table_dir(&IngestStage));
+    let shards = sentences
+        .shards
+        .iter()
+        .filter_map(|(id, s)| {
+            let r = recordings.shards.get(id)?;
+            let (sf, rf) = (s.file.as_ref()?, r.file.as_ref()?);
+            let mut inputs = BTreeMap::new();
+            inputs.insert(
+                "sentences".to_string(),
+                s.blake3.clone().unwrap_or_default(),
+            );
+            inputs.insert(
+                "recordings".to_string(),
+                r.blake3.clone().unwrap_or_default(),
+            );
+            Some(PlannedShard {
+                id: id.clone(),
+                inputs,
+                work: Work::Tables(vec![sdir.join(sf), rdir.join(rf)]),
+            })
+        })
+        .collect();
+    Ok(Plan {
+        shards,
+        warnings: Vec::new(),
+    })
+}
+
+/// A corpus file a recordings row names (`{kind}_file`, `{kind}_blake3`),
+/// read and checked against the hash ingest recorded; None when the row has none.
+fn corpus_file(
+    ctx: &Ctx<'_>,
+    recordings: &RecordBatch,
+    kind: &str,
+) -> Result<Option<(String, Vec<u8>)>, InputError> {
+    let text = |name: &str| {
+        recordings
+            .column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+            .and_then(|c| (c.len() == 1 && !c.is_null(0)).then(|| c.value(0).to_string()))
+    };
+    let Some(file) = text(&format!("{kind}_file")) else {
+        return Ok(None);
+    };
+    let bytes = std::fs::read(ctx.data_dir.join(&file))
+        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&file))?;
+    if Some(blake3_hex(&bytes)) != text(&format!("{kind}_blake3")) {
+        return Err(InputError::new("changed since ingest read it; run again").in_file(&file));
+    }
+    Ok(Some((file, bytes)))
+}
+
+/// Ids of the recordings in the train split, from the recordings shards.
+fn train_ids(ctx: &Ctx<'_>, recordings: &Manifest) -> Result<Vec<String>, PipelineError> {
+    let dir = ctx.table_dir(&IngestStage);
+    let mut ids = Vec::new();
+    for (id, e) in &recordings.shards {
+        let Some(f) = &e.file else { continue };
+        let b = parquet_io::read(&dir.join(f))?;
+        let split = b
+            .column_by_name("split")
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
+        if split.is_some_and(|s| s.len() == 1 && s.value(0) == "train") {
+            ids.push(id.clone());
+        }
+    }
+    Ok(ids)
+}
+
+/// One shard, `all`, over the train recordings' shards of `upstream`.
+fn train_split_aggregate(
+    ctx: &Ctx<'_>,
+    me: &dyn Stage,
+    upstream: &dyn Stage,
+) -> Result<Plan, PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    let recordings = upstream_manifest(ctx, me, &IngestStage)?;
+    let dir = ctx.table_dir(upstream);
+    let mut inputs = BTreeMap::new();
+    let mut paths = Vec::new();
+    for id in train_ids(ctx, &recordings)? {
+        if let Some(e) = m.shards.get(&id)
+            && let Some(f) = &e.file
+        {
+            inputs.insert(
+                format!("{}/{id}", upstream.table().name),
+                e.blake3.clone().unwrap_or_default(),
+            );
+            paths.push(dir.join(f));
+        }
+    }
+    Ok(Plan {
+        shards: vec![PlannedShard {
+            id: "all".into(),
+            inputs,
+            work: Work::Tables(paths),
+        }],
+        warnings: Vec::new(),
+    })
+}
+
+fn stats_summary(stats: &BTreeMap<String, f64>) -> String {
+    format!(
+        "normalisation statistics over {} train frames",
+        stats.get("frames").copied().unwrap_or(0.0)
+    )
+}
+
 /// motion: sentences + recordings + the BVH file -> motion.
 pub struct MotionStage;
 
@@ -359,55 +480,15 @@ impl Stage for MotionStage {
         to_json(&config.motion)
     }
     fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
-        let sentences = upstream_manifest(ctx, self, &SegmentStage)?;
-        let recordings = upstream_manifest(ctx, self, &IngestStage)?;
-        let (sdir, rdir) = (ctx.table_dir(&SegmentStage), ctx.table_dir(&IngestStage));
-        let shards = sentences
-            .shards
-            .iter()
-            .filter_map(|(id, s)| {
-                let r = recordings.shards.get(id)?;
-                let (sf, rf) = (s.file.as_ref()?, r.file.as_ref()?);
-                let mut inputs = BTreeMap::new();
-                inputs.insert(
-                    "sentences".to_string(),
-                    s.blake3.clone().unwrap_or_default(),
-                );
-                inputs.insert(
-                    "recordings".to_string(),
-                    r.blake3.clone().unwrap_or_default(),
-                );
-                Some(PlannedShard {
-                    id: id.clone(),
-                    inputs,
-                    work: Work::Tables(vec![sdir.join(sf), rdir.join(rf)]),
-                })
-            })
-            .collect();
-        Ok(Plan {
-            shards,
-            warnings: Vec::new(),
-        })
+        per_sentences_and_recording(ctx, self)
     }
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
         let tables = read_upstream(&shard.work)?;
-        let (sentences, recordings) = (&tables[0], &tables[1]);
-        let text = |name: &str| {
-            recordings
-                .column_by_name(name)
-                .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-                .and_then(|c| (c.len() == 1 && !c.is_null(0)).then(|| c.value(0).to_string()))
+        let Some((file, bytes)) = corpus_file(ctx, &tables[1], "motion")? else {
+            return motion::motion_table(&tables[0], None, &ctx.config.motion);
         };
-        let Some(file) = text("motion_file") else {
-            return motion::motion_table(sentences, None, &ctx.config.motion);
-        };
-        let bytes = std::fs::read(ctx.data_dir.join(&file))
-            .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&file))?;
-        if Some(blake3_hex(&bytes)) != text("motion_blake3") {
-            return Err(InputError::new("changed since ingest read it; run again").in_file(&file));
-        }
         let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
-        motion::motion_table(sentences, Some(&b), &ctx.config.motion).map_err(|e| e.in_file(&file))
+        motion::motion_table(&tables[0], Some(&b), &ctx.config.motion).map_err(|e| e.in_file(&file))
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         motion::summary(stats)
@@ -416,25 +497,6 @@ impl Stage for MotionStage {
 
 /// motion_stats: the training split's motion -> per-dimension mean and std.
 pub struct MotionStatsStage;
-
-impl MotionStatsStage {
-    /// Ids of the recordings in the train split, from the recordings shards.
-    fn train_ids(ctx: &Ctx<'_>, recordings: &Manifest) -> Result<Vec<String>, PipelineError> {
-        let dir = ctx.table_dir(&IngestStage);
-        let mut ids = Vec::new();
-        for (id, e) in &recordings.shards {
-            let Some(f) = &e.file else { continue };
-            let b = parquet_io::read(&dir.join(f))?;
-            let split = b
-                .column_by_name("split")
-                .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
-            if split.is_some_and(|s| s.len() == 1 && s.value(0) == "train") {
-                ids.push(id.clone());
-            }
-        }
-        Ok(ids)
-    }
-}
 
 impl Stage for MotionStatsStage {
     fn name(&self) -> &'static str {
@@ -453,35 +515,78 @@ impl Stage for MotionStatsStage {
         to_json(&config.motion.joints)
     }
     fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
-        let m = upstream_manifest(ctx, self, &MotionStage)?;
-        let recordings = upstream_manifest(ctx, self, &IngestStage)?;
-        let dir = ctx.table_dir(&MotionStage);
-        let mut inputs = BTreeMap::new();
-        let mut paths = Vec::new();
-        for id in Self::train_ids(ctx, &recordings)? {
-            if let Some(e) = m.shards.get(&id)
-                && let Some(f) = &e.file
-            {
-                inputs.insert(format!("motion/{id}"), e.blake3.clone().unwrap_or_default());
-                paths.push(dir.join(f));
-            }
-        }
-        Ok(Plan {
-            shards: vec![PlannedShard {
-                id: "all".into(),
-                inputs,
-                work: Work::Tables(paths),
-            }],
-            warnings: Vec::new(),
-        })
+        train_split_aggregate(ctx, self, &MotionStage)
     }
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
         motion::motion_stats(&read_upstream(&shard.work)?, &ctx.config.motion.joints)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
-        format!(
-            "normalisation statistics over {} train frames",
-            stats.get("frames").copied().unwrap_or(0.0)
-        )
+        stats_summary(stats)
+    }
+}
+
+/// audio_features: sentences + recordings + the WAV file -> audio_features.
+pub struct AudioFeaturesStage;
+
+impl Stage for AudioFeaturesStage {
+    fn name(&self) -> &'static str {
+        "audio_features"
+    }
+    fn version(&self) -> u32 {
+        audio_features::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &AUDIO_FEATURES
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &["segment", "ingest"]
+    }
+    fn params(&self, config: &Config) -> serde_json::Value {
+        to_json(&config.audio_features)
+    }
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        per_sentences_and_recording(ctx, self)
+    }
+    fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        let tables = read_upstream(&shard.work)?;
+        let (file, bytes) = corpus_file(ctx, &tables[1], "audio")?
+            .ok_or_else(|| InputError::new("recording has no audio"))?;
+        let (samples, rate) = wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
+        drop(bytes);
+        audio_features::audio_table(&tables[0], &samples, rate, &ctx.config.audio_features)
+            .map_err(|e| e.in_file(&file))
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        audio_features::summary(stats)
+    }
+}
+
+/// audio_stats: the training split's audio features -> per-dimension mean and std.
+pub struct AudioStatsStage;
+
+impl Stage for AudioStatsStage {
+    fn name(&self) -> &'static str {
+        "audio_stats"
+    }
+    fn version(&self) -> u32 {
+        audio_features::VERSION
+    }
+    fn table(&self) -> &'static TableDef {
+        &AUDIO_STATS
+    }
+    fn upstream(&self) -> &'static [&'static str] {
+        &["audio_features", "ingest"]
+    }
+    fn params(&self, _config: &Config) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
+        train_split_aggregate(ctx, self, &AudioFeaturesStage)
+    }
+    fn run(&self, _ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        audio_features::audio_stats(&read_upstream(&shard.work)?)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        stats_summary(stats)
     }
 }

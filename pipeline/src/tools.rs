@@ -246,3 +246,42 @@ pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
     }
     Ok(report.join("\n"))
 }
+
+/// One WAV file to an audio feature table: every frame at `fps` (20 or 100)
+/// as one sentence named after the file.
+pub fn audio_features_file(
+    input: &Path,
+    output: &Path,
+    fps: f64,
+    params: &gesture_stages::audio::AudioParams,
+) -> Result<String, PipelineError> {
+    use gesture_schemas::AUDIO_FEATURES;
+    use gesture_stages::{audio, audio_features, wav};
+    let bytes = std::fs::read(input).map_err(PipelineError::io(input))?;
+    let (samples, rate) = wav::read_mono(&bytes).map_err(|e| input_error(input, e))?;
+    let feats = audio::features_100(&samples, rate, params).map_err(|e| input_error(input, e))?;
+    let stem = input
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("audio");
+    let batch = audio_features::file_table(stem, &feats, fps).map_err(|e| input_error(input, e))?;
+    let meta = [
+        (META_TABLE, AUDIO_FEATURES.name.to_string()),
+        (META_SCHEMA_VERSION, AUDIO_FEATURES.version.to_string()),
+        (META_FORMAT_VERSION, FORMAT_VERSION.to_string()),
+    ];
+    let out = parquet_io::encode(&batch, &meta).map_err(|m| PipelineError::Parquet {
+        path: output.to_path_buf(),
+        message: m,
+    })?;
+    write_atomic(output, &out)?;
+    let voiced = feats.voiced.iter().filter(|&&v| v).count();
+    Ok(format!(
+        "{}: {:.2} s at {rate} Hz -> {} frames at {fps} fps ({}% of 10 ms frames voiced) -> {}",
+        input.display(),
+        samples.len() as f64 / f64::from(rate),
+        batch.num_rows(),
+        100 * voiced / feats.len().max(1),
+        output.display()
+    ))
+}

@@ -43,9 +43,6 @@ fn list_f32() -> DataType {
 fn f32x3() -> DataType {
     fixed_f32(3)
 }
-fn f32x26() -> DataType {
-    fixed_f32(26)
-}
 fn f32x40() -> DataType {
     fixed_f32(40)
 }
@@ -501,11 +498,12 @@ pub const ALIGNMENTS: TableDef = TableDef {
 pub const AUDIO_FEATURES: TableDef = TableDef {
     name: "audio_features",
     version: 1,
-    status: TableStatus::Draft,
+    status: TableStatus::Stable,
     stage: "audio_features",
     grain: "one row per (sentence, frame)",
     sharding: "one shard per recording",
-    doc: "26 MFCCs, F0, energy and their deltas, averaged from 100 fps to the frame grid",
+    doc: "26 MFCCs, F0, energy and their deltas (paper 2.2.2), computed at 100 fps on audio \
+          resampled to 16 kHz and averaged over each 5 frames onto the frame grid",
     columns: &[
         RECORDING_ID,
         SENTENCE_ID,
@@ -513,39 +511,45 @@ pub const AUDIO_FEATURES: TableDef = TableDef {
         FRAME_TIME,
         col(
             "mfcc",
-            f32x26,
+            list_f32,
             false,
             "",
-            "MFCC 0..25 (python_speech_features conventions)",
+            "MFCC 0..numcep-1 (26 by default), python_speech_features conventions with a Hamming window; coefficient 0 is the log frame energy",
         ),
         col(
             "log_f0",
             f32_,
             false,
-            "log Hz",
-            "Log F0, interpolated through unvoiced frames",
+            "ln Hz",
+            "Natural log of F0 (YIN), interpolated through unvoiced frames; never NaN",
         ),
-        col("energy", f32_, false, "log RMS", "Log RMS energy"),
+        col(
+            "energy",
+            f32_,
+            false,
+            "ln RMS",
+            "Natural log of the RMS of the 25 ms frame (full scale 1), floored at ln 1e-5",
+        ),
         col(
             "delta_log_f0",
             f32_,
             false,
-            "log Hz / frame",
-            "Regression delta of log_f0",
+            "ln Hz / frame @ 100 fps",
+            "Regression delta of log_f0 (N = 2) at 100 fps, averaged like the rest",
         ),
         col(
             "delta_energy",
             f32_,
             false,
-            "log RMS / frame",
-            "Regression delta of energy",
+            "ln RMS / frame @ 100 fps",
+            "Regression delta of energy (N = 2) at 100 fps, averaged like the rest",
         ),
         col(
             "voiced",
             f32_,
             false,
             "",
-            "Fraction of the 100 fps frames that were voiced",
+            "Fraction of the averaged 100 fps frames that were voiced (0..1)",
         ),
     ],
 };
@@ -553,19 +557,19 @@ pub const AUDIO_FEATURES: TableDef = TableDef {
 pub const AUDIO_STATS: TableDef = TableDef {
     name: "audio_stats",
     version: 1,
-    status: TableStatus::Draft,
-    stage: "audio_features",
+    status: TableStatus::Stable,
+    stage: "audio_stats",
     grain: "one row per feature dimension",
-    sharding: "one shard for the corpus",
-    doc: "Normalisation statistics of audio_features over the training split",
+    sharding: "one shard for the corpus (all.parquet)",
+    doc: "Normalisation statistics of audio_features over the frames of the training split",
     columns: &[
-        col("feature", utf8, false, "", "Column name"),
+        col("feature", utf8, false, "", "Column of audio_features"),
         col(
             "dim",
             i32_,
             false,
             "",
-            "Dimension within the column, 0-based",
+            "Dimension within the column, 0-based (0 for scalar columns)",
         ),
         col(
             "mean",
@@ -579,7 +583,14 @@ pub const AUDIO_STATS: TableDef = TableDef {
             f64_,
             false,
             "(feature unit)",
-            "Standard deviation over train frames",
+            "Population standard deviation over train frames",
+        ),
+        col(
+            "frames",
+            i64_,
+            false,
+            "frames",
+            "Train frames the statistics are computed over",
         ),
     ],
 };

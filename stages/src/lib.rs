@@ -6,6 +6,8 @@
 //! (readers of the corpus's file formats, later DSP, rotations, models) live
 //! in their own modules with their own tests.
 
+pub mod audio;
+pub mod audio_features;
 pub mod bvh;
 pub mod demo_motion;
 pub mod error;

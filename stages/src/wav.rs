@@ -68,21 +68,29 @@ pub fn read_mono(bytes: &[u8]) -> Result<(Vec<f32>, u32), InputError> {
         .map_err(|e| InputError::new(format!("not a readable WAV file: {e}")))?;
     let spec = reader.spec();
     let channels = usize::from(spec.channels.max(1));
-    let interleaved: Vec<f32> = match spec.sample_format {
-        hound::SampleFormat::Float => reader.samples::<f32>().map_while(Result::ok).collect(),
-        hound::SampleFormat::Int => {
-            let scale = 1.0 / (1u64 << (spec.bits_per_sample - 1)) as f32;
-            reader
-                .samples::<i32>()
-                .map_while(Result::ok)
-                .map(|v| v as f32 * scale)
-                .collect()
+    // Channels are summed as samples arrive: no interleaved copy of a long recording.
+    let mut mono = Vec::with_capacity(info.samples as usize);
+    let mut acc = 0.0f32;
+    let mut push = |i: usize, v: f32| {
+        acc += v;
+        if (i + 1).is_multiple_of(channels) {
+            mono.push(acc / channels as f32);
+            acc = 0.0;
         }
     };
-    let mono = interleaved
-        .chunks_exact(channels)
-        .map(|c| c.iter().sum::<f32>() / channels as f32)
-        .collect();
+    match spec.sample_format {
+        hound::SampleFormat::Float => {
+            for (i, v) in reader.samples::<f32>().map_while(Result::ok).enumerate() {
+                push(i, v);
+            }
+        }
+        hound::SampleFormat::Int => {
+            let scale = 1.0 / (1u64 << (spec.bits_per_sample - 1)) as f32;
+            for (i, v) in reader.samples::<i32>().map_while(Result::ok).enumerate() {
+                push(i, v as f32 * scale);
+            }
+        }
+    }
     Ok((mono, info.sample_rate))
 }
 

@@ -309,3 +309,60 @@ mod motion_round_trips {
         }
     }
 }
+
+mod audio_on_real_speech {
+    use gesture_stages::audio::{AudioParams, features_100};
+    use gesture_stages::wav;
+
+    #[test]
+    fn real_speech_gives_finite_features_and_plausible_pitch() {
+        let t = "real_speech_gives_finite_features_and_plausible_pitch";
+        for rel in [
+            "trinity-audio/audio3_20sec.wav",
+            "librivox-pocketsphinx/sense_and_sensibility_01_austen_64kb-0870.wav",
+            "librivox-pocketsphinx/sense_and_sensibility_01_austen_64kb-0920.wav",
+            "zeggs-067/067_Speech_2_x_1_0.wav",
+        ] {
+            let Some(bytes) = super::read(t, rel) else {
+                continue;
+            };
+            let (x, rate) = wav::read_mono(&bytes).unwrap();
+            let f = features_100(&x, rate, &AudioParams::default()).unwrap();
+            let expected = (x.len() as f64 / f64::from(rate) * 100.0) as usize;
+            assert!(
+                (f.len() as i64 - expected as i64).abs() <= 3,
+                "{rel}: {} frames for {expected}",
+                f.len()
+            );
+            for v in f
+                .mfcc
+                .iter()
+                .chain(&f.log_f0)
+                .chain(&f.energy)
+                .chain(&f.delta_log_f0)
+                .chain(&f.delta_energy)
+            {
+                assert!(v.is_finite(), "{rel}");
+            }
+            let voiced: Vec<f64> = (0..f.len())
+                .filter(|&i| f.voiced[i])
+                .map(|i| f.log_f0[i].exp())
+                .collect();
+            let share = voiced.len() as f64 / f.len() as f64;
+            assert!((0.2..0.9).contains(&share), "{rel}: {share} voiced");
+            let mut sorted = voiced.clone();
+            sorted.sort_by(f64::total_cmp);
+            let median = sorted[sorted.len() / 2];
+            assert!(
+                (70.0..350.0).contains(&median),
+                "{rel}: median F0 {median} Hz"
+            );
+            // Same input, same bytes.
+            assert_eq!(
+                features_100(&x, rate, &AudioParams::default()).unwrap(),
+                f,
+                "{rel}"
+            );
+        }
+    }
+}

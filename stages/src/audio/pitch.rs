@@ -1,0 +1,220 @@
+//! F0 by YIN (de Cheveigné & Kawahara 2002): difference function, cumulative
+//! mean normalisation, absolute threshold, parabolic interpolation.
+//!
+//! Computed on the signal decimated to half the analysis rate (8 kHz from
+//! 16 kHz: F0 up to 500 Hz needs no more), which halves both the window and
+//! the lag range, so a quarter of the work. Frame `m` analyses the samples
+//! from `m * hop` on, like the MFCC frames. A frame is voiced when its best
+//! normalised difference is below `threshold` and its RMS above
+//! `silence_rms`.
+
+/// Parameters of the tracker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PitchParams {
+    /// Rate of the input signal, Hz.
+    pub sample_rate: f64,
+    pub fmin: f64,
+    pub fmax: f64,
+    /// Frame step, s.
+    pub hop_s: f64,
+    /// Integration window, s.
+    pub window_s: f64,
+    pub threshold: f64,
+    pub silence_rms: f64,
+}
+
+impl Default for PitchParams {
+    fn default() -> Self {
+        Self {
+            sample_rate: 16000.0,
+            fmin: 75.0,
+            fmax: 500.0,
+            hop_s: 0.01,
+            window_s: 0.025,
+            threshold: 0.2,
+            silence_rms: 1e-3,
+        }
+    }
+}
+
+/// One frame's estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pitch {
+    /// Hz; meaningful only when voiced.
+    pub f0: f64,
+    pub voiced: bool,
+}
+
+/// Halve the rate: a 31-tap windowed-sinc low-pass at 0.45 of the new rate, then every other sample.
+pub fn decimate2(x: &[f32]) -> Vec<f32> {
+    const TAPS: usize = 31;
+    let h: Vec<f64> = (0..TAPS)
+        .map(|i| {
+            let m = i as f64 - (TAPS - 1) as f64 / 2.0;
+            // Cut-off at 0.225 of the input rate (3.6 kHz at 16 kHz): 0.9 of the new Nyquist.
+            let fc = 0.225;
+            let sinc = if m == 0.0 {
+                2.0 * fc
+            } else {
+                (2.0 * std::f64::consts::PI * fc * m).sin() / (std::f64::consts::PI * m)
+            };
+            sinc * (0.54 - 0.46 * (2.0 * std::f64::consts::PI * i as f64 / (TAPS - 1) as f64).cos())
+        })
+        .collect();
+    let sum: f64 = h.iter().sum();
+    let half = TAPS / 2;
+    (0..x.len().div_ceil(2))
+        .map(|o| {
+            let c = 2 * o;
+            let mut acc = 0.0;
+            for (k, hk) in h.iter().enumerate() {
+                let i = c as isize + k as isize - half as isize;
+                if i >= 0 && (i as usize) < x.len() {
+                    acc += hk * f64::from(x[i as usize]);
+                }
+            }
+            (acc / sum) as f32
+        })
+        .collect()
+}
+
+/// F0 of `frames` frames of `signal` (at `p.sample_rate`).
+pub fn track(signal: &[f32], frames: usize, p: &PitchParams) -> Vec<Pitch> {
+    let x = decimate2(signal);
+    let sr = p.sample_rate / 2.0;
+    let hop = (p.hop_s * sr).round() as usize;
+    let w = (p.window_s * sr).round() as usize;
+    let tau_min = ((sr / p.fmax).floor() as usize).max(2);
+    let tau_max = (sr / p.fmin).ceil() as usize;
+    let mut d = vec![0.0f64; tau_max + 2];
+    let mut out = Vec::with_capacity(frames);
+    let mut buf = vec![0.0f32; w + tau_max + 2];
+    for m in 0..frames {
+        let start = m * hop;
+        for (i, b) in buf.iter_mut().enumerate() {
+            *b = x.get(start + i).copied().unwrap_or(0.0);
+        }
+        let frame = &buf[..w];
+        let rms = (frame
+            .iter()
+            .map(|&v| f64::from(v) * f64::from(v))
+            .sum::<f64>()
+            / w as f64)
+            .sqrt();
+        // Difference function d(tau) = sum_j (x_j - x_{j+tau})^2.
+        for (tau, dt) in d.iter_mut().enumerate().skip(1) {
+            let lagged = &buf[tau..tau + w];
+            *dt = frame
+                .iter()
+                .zip(lagged)
+                .map(|(a, b)| {
+                    let e = f64::from(*a - *b);
+                    e * e
+                })
+                .sum();
+        }
+        // Cumulative mean normalised difference.
+        let mut running = 0.0;
+        let mut cmnd = vec![1.0; tau_max + 2];
+        for tau in 1..tau_max + 2 {
+            running += d[tau];
+            cmnd[tau] = if running > 0.0 {
+                d[tau] * tau as f64 / running
+            } else {
+                1.0
+            };
+        }
+        // First dip below the threshold, followed to its minimum; else the global minimum.
+        let mut best = (tau_min..=tau_max)
+            .min_by(|&a, &b| cmnd[a].total_cmp(&cmnd[b]))
+            .unwrap_or(tau_min);
+        if let Some(mut t) = (tau_min..=tau_max).find(|&t| cmnd[t] < p.threshold) {
+            while t < tau_max && cmnd[t + 1] < cmnd[t] {
+                t += 1;
+            }
+            best = t;
+        }
+        let voiced = cmnd[best] < p.threshold && rms > p.silence_rms;
+        // Parabolic interpolation of the minimum.
+        let (a, b, c) = (cmnd[best - 1], cmnd[best], cmnd[best + 1]);
+        let denom = a - 2.0 * b + c;
+        let shift = if denom.abs() > 1e-12 {
+            (0.5 * (a - c) / denom).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(Pitch {
+            f0: sr / (best as f64 + shift),
+            voiced,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn harmonic(f0: impl Fn(f64) -> f64, seconds: f64) -> Vec<f32> {
+        let mut phase = 0.0;
+        (0..(seconds * 16000.0) as usize)
+            .map(|i| {
+                let t = i as f64 / 16000.0;
+                phase += 2.0 * std::f64::consts::PI * f0(t) / 16000.0;
+                (0.4 * phase.sin() + 0.25 * (2.0 * phase).sin() + 0.15 * (3.0 * phase).sin()) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn harmonic_tones_within_two_percent() {
+        for f in [80.0, 110.0, 220.0, 330.0, 480.0] {
+            let x = harmonic(|_| f, 0.5);
+            let p = track(&x, 40, &PitchParams::default());
+            for (m, e) in p.iter().enumerate().skip(1).take(35) {
+                assert!(e.voiced, "{f} Hz frame {m}");
+                assert!((e.f0 - f).abs() / f < 0.02, "{f} Hz frame {m}: {}", e.f0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_chirp_is_tracked_within_two_percent() {
+        // 100 -> 400 Hz exponential sweep over 1 s.
+        let f = |t: f64| 100.0 * 4f64.powf(t);
+        let x = harmonic(f, 1.0);
+        let p = track(&x, 95, &PitchParams::default());
+        for (m, e) in p.iter().enumerate().skip(1).take(90) {
+            // The frame's centre of the integration window.
+            let t = m as f64 * 0.01 + 0.0125;
+            assert!(
+                e.voiced && (e.f0 - f(t)).abs() / f(t) < 0.02,
+                "frame {m}: {} vs {}",
+                e.f0,
+                f(t)
+            );
+        }
+    }
+
+    #[test]
+    fn silence_and_white_noise_are_unvoiced() {
+        let silence = vec![0.0f32; 8000];
+        assert!(
+            track(&silence, 40, &PitchParams::default())
+                .iter()
+                .all(|p| !p.voiced)
+        );
+        let mut s = 12345u64;
+        let noise: Vec<f32> = (0..16000)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((s >> 33) as f64 / (1u64 << 31) as f64 - 0.5) as f32
+            })
+            .collect();
+        let p = track(&noise, 95, &PitchParams::default());
+        let voiced = p.iter().filter(|p| p.voiced).count();
+        assert!(voiced <= 2, "{voiced} of 95 noise frames voiced");
+    }
+}

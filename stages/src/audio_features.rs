@@ -1,0 +1,268 @@
+//! Stage `audio_features`: sentences + a recording's audio -> table
+//! `audio_features`; and `audio_stats` over the training split.
+//!
+//! The recording's audio is analysed once at 100 fps (`audio` module); each
+//! sentence then takes its frames `frame_start .. frame_start + frame_count`
+//! of the shared grid, so its rows line up with `motion` and `text_features`.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use arrow::array::{
+    Array, ArrayRef, Float32Array, Float64Array, Int32Array, Int64Array, ListArray, StringArray,
+};
+use arrow::buffer::OffsetBuffer;
+use arrow::datatypes::{DataType, Field};
+use arrow::record_batch::RecordBatch;
+use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
+
+use crate::audio::{AudioParams, Frame, Frames100, features_100};
+use crate::error::{InputError, Issue};
+use crate::output::ShardOutput;
+
+/// Version of the audio feature code; bump when its output changes for the same input.
+pub const VERSION: u32 = 1;
+
+#[derive(Default)]
+struct Rows {
+    recording: Vec<String>,
+    sentence: Vec<String>,
+    frame: Vec<i32>,
+    time: Vec<f64>,
+    mfcc: Vec<f32>,
+    log_f0: Vec<f32>,
+    energy: Vec<f32>,
+    delta_log_f0: Vec<f32>,
+    delta_energy: Vec<f32>,
+    voiced: Vec<f32>,
+}
+
+impl Rows {
+    fn push(&mut self, rec: &str, id: &str, frame: i32, t: f64, f: Frame) {
+        self.recording.push(rec.to_string());
+        self.sentence.push(id.to_string());
+        self.frame.push(frame);
+        self.time.push(t);
+        self.mfcc.extend(f.mfcc);
+        self.log_f0.push(f.log_f0);
+        self.energy.push(f.energy);
+        self.delta_log_f0.push(f.delta_log_f0);
+        self.delta_energy.push(f.delta_energy);
+        self.voiced.push(f.voiced);
+    }
+
+    fn finish(self, numcep: usize) -> Result<RecordBatch, InputError> {
+        let n = self.frame.len();
+        let schema = AUDIO_FEATURES.schema();
+        let item = match schema
+            .field_with_name("mfcc")
+            .map(|f| f.data_type().clone())
+        {
+            Ok(DataType::List(f)) => f,
+            _ => Arc::new(Field::new("item", DataType::Float32, true)),
+        };
+        let mfcc = ListArray::new(
+            item,
+            OffsetBuffer::from_lengths(std::iter::repeat_n(numcep, n)),
+            Arc::new(Float32Array::from(self.mfcc)),
+            None,
+        );
+        let columns: Vec<ArrayRef> = vec![
+            Arc::new(StringArray::from(self.recording)),
+            Arc::new(StringArray::from(self.sentence)),
+            Arc::new(Int32Array::from(self.frame)),
+            Arc::new(Float64Array::from(self.time)),
+            Arc::new(mfcc),
+            Arc::new(Float32Array::from(self.log_f0)),
+            Arc::new(Float32Array::from(self.energy)),
+            Arc::new(Float32Array::from(self.delta_log_f0)),
+            Arc::new(Float32Array::from(self.delta_energy)),
+            Arc::new(Float32Array::from(self.voiced)),
+        ];
+        RecordBatch::try_new(schema, columns)
+            .map_err(|e| InputError::new(format!("internal: audio_features batch: {e}")))
+    }
+}
+
+/// The frames of every sentence of one recording, from its mono samples.
+pub fn audio_table(
+    sentences: &RecordBatch,
+    samples: &[f32],
+    rate: u32,
+    p: &AudioParams,
+) -> Result<ShardOutput, InputError> {
+    let col = |name: &str| {
+        sentences
+            .column_by_name(name)
+            .ok_or_else(|| InputError::at(format!("sentences.{name}"), "missing column"))
+    };
+    let ids = col("sentence_id")?
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .cloned();
+    let recs = col("recording_id")?
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .cloned();
+    let fps = col("fps")?.as_any().downcast_ref::<Float64Array>().cloned();
+    let starts = col("frame_start")?
+        .as_any()
+        .downcast_ref::<Int64Array>()
+        .cloned();
+    let counts = col("frame_count")?
+        .as_any()
+        .downcast_ref::<Int32Array>()
+        .cloned();
+    let (Some(ids), Some(recs), Some(fps), Some(starts), Some(counts)) =
+        (ids, recs, fps, starts, counts)
+    else {
+        return Err(InputError::at("sentences", "unexpected column types"));
+    };
+    let feats = features_100(samples, rate, p)?;
+    let mut rows = Rows::default();
+    let mut issues = Vec::new();
+    let mut stats = BTreeMap::new();
+    for r in 0..sentences.num_rows() {
+        let id = ids.value(r);
+        if starts.is_null(r) || counts.is_null(r) {
+            issues.push(Issue::dropped(
+                id,
+                InputError::new("sentence has no times, so no audio frames"),
+            ));
+            continue;
+        }
+        let f = fps.value(r);
+        if (100.0 / f).fract().abs() > 1e-9 {
+            return Err(InputError::at(
+                "segment.fps",
+                format!("{f} fps does not divide the 100 fps analysis rate"),
+            ));
+        }
+        let first = starts.value(r).max(0) as usize;
+        for k in 0..counts.value(r).max(0) as usize {
+            rows.push(
+                recs.value(r),
+                id,
+                k as i32,
+                (first + k) as f64 / f,
+                feats.grid_frame(first + k, f),
+            );
+        }
+        *stats.entry("frames".into()).or_insert(0.0) += f64::from(counts.value(r).max(0));
+        *stats.entry("sentences".into()).or_insert(0.0) += 1.0;
+    }
+    *stats.entry("voiced_100fps".into()).or_insert(0.0) +=
+        feats.voiced.iter().filter(|&&v| v).count() as f64;
+    *stats.entry("frames_100fps".into()).or_insert(0.0) += feats.len() as f64;
+    Ok(ShardOutput::new(rows.finish(p.numcep)?, issues, stats))
+}
+
+/// A whole file's features as one "sentence" named `id`: every 100 fps frame
+/// (`fps` = 100) or every grid frame up to the end of the audio (`fps` = 20).
+pub fn file_table(id: &str, feats: &Frames100, fps: f64) -> Result<RecordBatch, InputError> {
+    let mut rows = Rows::default();
+    let per = (100.0 / fps).round().max(1.0) as usize;
+    let n = feats.len().div_ceil(per);
+    for k in 0..n {
+        let frame = if per == 1 {
+            feats.frame(k)
+        } else {
+            feats.grid_frame(k, fps)
+        };
+        rows.push(id, id, k as i32, k as f64 / fps, frame);
+    }
+    rows.finish(feats.numcep)
+}
+
+pub fn summary(stats: &BTreeMap<String, f64>) -> String {
+    let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+    let voiced = if get("frames_100fps") > 0.0 {
+        100.0 * get("voiced_100fps") / get("frames_100fps")
+    } else {
+        0.0
+    };
+    format!(
+        "{} sentences, {} frames of audio features; {voiced:.0}% of 10 ms frames voiced",
+        get("sentences"),
+        get("frames")
+    )
+}
+
+/// Per-dimension mean and population std of every feature column over `tables`.
+pub fn audio_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
+    // (feature, dim) -> (sum, sum of squares); in column order.
+    let scalars = ["log_f0", "energy", "delta_log_f0", "delta_energy", "voiced"];
+    let mut acc: Vec<(String, i32, f64, f64)> = Vec::new();
+    let mut n = 0i64;
+    for t in tables {
+        let list = t
+            .column_by_name("mfcc")
+            .and_then(|c| c.as_any().downcast_ref::<ListArray>())
+            .ok_or_else(|| InputError::at("audio_features.mfcc", "missing or not a list"))?;
+        let values = list
+            .values()
+            .as_any()
+            .downcast_ref::<Float32Array>()
+            .ok_or_else(|| InputError::at("audio_features.mfcc", "not Float32"))?;
+        let dims = if list.is_empty() {
+            0
+        } else {
+            list.value_length(0) as usize
+        };
+        if acc.is_empty() && dims > 0 {
+            acc.extend((0..dims).map(|d| ("mfcc".to_string(), d as i32, 0.0, 0.0)));
+            acc.extend(scalars.iter().map(|s| (s.to_string(), 0, 0.0, 0.0)));
+        }
+        if dims > 0 && acc.len() != dims + scalars.len() {
+            return Err(InputError::at(
+                "audio_features.mfcc",
+                "shards disagree on the number of MFCCs",
+            ));
+        }
+        let cols: Vec<Float32Array> = scalars
+            .iter()
+            .map(|s| {
+                t.column_by_name(s)
+                    .and_then(|c| c.as_any().downcast_ref::<Float32Array>().cloned())
+            })
+            .collect::<Option<_>>()
+            .ok_or_else(|| InputError::at("audio_features", "missing a feature column"))?;
+        for r in 0..list.len() {
+            let off = list.value_offsets()[r] as usize;
+            for (d, a) in acc.iter_mut().take(dims).enumerate() {
+                let v = f64::from(values.value(off + d));
+                a.2 += v;
+                a.3 += v * v;
+            }
+            for (s, c) in cols.iter().enumerate() {
+                let v = f64::from(c.value(r));
+                acc[dims + s].2 += v;
+                acc[dims + s].3 += v * v;
+            }
+            n += 1;
+        }
+    }
+    let nf = n.max(1) as f64;
+    let mean: Vec<f64> = acc.iter().map(|a| a.2 / nf).collect();
+    let std: Vec<f64> = acc
+        .iter()
+        .zip(&mean)
+        .map(|(a, m)| (a.3 / nf - m * m).max(0.0).sqrt())
+        .collect();
+    let columns: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(
+            acc.iter().map(|a| a.0.clone()).collect::<Vec<_>>(),
+        )),
+        Arc::new(Int32Array::from(
+            acc.iter().map(|a| a.1).collect::<Vec<_>>(),
+        )),
+        Arc::new(Float64Array::from(mean)),
+        Arc::new(Float64Array::from(std)),
+        Arc::new(Int64Array::from(vec![n; acc.len()])),
+    ];
+    let batch = RecordBatch::try_new(AUDIO_STATS.schema(), columns)
+        .map_err(|e| InputError::new(format!("internal: audio_stats batch: {e}")))?;
+    let mut stats = BTreeMap::new();
+    stats.insert("frames".to_string(), n as f64);
+    Ok(ShardOutput::new(batch, Vec::new(), stats))
+}
