@@ -55,7 +55,8 @@ status: build
 	$(GESTURE) status $(if $(DATA),--data $(DATA)) --build $(BUILD)
 
 bench: build
-	GESTURE_FIXTURES="$(FIXTURES)" $(CARGO) bench -p gesture-stages --bench motion
+	GESTURE_FIXTURES="$(FIXTURES)" $(CARGO) bench -p gesture-stages --bench motion --bench audio
+	pipeline/benches/audio_baseline.sh "$(FIXTURES)"
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 
 clean:

@@ -106,7 +106,8 @@ pub struct Mfcc {
     step: usize,
     fft: Arc<dyn RealToComplex<f64>>,
     window: Vec<f64>,
-    fbank: Vec<Vec<f64>>,
+    /// Each filter as (first bin, weights of its nonzero span).
+    fbank: Vec<(usize, Vec<f64>)>,
     dct: Vec<Vec<f64>>,
     lifter: Vec<f64>,
 }
@@ -124,7 +125,14 @@ impl Mfcc {
                 }
             })
             .collect();
-        let fbank = filterbank(&p);
+        let fbank = filterbank(&p)
+            .into_iter()
+            .map(|f| {
+                let first = f.iter().position(|&w| w > 0.0).unwrap_or(0);
+                let last = f.iter().rposition(|&w| w > 0.0).map_or(first, |l| l + 1);
+                (first, f[first..last].to_vec())
+            })
+            .collect();
         let n = p.nfilt as f64;
         let dct = (0..p.numcep)
             .map(|k| {
@@ -201,10 +209,10 @@ impl Mfcc {
                 *p = c.norm_sqr() / self.p.nfft as f64;
             }
             let energy = power.iter().sum::<f64>().max(f64::EPSILON);
-            for (m, filt) in logmel.iter_mut().zip(&self.fbank) {
-                *m = filt
+            for (m, (first, w)) in logmel.iter_mut().zip(&self.fbank) {
+                *m = w
                     .iter()
-                    .zip(&power)
+                    .zip(&power[*first..])
                     .map(|(a, b)| a * b)
                     .sum::<f64>()
                     .max(f64::EPSILON)

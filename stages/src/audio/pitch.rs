@@ -45,35 +45,57 @@ pub struct Pitch {
     pub voiced: bool,
 }
 
-/// Halve the rate: a 31-tap windowed-sinc low-pass at 0.45 of the new rate, then every other sample.
+/// sum_j (a_j - b_j)^2 with eight independent partial sums, so that the
+/// compiler can vectorise it (a single running f32 sum cannot be reordered).
+fn squared_difference(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            let e = x[k] - y[k];
+            acc[k] += e * e;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// Halve the rate: a 31-tap windowed-sinc low-pass, then every other sample.
 pub fn decimate2(x: &[f32]) -> Vec<f32> {
     const TAPS: usize = 31;
-    let h: Vec<f64> = (0..TAPS)
+    let half = TAPS / 2;
+    // Cut-off at 0.225 of the input rate (3.6 kHz at 16 kHz): 0.9 of the new Nyquist.
+    let fc = 0.225;
+    let mut h: Vec<f32> = (0..TAPS)
         .map(|i| {
-            let m = i as f64 - (TAPS - 1) as f64 / 2.0;
-            // Cut-off at 0.225 of the input rate (3.6 kHz at 16 kHz): 0.9 of the new Nyquist.
-            let fc = 0.225;
+            let m = i as f64 - half as f64;
             let sinc = if m == 0.0 {
                 2.0 * fc
             } else {
                 (2.0 * std::f64::consts::PI * fc * m).sin() / (std::f64::consts::PI * m)
             };
-            sinc * (0.54 - 0.46 * (2.0 * std::f64::consts::PI * i as f64 / (TAPS - 1) as f64).cos())
+            (sinc
+                * (0.54 - 0.46 * (2.0 * std::f64::consts::PI * i as f64 / (TAPS - 1) as f64).cos()))
+                as f32
         })
         .collect();
-    let sum: f64 = h.iter().sum();
-    let half = TAPS / 2;
+    let sum: f32 = h.iter().sum();
+    h.iter_mut().for_each(|v| *v /= sum);
+    // Zero-padded copy, so the inner loop has no bounds to test.
+    let mut padded = vec![0.0f32; x.len() + 2 * half];
+    padded[half..half + x.len()].copy_from_slice(x);
     (0..x.len().div_ceil(2))
         .map(|o| {
-            let c = 2 * o;
-            let mut acc = 0.0;
-            for (k, hk) in h.iter().enumerate() {
-                let i = c as isize + k as isize - half as isize;
-                if i >= 0 && (i as usize) < x.len() {
-                    acc += hk * f64::from(x[i as usize]);
-                }
-            }
-            (acc / sum) as f32
+            padded[2 * o..2 * o + TAPS]
+                .iter()
+                .zip(&h)
+                .map(|(a, b)| a * b)
+                .sum()
         })
         .collect()
 }
@@ -87,6 +109,7 @@ pub fn track(signal: &[f32], frames: usize, p: &PitchParams) -> Vec<Pitch> {
     let tau_min = ((sr / p.fmax).floor() as usize).max(2);
     let tau_max = (sr / p.fmin).ceil() as usize;
     let mut d = vec![0.0f64; tau_max + 2];
+    let mut cmnd = vec![1.0f64; tau_max + 2];
     let mut out = Vec::with_capacity(frames);
     let mut buf = vec![0.0f32; w + tau_max + 2];
     for m in 0..frames {
@@ -101,21 +124,14 @@ pub fn track(signal: &[f32], frames: usize, p: &PitchParams) -> Vec<Pitch> {
             .sum::<f64>()
             / w as f64)
             .sqrt();
-        // Difference function d(tau) = sum_j (x_j - x_{j+tau})^2.
+        // Difference function d(tau) = sum_j (x_j - x_{j+tau})^2, summed in
+        // f32 (the compiler vectorises it; 200 terms), kept in f64.
         for (tau, dt) in d.iter_mut().enumerate().skip(1) {
             let lagged = &buf[tau..tau + w];
-            *dt = frame
-                .iter()
-                .zip(lagged)
-                .map(|(a, b)| {
-                    let e = f64::from(*a - *b);
-                    e * e
-                })
-                .sum();
+            *dt = f64::from(squared_difference(frame, lagged));
         }
         // Cumulative mean normalised difference.
         let mut running = 0.0;
-        let mut cmnd = vec![1.0; tau_max + 2];
         for tau in 1..tau_max + 2 {
             running += d[tau];
             cmnd[tau] = if running > 0.0 {
