@@ -19,6 +19,7 @@ use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
 use crate::audio::{AudioParams, Frame, Frames100, features_100};
 use crate::error::{InputError, Issue};
 use crate::output::ShardOutput;
+use crate::segment::sentence_frames;
 
 /// Version of the audio feature code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -91,64 +92,39 @@ pub fn audio_table(
     rate: u32,
     p: &AudioParams,
 ) -> Result<ShardOutput, InputError> {
-    let col = |name: &str| {
-        sentences
-            .column_by_name(name)
-            .ok_or_else(|| InputError::at(format!("sentences.{name}"), "missing column"))
-    };
-    let ids = col("sentence_id")?
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .cloned();
-    let recs = col("recording_id")?
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .cloned();
-    let fps = col("fps")?.as_any().downcast_ref::<Float64Array>().cloned();
-    let starts = col("frame_start")?
-        .as_any()
-        .downcast_ref::<Int64Array>()
-        .cloned();
-    let counts = col("frame_count")?
-        .as_any()
-        .downcast_ref::<Int32Array>()
-        .cloned();
-    let (Some(ids), Some(recs), Some(fps), Some(starts), Some(counts)) =
-        (ids, recs, fps, starts, counts)
-    else {
-        return Err(InputError::at("sentences", "unexpected column types"));
-    };
+    let sentences = sentence_frames(sentences)?;
     let feats = features_100(samples, rate, p)?;
     let mut rows = Rows::default();
     let mut issues = Vec::new();
     let mut stats = BTreeMap::new();
-    for r in 0..sentences.num_rows() {
-        let id = ids.value(r);
-        if starts.is_null(r) || counts.is_null(r) {
+    for s in &sentences {
+        let id = s.sentence_id.as_str();
+        let Some((first, count)) = s.frames else {
             issues.push(Issue::dropped(
                 id,
                 InputError::new("sentence has no times, so no audio frames"),
             ));
             continue;
-        }
-        let f = fps.value(r);
+        };
+        let f = s.fps;
         if (100.0 / f).fract().abs() > 1e-9 {
             return Err(InputError::at(
                 "segment.fps",
                 format!("{f} fps does not divide the 100 fps analysis rate"),
             ));
         }
-        let first = starts.value(r).max(0) as usize;
-        for k in 0..counts.value(r).max(0) as usize {
+        let first = first.max(0) as usize;
+        let count = count.max(0) as usize;
+        for k in 0..count {
             rows.push(
-                recs.value(r),
+                &s.recording_id,
                 id,
                 k as i32,
                 (first + k) as f64 / f,
                 feats.grid_frame(first + k, f),
             );
         }
-        *stats.entry("frames".into()).or_insert(0.0) += f64::from(counts.value(r).max(0));
+        *stats.entry("frames".into()).or_insert(0.0) += count as f64;
         *stats.entry("sentences".into()).or_insert(0.0) += 1.0;
     }
     *stats.entry("voiced_100fps".into()).or_insert(0.0) +=

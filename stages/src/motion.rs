@@ -33,6 +33,7 @@ use crate::fk::{local_rotation, local_translation, rotation_channels};
 use crate::output::ShardOutput;
 use crate::rotation::{self, Axis, Quat};
 use crate::savgol::savgol;
+use crate::segment::sentence_frames;
 
 /// Version of the motion code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -193,33 +194,7 @@ pub fn motion_table(
     bvh: Option<&Bvh>,
     params: &MotionParams,
 ) -> Result<ShardOutput, InputError> {
-    let col = |name: &str| {
-        sentences
-            .column_by_name(name)
-            .ok_or_else(|| InputError::at(format!("sentences.{name}"), "missing column"))
-    };
-    let ids = col("sentence_id")?
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .cloned();
-    let recs = col("recording_id")?
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .cloned();
-    let fps = col("fps")?.as_any().downcast_ref::<Float64Array>().cloned();
-    let starts = col("frame_start")?
-        .as_any()
-        .downcast_ref::<Int64Array>()
-        .cloned();
-    let counts = col("frame_count")?
-        .as_any()
-        .downcast_ref::<Int32Array>()
-        .cloned();
-    let (Some(ids), Some(recs), Some(fps), Some(starts), Some(counts)) =
-        (ids, recs, fps, starts, counts)
-    else {
-        return Err(InputError::at("sentences", "unexpected column types"));
-    };
+    let sentences = sentence_frames(sentences)?;
     let mut out = Rows::default();
     let mut issues = Vec::new();
     let mut stats = BTreeMap::new();
@@ -236,20 +211,20 @@ pub fn motion_table(
     let joints = select_joints(b, &params.joints)?;
     let dims = joints.len() * 3;
     let mut grids: BTreeMap<u64, GridMotion> = BTreeMap::new();
-    for r in 0..sentences.num_rows() {
-        let id = ids.value(r);
-        if starts.is_null(r) || counts.is_null(r) {
+    for s in &sentences {
+        let id = s.sentence_id.as_str();
+        let Some((first, count)) = s.frames else {
             issues.push(Issue::dropped(
                 id,
                 InputError::new("sentence has no times, so no motion frames"),
             ));
             continue;
-        }
-        let f = fps.value(r);
+        };
+        let f = s.fps;
         let grid = grids
             .entry(f.to_bits())
             .or_insert_with(|| sample_on_grid(b, &joints, f, grid_frames(b, f)));
-        let (first, count) = (starts.value(r), counts.value(r) as i64);
+        let count = i64::from(count);
         let end_frame = first + count;
         let overshoot_s = (end_frame - grid.frames as i64) as f64 / f;
         if first < 0 || overshoot_s > params.end_tolerance_s {
@@ -269,7 +244,7 @@ pub fn motion_table(
             // Frames just past the motion's end repeat its last frame.
             let g = ((first + k) as usize).min(grid.frames - 1);
             out.push(
-                recs.value(r),
+                &s.recording_id,
                 id,
                 k as i32,
                 (first + k) as f64 / f,

@@ -169,6 +169,43 @@ pub fn segment(
     Ok(ShardOutput::new(batch, issues, stats))
 }
 
+/// One sentence's place on the frame grid, as later stages read it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SentenceFrames {
+    pub recording_id: String,
+    pub sentence_id: String,
+    pub fps: f64,
+    /// (first recording frame, frame count); None for untimed sentences.
+    pub frames: Option<(i64, i32)>,
+}
+
+/// The frame ranges of every sentence of a `sentences` batch.
+pub fn sentence_frames(sentences: &RecordBatch) -> Result<Vec<SentenceFrames>, InputError> {
+    let ids = string_col(sentences, "sentence_id").map_err(sentences_err)?;
+    let recs = string_col(sentences, "recording_id").map_err(sentences_err)?;
+    let fps = column::<Float64Array>(sentences, "fps").map_err(sentences_err)?;
+    let starts = column::<Int64Array>(sentences, "frame_start").map_err(sentences_err)?;
+    let counts = column::<Int32Array>(sentences, "frame_count").map_err(sentences_err)?;
+    Ok((0..sentences.num_rows())
+        .map(|r| SentenceFrames {
+            recording_id: recs.value(r).to_string(),
+            sentence_id: ids.value(r).to_string(),
+            fps: fps.value(r),
+            frames: (!starts.is_null(r) && !counts.is_null(r))
+                .then(|| (starts.value(r), counts.value(r))),
+        })
+        .collect())
+}
+
+fn sentences_err(e: InputError) -> InputError {
+    InputError {
+        location: e
+            .location
+            .map(|l| l.replacen("recordings.", "sentences.", 1)),
+        ..e
+    }
+}
+
 /// Human summary of the stage's stats, summed over shards.
 pub fn summary(stats: &BTreeMap<String, f64>) -> String {
     let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
