@@ -534,6 +534,18 @@ fn a_changed_segment_param_reruns_segment_only() {
     }
     let fps = manifest(&c.build(), "segment", "sentences")["params"]["fps"].as_f64();
     assert_eq!(fps, Some(25.0));
+
+    // --only on a stale upstream runs, and says the upstream is stale.
+    let t = c.data().join("Transcripts/Recording_001.json");
+    let text = fs::read_to_string(&t).unwrap().replacen("\"so", "\"So", 1);
+    fs::write(&t, text).unwrap();
+    let o = c.gesture(&["run", "--only", "segment", "--config", cfg]);
+    assert_ok(&o);
+    assert!(
+        stderr(&o).contains("note: upstream stage ingest is not up to date"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -120,6 +120,21 @@ pub fn run(
 ) -> Result<Vec<StageReport>, PipelineError> {
     let stages = selection.stages()?;
     let _lock = BuildLock::acquire(&ctx.build_dir, wait)?;
+    if selection.only.is_some() {
+        // --only uses the upstream tables as they are: say when they are stale.
+        let upstream: Vec<&str> = stages
+            .iter()
+            .flat_map(|s| s.upstream().iter().copied())
+            .collect();
+        for st in crate::status::status(ctx) {
+            if upstream.contains(&st.stage.as_str()) && st.state != crate::status::State::UpToDate {
+                progress.log(&format!(
+                    "note: upstream stage {} is not up to date; --only uses its tables as they are (run without --only to update it)",
+                    st.stage
+                ));
+            }
+        }
+    }
     let mut reports = Vec::new();
     for stage in &stages {
         let report = run_stage(ctx, stage.as_ref(), progress);
