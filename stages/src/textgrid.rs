@@ -92,6 +92,98 @@ pub fn decode(bytes: &[u8]) -> Result<String, InputError> {
     }
 }
 
+/// A label as a Praat string literal (inner quotes doubled).
+fn quoted(text: &str) -> String {
+    format!("\"{}\"", text.replace('"', "\"\""))
+}
+
+/// The long text form, as Praat and the Montreal Forced Aligner write it.
+/// Numbers are printed in their shortest exact form, so `parse(write_long(tg)) == tg`.
+pub fn write_long(tg: &TextGrid) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = {} \nxmax = {} \ntiers? <exists> \nsize = {} \nitem []: \n",
+        tg.xmin,
+        tg.xmax,
+        tg.tiers.len()
+    );
+    for (i, t) in tg.tiers.iter().enumerate() {
+        let (class, items) = match t.kind {
+            TierKind::Interval => ("IntervalTier", "intervals"),
+            TierKind::Point => ("TextTier", "points"),
+        };
+        let _ = write!(
+            s,
+            "    item [{}]:\n        class = \"{class}\" \n        name = {} \n        xmin = {} \n        xmax = {} \n        {items}: size = {} \n",
+            i + 1,
+            quoted(&t.name),
+            t.xmin,
+            t.xmax,
+            t.items.len()
+        );
+        for (k, iv) in t.items.iter().enumerate() {
+            match t.kind {
+                TierKind::Interval => {
+                    let _ = write!(
+                        s,
+                        "        intervals [{}]:\n            xmin = {} \n            xmax = {} \n            text = {} \n",
+                        k + 1,
+                        iv.xmin,
+                        iv.xmax,
+                        quoted(&iv.text)
+                    );
+                }
+                TierKind::Point => {
+                    let _ = write!(
+                        s,
+                        "        points [{}]:\n            number = {} \n            mark = {} \n",
+                        k + 1,
+                        iv.xmin,
+                        quoted(&iv.text)
+                    );
+                }
+            }
+        }
+    }
+    s
+}
+
+/// The short text form (values only, one per line).
+pub fn write_short(tg: &TextGrid) -> String {
+    let mut lines = vec![
+        "File type = \"ooTextFile\"".to_string(),
+        "Object class = \"TextGrid\"".to_string(),
+        String::new(),
+        tg.xmin.to_string(),
+        tg.xmax.to_string(),
+        "<exists>".to_string(),
+        tg.tiers.len().to_string(),
+    ];
+    for t in &tg.tiers {
+        let class = match t.kind {
+            TierKind::Interval => "\"IntervalTier\"",
+            TierKind::Point => "\"TextTier\"",
+        };
+        lines.extend([
+            class.to_string(),
+            quoted(&t.name),
+            t.xmin.to_string(),
+            t.xmax.to_string(),
+            t.items.len().to_string(),
+        ]);
+        for iv in &t.items {
+            lines.push(iv.xmin.to_string());
+            if t.kind == TierKind::Interval {
+                lines.push(iv.xmax.to_string());
+            }
+            lines.push(quoted(&iv.text));
+        }
+    }
+    lines.join("\n") + "\n"
+}
+
 /// Parse a TextGrid file.
 pub fn parse(bytes: &[u8]) -> Result<TextGrid, InputError> {
     let text = decode(bytes)?;
@@ -324,6 +416,14 @@ mod tests {
         assert_eq!(w.items[1].text, "say \"hi\"");
         assert_eq!(a.tiers[1].kind, TierKind::Point);
         assert_eq!(a.tiers[1].items[0].xmin, 0.7);
+    }
+
+    #[test]
+    fn both_written_forms_read_back_identically() {
+        let tg = parse(LONG.as_bytes()).unwrap();
+        assert_eq!(parse(write_long(&tg).as_bytes()).unwrap(), tg);
+        assert_eq!(parse(write_short(&tg).as_bytes()).unwrap(), tg);
+        assert!(write_long(&tg).contains("text = \"say \"\"hi\"\"\" "));
     }
 
     #[test]

@@ -159,6 +159,17 @@ fn real_textgrids_long_and_short_forms() {
         let Some(bytes) = read(t, rel) else { continue };
         let tg = textgrid::parse(&bytes).unwrap_or_else(|e| panic!("{rel}: {e}"));
         assert!(!tg.tiers.is_empty(), "{rel}");
+        // Lossless round trips through both written forms.
+        assert_eq!(
+            textgrid::parse(textgrid::write_long(&tg).as_bytes()).unwrap(),
+            tg,
+            "{rel}"
+        );
+        assert_eq!(
+            textgrid::parse(textgrid::write_short(&tg).as_bytes()).unwrap(),
+            tg,
+            "{rel}"
+        );
         for tier in &tg.tiers {
             for w in tier.items.windows(2) {
                 assert!(
