@@ -17,6 +17,7 @@ use arrow::record_batch::RecordBatch;
 use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
 
 use crate::audio::{AudioParams, Frame, Frames100, features_100};
+use crate::columns::{MeanStd, float_list};
 use crate::error::{InputError, Issue};
 use crate::output::ShardOutput;
 use crate::segment::sentence_frames;
@@ -166,30 +167,15 @@ pub fn summary(stats: &BTreeMap<String, f64>) -> String {
 
 /// Per-dimension mean and population std of every feature column over `tables`.
 pub fn audio_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
-    // (feature, dim) -> (sum, sum of squares); in column order.
     let scalars = ["log_f0", "energy", "delta_log_f0", "delta_energy", "voiced"];
-    let mut acc: Vec<(String, i32, f64, f64)> = Vec::new();
-    let mut n = 0i64;
+    let mut acc: Option<MeanStd> = None;
     for t in tables {
-        let list = t
-            .column_by_name("mfcc")
-            .and_then(|c| c.as_any().downcast_ref::<ListArray>())
-            .ok_or_else(|| InputError::at("audio_features.mfcc", "missing or not a list"))?;
-        let values = list
-            .values()
-            .as_any()
-            .downcast_ref::<Float32Array>()
-            .ok_or_else(|| InputError::at("audio_features.mfcc", "not Float32"))?;
-        let dims = if list.is_empty() {
-            0
-        } else {
-            list.value_length(0) as usize
-        };
-        if acc.is_empty() && dims > 0 {
-            acc.extend((0..dims).map(|d| ("mfcc".to_string(), d as i32, 0.0, 0.0)));
-            acc.extend(scalars.iter().map(|s| (s.to_string(), 0, 0.0, 0.0)));
+        let (mfcc, dims) = float_list(t, "mfcc", "audio_features.mfcc")?;
+        if mfcc.is_empty() {
+            continue;
         }
-        if dims > 0 && acc.len() != dims + scalars.len() {
+        let acc = acc.get_or_insert_with(|| MeanStd::new(dims + scalars.len()));
+        if acc.dims() != dims + scalars.len() {
             return Err(InputError::at(
                 "audio_features.mfcc",
                 "shards disagree on the number of MFCCs",
@@ -203,38 +189,35 @@ pub fn audio_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
             })
             .collect::<Option<_>>()
             .ok_or_else(|| InputError::at("audio_features", "missing a feature column"))?;
-        for r in 0..list.len() {
-            let off = list.value_offsets()[r] as usize;
-            for (d, a) in acc.iter_mut().take(dims).enumerate() {
-                let v = f64::from(values.value(off + d));
-                a.2 += v;
-                a.3 += v * v;
-            }
-            for (s, c) in cols.iter().enumerate() {
-                let v = f64::from(c.value(r));
-                acc[dims + s].2 += v;
-                acc[dims + s].3 += v * v;
-            }
-            n += 1;
+        for (r, row) in mfcc.chunks_exact(dims).enumerate() {
+            acc.add(
+                row.iter()
+                    .map(|&v| f64::from(v))
+                    .chain(cols.iter().map(|c| f64::from(c.value(r)))),
+            );
         }
     }
-    let nf = n.max(1) as f64;
-    let mean: Vec<f64> = acc.iter().map(|a| a.2 / nf).collect();
-    let std: Vec<f64> = acc
-        .iter()
-        .zip(&mean)
-        .map(|(a, m)| (a.3 / nf - m * m).max(0.0).sqrt())
+    let acc = acc.unwrap_or_else(|| MeanStd::new(0));
+    let (mean, std, n) = acc.finish();
+    let dims = acc.dims().saturating_sub(scalars.len());
+    let feature: Vec<String> = (0..acc.dims())
+        .map(|d| {
+            if d < dims {
+                "mfcc".to_string()
+            } else {
+                scalars[d - dims].to_string()
+            }
+        })
+        .collect();
+    let dim: Vec<i32> = (0..acc.dims())
+        .map(|d| if d < dims { d as i32 } else { 0 })
         .collect();
     let columns: Vec<ArrayRef> = vec![
-        Arc::new(StringArray::from(
-            acc.iter().map(|a| a.0.clone()).collect::<Vec<_>>(),
-        )),
-        Arc::new(Int32Array::from(
-            acc.iter().map(|a| a.1).collect::<Vec<_>>(),
-        )),
+        Arc::new(StringArray::from(feature)),
+        Arc::new(Int32Array::from(dim)),
         Arc::new(Float64Array::from(mean)),
         Arc::new(Float64Array::from(std)),
-        Arc::new(Int64Array::from(vec![n; acc.len()])),
+        Arc::new(Int64Array::from(vec![n; acc.dims()])),
     ];
     let batch = RecordBatch::try_new(AUDIO_STATS.schema(), columns)
         .map_err(|e| InputError::new(format!("internal: audio_stats batch: {e}")))?;

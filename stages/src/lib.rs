@@ -9,6 +9,7 @@
 pub mod audio;
 pub mod audio_features;
 pub mod bvh;
+pub mod columns;
 pub mod demo_motion;
 pub mod error;
 pub mod fk;

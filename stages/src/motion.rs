@@ -18,8 +18,8 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use arrow::array::{
-    Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array,
-    ListArray, StringArray,
+    ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array, ListArray,
+    StringArray,
 };
 use arrow::buffer::OffsetBuffer;
 use arrow::datatypes::{DataType, Field};
@@ -28,6 +28,7 @@ use gesture_schemas::{FrameGrid, MOTION, MOTION_STATS};
 use serde::{Deserialize, Serialize};
 
 use crate::bvh::Bvh;
+use crate::columns::{MeanStd, float_list};
 use crate::error::{InputError, Issue};
 use crate::fk::{local_rotation, local_translation, rotation_channels};
 use crate::output::ShardOutput;
@@ -285,33 +286,8 @@ pub fn grid_table(id: &str, g: &GridMotion) -> Result<RecordBatch, InputError> {
 
 /// The `expmap` column of a motion table as rows of f64, with the row width.
 pub fn expmap_rows(batch: &RecordBatch) -> Result<(Vec<f64>, usize), InputError> {
-    let list = batch
-        .column_by_name("expmap")
-        .and_then(|c| c.as_any().downcast_ref::<ListArray>())
-        .ok_or_else(|| InputError::at("expmap", "missing, or not a list column"))?;
-    let values = list
-        .values()
-        .as_any()
-        .downcast_ref::<Float32Array>()
-        .ok_or_else(|| InputError::at("expmap", "values are not Float32"))?;
-    let offsets = list.value_offsets();
-    let width = if list.is_empty() {
-        0
-    } else {
-        (offsets[1] - offsets[0]) as usize
-    };
-    let mut out = Vec::with_capacity(list.len() * width);
-    for r in 0..list.len() {
-        let (a, b) = (offsets[r] as usize, offsets[r + 1] as usize);
-        if b - a != width {
-            return Err(InputError::at(
-                format!("expmap row {r}"),
-                format!("{} values, the first row has {width}", b - a),
-            ));
-        }
-        out.extend(values.values()[a..b].iter().map(|&v| f64::from(v)));
-    }
-    Ok((out, width))
+    let (values, width) = float_list(batch, "expmap", "expmap")?;
+    Ok((values.into_iter().map(f64::from).collect(), width))
 }
 
 pub fn summary(stats: &BTreeMap<String, f64>) -> String {
@@ -391,49 +367,23 @@ impl Rows {
 /// training split's motion shards), as the `motion_stats` table.
 pub fn motion_stats(tables: &[RecordBatch], joints: &[String]) -> Result<ShardOutput, InputError> {
     let dims = joints.len() * 3;
-    let mut sum = vec![0.0f64; dims];
-    let mut sq = vec![0.0f64; dims];
-    let mut n = 0i64;
+    let mut acc = MeanStd::new(dims);
     for t in tables {
-        let list = t
-            .column_by_name("expmap")
-            .and_then(|c| c.as_any().downcast_ref::<ListArray>())
-            .ok_or_else(|| InputError::at("motion.expmap", "missing or not a list"))?;
-        let values = list
-            .values()
-            .as_any()
-            .downcast_ref::<Float32Array>()
-            .ok_or_else(|| InputError::at("motion.expmap", "not Float32"))?;
-        for r in 0..list.len() {
-            let (a, b) = (
-                list.value_offsets()[r] as usize,
-                list.value_offsets()[r + 1] as usize,
-            );
-            if b - a != dims {
-                return Err(InputError::at(
-                    "motion.expmap",
-                    format!(
-                        "row has {} values, {dims} expected for {} joints",
-                        b - a,
-                        joints.len()
-                    ),
-                ));
-            }
-            for (d, v) in values.values()[a..b].iter().enumerate() {
-                let v = f64::from(*v);
-                sum[d] += v;
-                sq[d] += v * v;
-            }
-            n += 1;
+        let (values, width) = float_list(t, "expmap", "motion.expmap")?;
+        if !values.is_empty() && width != dims {
+            return Err(InputError::at(
+                "motion.expmap",
+                format!(
+                    "rows have {width} values, {dims} expected for {} joints",
+                    joints.len()
+                ),
+            ));
+        }
+        for row in values.chunks_exact(dims.max(1)) {
+            acc.add(row.iter().map(|&v| f64::from(v)));
         }
     }
-    let nf = n.max(1) as f64;
-    let mean: Vec<f64> = sum.iter().map(|s| s / nf).collect();
-    let std: Vec<f64> = sq
-        .iter()
-        .zip(&mean)
-        .map(|(q, m)| (q / nf - m * m).max(0.0).sqrt())
-        .collect();
+    let (mean, std, n) = acc.finish();
     let joint: Vec<String> = (0..dims).map(|d| joints[d / 3].clone()).collect();
     let axis: Vec<&str> = (0..dims).map(|d| ["x", "y", "z"][d % 3]).collect();
     let columns: Vec<ArrayRef> = vec![

@@ -1,0 +1,102 @@
+//! Reading the feature columns of per-frame tables, and running statistics
+//! over them (shared by motion, audio features and their stats stages).
+
+use arrow::array::{Array, Float32Array, ListArray};
+use arrow::record_batch::RecordBatch;
+
+use crate::error::InputError;
+
+/// A `List<Float32>` column as row-major values, with its width (every row
+/// must have the same length). `field` names the column in errors.
+pub fn float_list(
+    batch: &RecordBatch,
+    column: &str,
+    field: &str,
+) -> Result<(Vec<f32>, usize), InputError> {
+    let list = batch
+        .column_by_name(column)
+        .and_then(|c| c.as_any().downcast_ref::<ListArray>())
+        .ok_or_else(|| InputError::at(field, "missing, or not a list column"))?;
+    let values = list
+        .values()
+        .as_any()
+        .downcast_ref::<Float32Array>()
+        .ok_or_else(|| InputError::at(field, "values are not Float32"))?;
+    let offsets = list.value_offsets();
+    let width = if list.is_empty() {
+        0
+    } else {
+        (offsets[1] - offsets[0]) as usize
+    };
+    let mut out = Vec::with_capacity(list.len() * width);
+    for r in 0..list.len() {
+        let (a, b) = (offsets[r] as usize, offsets[r + 1] as usize);
+        if b - a != width {
+            return Err(InputError::at(
+                format!("{field} row {r}"),
+                format!("{} values, the first row has {width}", b - a),
+            ));
+        }
+        out.extend_from_slice(&values.values()[a..b]);
+    }
+    Ok((out, width))
+}
+
+/// Per-dimension mean and population standard deviation, accumulated row by row.
+#[derive(Debug, Clone)]
+pub struct MeanStd {
+    sum: Vec<f64>,
+    sq: Vec<f64>,
+    rows: i64,
+}
+
+impl MeanStd {
+    pub fn new(dims: usize) -> Self {
+        Self {
+            sum: vec![0.0; dims],
+            sq: vec![0.0; dims],
+            rows: 0,
+        }
+    }
+
+    pub fn dims(&self) -> usize {
+        self.sum.len()
+    }
+
+    /// Add one row (`dims` values).
+    pub fn add(&mut self, row: impl IntoIterator<Item = f64>) {
+        for ((s, q), v) in self.sum.iter_mut().zip(&mut self.sq).zip(row) {
+            *s += v;
+            *q += v * v;
+        }
+        self.rows += 1;
+    }
+
+    /// (mean, std, rows); zeros when no row was added.
+    pub fn finish(&self) -> (Vec<f64>, Vec<f64>, i64) {
+        let n = self.rows.max(1) as f64;
+        let mean: Vec<f64> = self.sum.iter().map(|s| s / n).collect();
+        let std = self
+            .sq
+            .iter()
+            .zip(&mean)
+            .map(|(q, m)| (q / n - m * m).max(0.0).sqrt())
+            .collect();
+        (mean, std, self.rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_population_std() {
+        let mut m = MeanStd::new(2);
+        for r in [[1.0, 10.0], [3.0, 10.0]] {
+            m.add(r);
+        }
+        assert_eq!(m.finish(), (vec![2.0, 10.0], vec![1.0, 0.0], 2));
+        assert_eq!(MeanStd::new(1).finish(), (vec![0.0], vec![0.0], 0));
+    }
+}
