@@ -2,8 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use gesture_stages::align::AlignParams;
 use gesture_stages::audio::AudioParams;
 use gesture_stages::ingest::IngestParams;
+use gesture_stages::lexicon_table::LexiconParams;
 use gesture_stages::motion::MotionParams;
 use gesture_stages::segment::SegmentParams;
 use serde::{Deserialize, Serialize};
@@ -38,6 +40,8 @@ pub struct Config {
     pub segment: SegmentParams,
     pub motion: MotionParams,
     pub audio_features: AudioParams,
+    pub lexicon: LexiconParams,
+    pub align: AlignParams,
 }
 
 impl Config {

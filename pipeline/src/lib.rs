@@ -1,6 +1,8 @@
 //! The gesture pipeline: stage graph, fingerprints, manifests, atomic
 //! writes, rayon scheduling, progress, and the commands of the `gesture` CLI.
 
+pub mod align_stage;
+pub mod align_tools;
 pub mod config;
 pub mod error;
 pub mod failures;

@@ -137,6 +137,37 @@ enum Command {
         #[arg(default_value = "data/demo")]
         data: PathBuf,
     },
+    /// Align one audio file to its transcript (word and phone times) and write a TextGrid.
+    Align {
+        /// Input WAV.
+        audio: PathBuf,
+        /// Transcript: plain text (.txt) or any form ingest reads (Google STT JSON, TextGrid, TSV, ...).
+        transcript: PathBuf,
+        /// Output TextGrid (long text form, tiers words and phones).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Acoustic model: a folder holding acoustic_model.json (e.g. <build>/align/model) or the file.
+        #[arg(long, value_name = "PATH", conflicts_with = "train_on")]
+        model: Option<PathBuf>,
+        /// Train the model on this corpus first (`gesture run --until align` into --build).
+        #[arg(long, value_name = "DATA")]
+        train_on: Option<PathBuf>,
+        /// Build folder for --train-on (default: build/align-<corpus folder name>).
+        #[arg(long, value_name = "DIR")]
+        build: Option<PathBuf>,
+        /// Extra pronunciations (CMUdict format) that replace CMUdict's.
+        #[arg(long, value_name = "FILE")]
+        lexicon: Option<PathBuf>,
+    },
+    /// Score a build's alignments against reference TextGrids (<DIR>/<recording_id>.TextGrid).
+    AlignEval {
+        /// Build folder holding align/alignments/.
+        #[arg(long, value_name = "DIR", default_value = "build")]
+        build: PathBuf,
+        /// Folder of reference TextGrids.
+        #[arg(long, value_name = "DIR")]
+        reference: PathBuf,
+    },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
         /// Table name; all tables when omitted.
@@ -288,6 +319,63 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     f64::from(fps),
                     &config.audio_features
                 )?
+            );
+            Ok(0)
+        }
+        Command::Align {
+            audio,
+            transcript,
+            output,
+            model,
+            train_on,
+            build,
+            lexicon,
+        } => {
+            let config = Config::layered(None, train_on.as_deref())?;
+            let model_dir = match (model, train_on) {
+                (Some(m), _) => m,
+                (None, Some(data)) => {
+                    let name = data
+                        .file_name()
+                        .and_then(|n| n.to_str())
+                        .unwrap_or("corpus");
+                    let mut config = Config::layered(None, Some(&data))?;
+                    config.paths.data = data.clone();
+                    config.paths.build =
+                        build.unwrap_or_else(|| PathBuf::from(format!("build/align-{name}")));
+                    let hashes = FileHashes::open(&absolute(&config.paths.build));
+                    let ctx = context(&config, &hashes);
+                    let sel = Selection {
+                        until: Some("align".into()),
+                        only: None,
+                    };
+                    let reports = runner::run(&ctx, &sel, false, Progress::auto())?;
+                    print_run_summary(&ctx, &reports);
+                    gesture_pipeline::align_stage::model_path(&ctx.build_dir)
+                }
+                (None, None) => anyhow::bail!(
+                    "give --model PATH (e.g. build/align/model, trained by `gesture run --until align`) or --train-on DATA"
+                ),
+            };
+            let model = gesture_pipeline::align_tools::load_model(&model_dir)?;
+            eprintln!(
+                "{}",
+                gesture_pipeline::align_tools::align_file(
+                    &audio,
+                    &transcript,
+                    &output,
+                    &model,
+                    lexicon.as_deref(),
+                    &config.align
+                )?
+            );
+            Ok(0)
+        }
+        Command::AlignEval { build, reference } => {
+            let dir = build.join("align").join("alignments");
+            print!(
+                "{}",
+                gesture_pipeline::align_tools::align_eval(&dir, &reference)?
             );
             Ok(0)
         }

@@ -182,6 +182,7 @@ fn run_stage(
     };
     let mut todo: Vec<(PlannedShard, String)> = Vec::new();
     let planned: BTreeSet<String> = plan.shards.iter().map(|s| s.id.clone()).collect();
+    let all_shards = plan.shards.clone();
     for shard in plan.shards {
         let key = shard_key(stage, &phash, &shard.inputs);
         match old.as_ref().and_then(|m| m.shards.get(&shard.id)) {
@@ -228,6 +229,10 @@ fn run_stage(
         ));
     }
 
+    if !todo.is_empty() {
+        let refs: Vec<&PlannedShard> = todo.iter().map(|(s, _)| s).collect();
+        stage.prepare(ctx, &all_shards, &refs, &|line| progress.log(line));
+    }
     let bar = progress.stage(stage.name(), todo.len());
     let manifest = Mutex::new(manifest);
     let outcome: Result<(), PipelineError> = todo.par_iter().try_for_each(|(shard, key)| {

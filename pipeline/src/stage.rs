@@ -21,6 +21,7 @@ use gesture_stages::{
 };
 use rayon::prelude::*;
 
+use crate::align_stage::{AlignStage, LexiconStage};
 use crate::config::Config;
 use crate::error::PipelineError;
 use crate::fsutil::list_files;
@@ -92,6 +93,16 @@ pub trait Stage: Sync {
     /// This stage's params, as stored in the manifest and hashed into keys.
     fn params(&self, config: &Config) -> serde_json::Value;
     fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError>;
+    /// Once per run, before the stale shards `todo` (never empty) of the
+    /// plan `all` run in parallel: corpus-wide work such as training a model.
+    fn prepare(
+        &self,
+        _ctx: &Ctx<'_>,
+        _all: &[PlannedShard],
+        _todo: &[&PlannedShard],
+        _log: &dyn Fn(&str),
+    ) {
+    }
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError>;
     /// One line about the whole table, from the shards' summed stats.
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String;
@@ -106,6 +117,8 @@ pub fn all_stages() -> Vec<Box<dyn Stage>> {
         Box::new(MotionStatsStage),
         Box::new(AudioFeaturesStage),
         Box::new(AudioStatsStage),
+        Box::new(LexiconStage),
+        Box::new(AlignStage::default()),
     ]
 }
 
@@ -117,7 +130,7 @@ pub fn stage_names() -> String {
         .join(", ")
 }
 
-fn to_json<T: serde::Serialize>(v: &T) -> serde_json::Value {
+pub(crate) fn to_json<T: serde::Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).expect("params serialise")
 }
 
@@ -283,7 +296,7 @@ fn per_upstream_shard(
 }
 
 /// The upstream shard files of a shard, read.
-fn read_upstream(work: &Work) -> Result<Vec<RecordBatch>, InputError> {
+pub(crate) fn read_upstream(work: &Work) -> Result<Vec<RecordBatch>, InputError> {
     let Work::Tables(paths) = work else {
         return Err(InputError::new("internal: shard without upstream files"));
     };
@@ -328,7 +341,7 @@ impl Stage for SegmentStage {
 }
 
 /// Load an upstream stage's manifest, or say which stage to run first.
-fn upstream_manifest(
+pub(crate) fn upstream_manifest(
     ctx: &Ctx<'_>,
     me: &dyn Stage,
     upstream: &dyn Stage,
@@ -348,7 +361,10 @@ fn upstream_manifest(
 /// One shard per recording that has both a sentences and a recordings shard:
 /// inputs `sentences` and `recordings` (the latter names and hashes the
 /// recording's corpus files), in that order in the work.
-fn per_sentences_and_recording(ctx: &Ctx<'_>, me: &dyn Stage) -> Result<Plan, PipelineError> {
+pub(crate) fn per_sentences_and_recording(
+    ctx: &Ctx<'_>,
+    me: &dyn Stage,
+) -> Result<Plan, PipelineError> {
     let sentences = upstream_manifest(ctx, me, &SegmentStage)?;
     let recordings = upstream_manifest(ctx, me, &IngestStage)?;
     let (sdir, rdir) = (ctx.table_dir(&SegmentStage), ctx.table_dir(&IngestStage));
@@ -382,7 +398,7 @@ fn per_sentences_and_recording(ctx: &Ctx<'_>, me: &dyn Stage) -> Result<Plan, Pi
 
 /// A corpus file a recordings row names (`{kind}_file`, `{kind}_blake3`),
 /// read and checked against the hash ingest recorded; None when the row has none.
-fn corpus_file(
+pub(crate) fn corpus_file(
     ctx: &Ctx<'_>,
     recordings: &RecordBatch,
     kind: &str,

@@ -6,6 +6,7 @@
 //! (readers of the corpus's file formats, later DSP, rotations, models) live
 //! in their own modules with their own tests.
 
+pub mod align;
 pub mod audio;
 pub mod audio_features;
 pub mod bvh;
@@ -14,6 +15,8 @@ pub mod demo_motion;
 pub mod error;
 pub mod fk;
 pub mod ingest;
+pub mod lexicon;
+pub mod lexicon_table;
 pub mod motion;
 pub mod output;
 pub mod rotation;

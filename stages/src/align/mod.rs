@@ -1,0 +1,644 @@
+//! Forced alignment: word and phone time stamps for every sentence (paper
+//! section 2.1.2), with a native GMM-HMM aligner trained on the corpus
+//! itself from a flat start, the recipe of the Montreal Forced Aligner 1.x
+//! that the paper used (see [`train`]), and no external install or model.
+//!
+//! Each sentence is aligned over its transcript span widened by `pad_s` on
+//! both sides (at most half way to the neighbouring sentences), through the
+//! graph optional `sil`, words with their pronunciations, optional `sp`
+//! between words, optional `sil` ([`graph`]). Times are on the 10 ms frame
+//! grid of [`features`]; silences are explicit rows (`sil`, `sp`).
+
+pub mod features;
+pub mod gmm;
+pub mod graph;
+pub mod model;
+pub mod score;
+pub mod train;
+pub mod viterbi;
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, Float64Array, Int32Array, StringArray};
+use arrow::record_batch::RecordBatch;
+use gesture_schemas::ALIGNMENTS;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{InputError, Issue};
+use crate::lexicon::PHONES;
+use crate::lexicon_table::{PhonePron, Pronouncer};
+use crate::output::ShardOutput;
+use crate::segment::{SentenceWords, sentence_words};
+use crate::textgrid::{self, Interval, TextGrid, Tier, TierKind};
+use features::{FRAME_S, Features};
+use model::AcousticModel;
+use train::{TrainParams, Utterance};
+
+/// Code version of the align stage; bump when its output changes.
+pub const VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AlignParams {
+    /// Audio kept on each side of a sentence's transcript span, s (at most
+    /// half the pause to the neighbouring sentence).
+    pub pad_s: f64,
+    /// Corpus folder holding `<recording_id>.TextGrid` files (e.g. from MFA)
+    /// to import instead of aligning those recordings; "" aligns everything.
+    pub import_textgrids: String,
+    /// A sentence whose forced alignment scores more than this many nats
+    /// per 10 ms frame below a free phone loop on the same audio (the best
+    /// any transcript could do) is dropped as a transcript/audio mismatch.
+    pub max_transcript_cost: f64,
+    pub train: TrainParams,
+}
+
+impl Default for AlignParams {
+    fn default() -> Self {
+        Self {
+            pad_s: 0.5,
+            import_textgrids: String::new(),
+            max_transcript_cost: 2.0,
+            train: TrainParams::default(),
+        }
+    }
+}
+
+/// A sentence ready to align: its frames of the recording and pronunciations.
+#[derive(Debug, Clone)]
+pub struct SentenceInput {
+    pub sentence_id: String,
+    /// Recording frames (10 ms) of the window.
+    pub frames: std::ops::Range<usize>,
+    /// Normalised words and the transcript word (index in the sentence) each came from.
+    pub words: Vec<(String, usize)>,
+    /// Per word, its pronunciations: (phone indices, stress per phone).
+    pub prons: Vec<Vec<PhonePron>>,
+    /// Per word, whether its transcript word ends in pause punctuation.
+    pub pause_after: Vec<bool>,
+}
+
+/// One recording's features and alignable sentences.
+#[derive(Debug, Clone)]
+pub struct RecordingInput {
+    pub recording_id: String,
+    pub features: Features,
+    pub sentences: Vec<SentenceInput>,
+    /// Sentences that cannot be aligned at all (untimed, no words).
+    pub issues: Vec<Issue>,
+}
+
+impl RecordingInput {
+    pub fn utterances(&self) -> Vec<Utterance<'_>> {
+        self.sentences.iter().map(|s| self.utterance(s)).collect()
+    }
+
+    fn utterance<'a>(&'a self, s: &SentenceInput) -> Utterance<'a> {
+        Utterance {
+            features: self.features.slice(s.frames.clone()),
+            words: s
+                .prons
+                .iter()
+                .map(|p| p.iter().map(|(ph, _)| ph.clone()).collect())
+                .collect(),
+            pause_after: s.pause_after.clone(),
+        }
+    }
+}
+
+fn param_error(field: &str, why: String) -> InputError {
+    InputError::at(format!("align.{field}"), why)
+}
+
+/// The audio window of timed sentence `k` of `timed` (row, start_s, end_s):
+/// its span widened by `pad` but at most half way to its neighbours.
+fn window(timed: &[(usize, f64, f64)], k: usize, pad: f64) -> (f64, f64) {
+    let (_, start, end) = timed[k];
+    let lo_limit = if k > 0 {
+        (timed[k - 1].2 + start) / 2.0
+    } else {
+        0.0
+    };
+    let hi_limit = timed
+        .get(k + 1)
+        .map_or(f64::INFINITY, |n| (end + n.1) / 2.0);
+    (
+        (start - pad).max(lo_limit.min(start)).max(0.0),
+        (end + pad).min(hi_limit.max(end)),
+    )
+}
+
+fn timed_rows(rows: &[SentenceWords]) -> Vec<(usize, f64, f64)> {
+    rows.iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.span.map(|(a, b)| (i, a, b)))
+        .collect()
+}
+
+/// Features and sentence windows of one recording (`rows` from
+/// [`sentence_words`]). A recording whose only sentence is untimed (a plain
+/// text transcript) is aligned over its whole audio.
+pub fn recording_input(
+    recording_id: &str,
+    rows: &[SentenceWords],
+    samples: &[f32],
+    rate: u32,
+    pron: &Pronouncer,
+    p: &AlignParams,
+) -> Result<RecordingInput, InputError> {
+    if !(p.pad_s >= 0.0 && p.pad_s.is_finite()) {
+        return Err(param_error(
+            "pad_s",
+            format!("must be >= 0, got {}", p.pad_s),
+        ));
+    }
+    let features = features::features(samples, rate)?;
+    let total = features.frames();
+    let whole = [(0, 0.0, total as f64 * FRAME_S)];
+    let timed = match rows {
+        [only] if only.span.is_none() => whole.to_vec(),
+        _ => timed_rows(rows),
+    };
+    let mut issues = Vec::new();
+    let mut out = Vec::new();
+    for (k, &(i, start, end)) in timed.iter().enumerate() {
+        let row = &rows[i];
+        let (lo, hi) = window(&timed, k, p.pad_s);
+        let frames = ((lo / FRAME_S).floor() as usize).min(total)
+            ..((hi / FRAME_S).ceil() as usize).min(total);
+        let words = pron.sentence_words(&row.words);
+        if words.is_empty() {
+            issues.push(Issue::dropped(
+                &row.sentence_id,
+                InputError::new("no pronounceable words; not aligned"),
+            ));
+            continue;
+        }
+        if frames.is_empty() {
+            issues.push(Issue::dropped(
+                &row.sentence_id,
+                InputError::new(format!(
+                    "lies beyond the audio ({:.2} s): {start:.2}-{end:.2} s; not aligned",
+                    total as f64 * FRAME_S
+                )),
+            ));
+            continue;
+        }
+        let prons = words.iter().map(|(w, _)| pron.prons(w).to_vec()).collect();
+        // Only the last word made from a transcript word can take its punctuation.
+        let pause_after = (0..words.len())
+            .map(|k| {
+                let token = words[k].1;
+                words.get(k + 1).is_none_or(|n| n.1 != token)
+                    && row.words[token].ends_with([',', ';', ':', '.', '!', '?', '-'])
+            })
+            .collect();
+        out.push(SentenceInput {
+            sentence_id: row.sentence_id.clone(),
+            frames,
+            words,
+            prons,
+            pause_after,
+        });
+    }
+    if rows.len() > 1 {
+        for r in rows.iter().filter(|r| r.span.is_none()) {
+            issues.push(Issue::dropped(
+                &r.sentence_id,
+                InputError::new("the transcript has no word times for this sentence; not aligned"),
+            ));
+        }
+    }
+    Ok(RecordingInput {
+        recording_id: recording_id.to_string(),
+        features,
+        sentences: out,
+        issues,
+    })
+}
+
+/// Train the acoustic model on every sentence of `inputs`.
+pub fn train_model(
+    inputs: &[&RecordingInput],
+    p: &AlignParams,
+) -> Result<AcousticModel, train::TrainError> {
+    let utts: Vec<Utterance<'_>> = inputs.iter().flat_map(|r| r.utterances()).collect();
+    train::train(&utts, &p.train)
+}
+
+/// One aligned interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aligned {
+    pub label: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    /// Phones: the word (index in the sentence's word tier) they belong to.
+    pub word_index: Option<i32>,
+    /// Words: the transcript word (index in sentences.words) it came from.
+    pub token: Option<i32>,
+    pub stress: Option<i32>,
+}
+
+/// A sentence's word and phone tiers (silences included as `sil` / `sp`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SentenceAlignment {
+    pub sentence_id: String,
+    pub words: Vec<Aligned>,
+    pub phones: Vec<Aligned>,
+    /// Free phone loop minus forced alignment log-likelihood, per frame
+    /// (>= 0; large when the transcript does not fit the audio).
+    pub transcript_cost: f64,
+}
+
+/// Align one sentence with `model`; Err says why it could not be aligned.
+pub fn align_sentence(
+    input: &RecordingInput,
+    s: &SentenceInput,
+    model: &AcousticModel,
+) -> Result<SentenceAlignment, String> {
+    let utt = input.utterance(s);
+    let Some((g, path)) = train::align_one(model, &utt) else {
+        return Err(format!(
+            "too short for its phone string: {} frames of 10 ms for at least {} HMM states",
+            utt.frames(),
+            graph::build(model, &utt.words).min_frames
+        ));
+    };
+    let t0 = s.frames.start;
+    let time = |f: usize| ((t0 + f) as f64 * FRAME_S * 1e6).round() / 1e6;
+    let mut phones: Vec<Aligned> = Vec::new();
+    let mut words: Vec<Aligned> = Vec::new();
+    let mut last_w: Option<usize> = None;
+    let mut f = 0;
+    while f < path.nodes.len() {
+        let slot_id = g.nodes[path.nodes[f]].slot;
+        let mut e = f + 1;
+        while e < path.nodes.len() && g.nodes[path.nodes[e]].slot == slot_id {
+            e += 1;
+        }
+        let slot = &g.slots[slot_id];
+        let (start_s, end_s) = (time(f), time(e));
+        let label = PHONES[slot.phone].to_string();
+        match slot.word {
+            Some(w) => {
+                if last_w != Some(w) {
+                    words.push(Aligned {
+                        label: s.words[w].0.clone(),
+                        start_s,
+                        end_s,
+                        word_index: None,
+                        token: Some(s.words[w].1 as i32),
+                        stress: None,
+                    });
+                    last_w = Some(w);
+                }
+                let wi = words.len() - 1;
+                words[wi].end_s = end_s;
+                let stress = s.prons[w][slot.pron].1[slot.position];
+                phones.push(Aligned {
+                    label,
+                    start_s,
+                    end_s,
+                    word_index: Some(wi as i32),
+                    token: None,
+                    stress: (stress >= 0).then_some(i32::from(stress)),
+                });
+            }
+            None => {
+                last_w = None;
+                let silence = Aligned {
+                    label,
+                    start_s,
+                    end_s,
+                    word_index: None,
+                    token: None,
+                    stress: None,
+                };
+                words.push(silence.clone());
+                phones.push(silence);
+            }
+        }
+        f = e;
+    }
+    let free = viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
+        .map_or(path.log_lik, |p| p.log_lik);
+    Ok(SentenceAlignment {
+        sentence_id: s.sentence_id.clone(),
+        words,
+        phones,
+        transcript_cost: (free - path.log_lik).max(0.0) / path.nodes.len() as f64,
+    })
+}
+
+/// Align every sentence of one recording: the `alignments` shard, with a
+/// `dropped` issue for each sentence that could not be aligned.
+pub fn alignments_table(
+    input: &RecordingInput,
+    model: &AcousticModel,
+    p: &AlignParams,
+) -> Result<ShardOutput, InputError> {
+    let mut issues = input.issues.clone();
+    let mut done = Vec::new();
+    for s in &input.sentences {
+        match align_sentence(input, s, model) {
+            Ok(a) => {
+                if a.transcript_cost > p.max_transcript_cost {
+                    issues.push(Issue::dropped(
+                        &s.sentence_id,
+                        InputError::new(format!(
+                            "audio does not match the transcript: the alignment scores {:.2} nats \
+                             per frame below a free phone loop (align.max_transcript_cost = {})",
+                            a.transcript_cost, p.max_transcript_cost
+                        )),
+                    ));
+                } else {
+                    done.push(a);
+                }
+            }
+            Err(why) => issues.push(Issue::dropped(&s.sentence_id, InputError::new(why))),
+        }
+    }
+    let mut stats = BTreeMap::new();
+    stats.insert("sentences".into(), done.len() as f64);
+    stats.insert(
+        "dropped".into(),
+        (input.sentences.len() - done.len()) as f64,
+    );
+    stats.insert(
+        "frames".into(),
+        input.sentences.iter().map(|s| s.frames.len() as f64).sum(),
+    );
+    let batch = table(&input.recording_id, &done)?;
+    Ok(ShardOutput::new(batch, issues, stats))
+}
+
+/// The `alignments` rows of `sentences`.
+pub fn table(
+    recording_id: &str,
+    sentences: &[SentenceAlignment],
+) -> Result<RecordBatch, InputError> {
+    let mut rec = Vec::new();
+    let mut sid = Vec::new();
+    let mut tier = Vec::new();
+    let mut index = Vec::new();
+    let mut label = Vec::new();
+    let mut start = Vec::new();
+    let mut end = Vec::new();
+    let mut word_index = Vec::new();
+    let mut token = Vec::new();
+    let mut stress = Vec::new();
+    for s in sentences {
+        for (name, rows) in [("word", &s.words), ("phone", &s.phones)] {
+            for (i, a) in rows.iter().enumerate() {
+                rec.push(recording_id.to_string());
+                sid.push(s.sentence_id.clone());
+                tier.push(name);
+                index.push(i as i32);
+                label.push(a.label.clone());
+                start.push(a.start_s);
+                end.push(a.end_s);
+                word_index.push(a.word_index);
+                token.push(a.token);
+                stress.push(a.stress);
+            }
+        }
+    }
+    let columns: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(rec)),
+        Arc::new(StringArray::from(sid)),
+        Arc::new(StringArray::from(tier)),
+        Arc::new(Int32Array::from(index)),
+        Arc::new(StringArray::from(label)),
+        Arc::new(Float64Array::from(start)),
+        Arc::new(Float64Array::from(end)),
+        Arc::new(Int32Array::from(word_index)),
+        Arc::new(Int32Array::from(token)),
+        Arc::new(Int32Array::from(stress)),
+    ];
+    RecordBatch::try_new(ALIGNMENTS.schema(), columns)
+        .map_err(|e| InputError::new(format!("internal: alignments table: {e}")))
+}
+
+/// A recording's alignments as a TextGrid with tiers `words` and `phones`
+/// (silences as empty intervals in `words`, as MFA writes them).
+pub fn to_textgrid(sentences: &[SentenceAlignment], duration_s: f64) -> TextGrid {
+    let tier = |name: &str, pick: &dyn Fn(&SentenceAlignment) -> &Vec<Aligned>, blank_sil: bool| {
+        let mut intervals: Vec<Interval> = Vec::new();
+        let mut at = 0.0;
+        for s in sentences {
+            for a in pick(s) {
+                if a.start_s > at + 1e-9 {
+                    intervals.push(Interval {
+                        xmin: at,
+                        xmax: a.start_s,
+                        text: String::new(),
+                    });
+                }
+                let silent = a.token.is_none() && a.word_index.is_none();
+                intervals.push(Interval {
+                    xmin: a.start_s,
+                    xmax: a.end_s,
+                    text: if blank_sil && silent {
+                        String::new()
+                    } else {
+                        a.label.clone()
+                    },
+                });
+                at = a.end_s;
+            }
+        }
+        let end = duration_s.max(at);
+        if end > at + 1e-9 {
+            intervals.push(Interval {
+                xmin: at,
+                xmax: end,
+                text: String::new(),
+            });
+        }
+        Tier {
+            name: name.to_string(),
+            kind: TierKind::Interval,
+            xmin: 0.0,
+            xmax: end,
+            items: intervals,
+        }
+    };
+    let words = tier("words", &|s| &s.words, true);
+    let phones = tier("phones", &|s| &s.phones, false);
+    TextGrid {
+        xmin: 0.0,
+        xmax: words.xmax,
+        tiers: vec![words, phones],
+    }
+}
+
+/// Time spans of a TextGrid tier without its silences, for [`score`].
+pub fn tier_spans(tg: &TextGrid, name: &str, strip_stress: bool) -> Vec<score::Span> {
+    tg.tier(name)
+        .map(|t| {
+            t.items
+                .iter()
+                .filter(|i| !textgrid::is_silence(&i.text))
+                .map(|i| score::Span {
+                    label: if strip_stress {
+                        i.text.trim_end_matches(['0', '1', '2']).to_uppercase()
+                    } else {
+                        i.text.to_lowercase()
+                    },
+                    start: i.xmin,
+                    end: i.xmax,
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Alignments taken from an existing TextGrid (e.g. MFA's output, tiers
+/// `words` and `phones`) instead of aligning: each interval goes to the
+/// sentence whose window holds its midpoint; silences become `sil` at the
+/// window's edges and `sp` between words; phone stress digits split off.
+pub fn import_textgrid(
+    recording_id: &str,
+    sentences: &RecordBatch,
+    tg: &TextGrid,
+    pron: &Pronouncer,
+    p: &AlignParams,
+) -> Result<ShardOutput, InputError> {
+    let tier = |name: &str| {
+        tg.tier(name)
+            .filter(|t| t.kind == TierKind::Interval)
+            .ok_or_else(|| InputError::new(format!("no interval tier named {name:?}")))
+    };
+    let (wt, pt) = (tier("words")?, tier("phones")?);
+    let rows = sentence_words(sentences)?;
+    let timed = timed_rows(&rows);
+    let mut issues = Vec::new();
+    let mut done = Vec::new();
+    let inside = |i: &Interval, lo: f64, hi: f64| {
+        let mid = (i.xmin + i.xmax) / 2.0;
+        mid >= lo && mid < hi
+    };
+    for (k, &(r, _, _)) in timed.iter().enumerate() {
+        let (lo, hi) = window(&timed, k, p.pad_s);
+        let id = &rows[r].sentence_id;
+        let expected = pron.sentence_words(&rows[r].words);
+        let mut words: Vec<Aligned> = Vec::new();
+        let spoken: Vec<&Interval> = wt
+            .items
+            .iter()
+            .filter(|i| inside(i, lo, hi) && !textgrid::is_silence(&i.text))
+            .collect();
+        if spoken.is_empty() {
+            issues.push(Issue::dropped(
+                id,
+                InputError::new(format!(
+                    "the TextGrid has no words in {lo:.2}-{hi:.2} s; not imported"
+                )),
+            ));
+            continue;
+        }
+        // Labels normalised like the aligner's words ("45" -> "forty five").
+        let normalised: Vec<Vec<String>> = spoken
+            .iter()
+            .map(|i| crate::lexicon::normalise(&i.text, &|w| !pron.prons(w).is_empty()))
+            .collect();
+        let tokens_match = normalised.iter().map(Vec::len).sum::<usize>() == expected.len();
+        if !tokens_match {
+            issues.push(Issue::warning(InputError::new(format!(
+                "{id}: the TextGrid has {} words where the transcript has {}; tokens left null",
+                spoken.len(),
+                expected.len()
+            ))));
+        }
+        let (first, last) = (spoken[0].xmin, spoken[spoken.len() - 1].xmax);
+        let silence_label = |i: &Interval| {
+            if i.xmax <= first || i.xmin >= last {
+                "sil"
+            } else {
+                "sp"
+            }
+        };
+        let (mut n_spoken, mut n_word) = (0, 0);
+        for i in wt.items.iter().filter(|i| inside(i, lo, hi)) {
+            let silent = textgrid::is_silence(&i.text);
+            let label = if silent {
+                silence_label(i).to_string()
+            } else {
+                let n = &normalised[n_spoken];
+                if n.is_empty() {
+                    i.text.to_lowercase()
+                } else {
+                    n.join(" ")
+                }
+            };
+            words.push(Aligned {
+                label,
+                start_s: i.xmin,
+                end_s: i.xmax,
+                word_index: None,
+                token: (!silent && tokens_match).then(|| expected[n_word].1 as i32),
+                stress: None,
+            });
+            if !silent {
+                n_word += normalised[n_spoken].len();
+                n_spoken += 1;
+            }
+        }
+        let mut phones = Vec::new();
+        for i in pt.items.iter().filter(|i| inside(i, lo, hi)) {
+            let mid = (i.xmin + i.xmax) / 2.0;
+            if textgrid::is_silence(&i.text) {
+                phones.push(Aligned {
+                    label: silence_label(i).to_string(),
+                    start_s: i.xmin,
+                    end_s: i.xmax,
+                    word_index: None,
+                    token: None,
+                    stress: None,
+                });
+                continue;
+            }
+            let (phone, stress) =
+                crate::lexicon::split_stress(&i.text.to_uppercase()).map_err(|e| {
+                    InputError::at(
+                        format!("phones interval {:.3}-{:.3} s", i.xmin, i.xmax),
+                        e.to_string(),
+                    )
+                })?;
+            let wi = words
+                .iter()
+                .position(|w| !is_silence_label(&w.label) && w.start_s <= mid && mid < w.end_s);
+            phones.push(Aligned {
+                label: phone.to_string(),
+                start_s: i.xmin,
+                end_s: i.xmax,
+                word_index: wi.map(|w| w as i32),
+                token: None,
+                stress: (stress >= 0).then_some(i32::from(stress)),
+            });
+        }
+        done.push(SentenceAlignment {
+            sentence_id: id.clone(),
+            words,
+            phones,
+            transcript_cost: 0.0,
+        });
+    }
+    for r in rows.iter().filter(|r| r.span.is_none()) {
+        issues.push(Issue::dropped(
+            &r.sentence_id,
+            InputError::new("the transcript has no word times for this sentence; not imported"),
+        ));
+    }
+    let mut stats = BTreeMap::new();
+    stats.insert("sentences".into(), done.len() as f64);
+    stats.insert("imported".into(), done.len() as f64);
+    stats.insert("dropped".into(), (rows.len() - done.len()) as f64);
+    let batch = table(recording_id, &done)?;
+    Ok(ShardOutput::new(batch, issues, stats))
+}
+
+fn is_silence_label(label: &str) -> bool {
+    label == "sil" || label == "sp"
+}

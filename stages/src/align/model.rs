@@ -1,0 +1,187 @@
+//! The acoustic model: HMM topology over the 41-phone set and one diagonal
+//! GMM per emitting state, saved as one versioned JSON document
+//! (`acoustic_model.json`, format [`FORMAT`]).
+//!
+//! Topology (monophone, MFA 1.x): every speech phone has 3 left-to-right
+//! states with self-loops; `sil` has 5; `sp` is a tee model (skippable in the
+//! utterance graph) whose one state is `sil`'s middle state.
+
+use serde::{Deserialize, Serialize};
+
+use super::features::{DIMS, FRAME_S, NUM_CEPS, SAMPLE_RATE};
+use super::gmm::DiagGmm;
+use crate::lexicon::PHONES;
+
+/// Version of the saved model's layout; bump on any change to it.
+pub const FORMAT: u32 = 1;
+pub const SPEECH_STATES: usize = 3;
+pub const SIL_STATES: usize = 5;
+
+pub fn sil_phone() -> usize {
+    PHONES
+        .iter()
+        .position(|&p| p == "sil")
+        .expect("sil in PHONES")
+}
+
+pub fn sp_phone() -> usize {
+    PHONES
+        .iter()
+        .position(|&p| p == "sp")
+        .expect("sp in PHONES")
+}
+
+/// What the features were (checked when a saved model is used).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureSpec {
+    pub sample_rate: u32,
+    pub frame_s: f64,
+    pub num_ceps: usize,
+    pub dims: usize,
+    /// Where cepstral means were taken: "recording".
+    pub cmn: String,
+}
+
+impl FeatureSpec {
+    pub fn current() -> Self {
+        Self {
+            sample_rate: SAMPLE_RATE,
+            frame_s: FRAME_S,
+            num_ceps: NUM_CEPS,
+            dims: DIMS,
+            cmn: "recording".into(),
+        }
+    }
+}
+
+/// How the model was trained, for the record.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainingInfo {
+    /// Fingerprint of the training inputs and params (the pipeline's cache key).
+    pub key: String,
+    pub utterances: usize,
+    pub frames: usize,
+    pub iterations: usize,
+    pub gaussians: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AcousticModel {
+    pub format: u32,
+    pub features: FeatureSpec,
+    /// Phone symbols, in the order `phone_states` is indexed.
+    pub phones: Vec<String>,
+    /// Emitting states of each phone, in order.
+    pub phone_states: Vec<Vec<usize>>,
+    /// Self-loop probability of each state.
+    pub self_loop: Vec<f32>,
+    pub states: Vec<DiagGmm>,
+    pub training: TrainingInfo,
+}
+
+impl AcousticModel {
+    /// The topology with every state set to `init`.
+    pub fn flat(init: &DiagGmm) -> Self {
+        let mut phone_states = Vec::new();
+        let mut next = 0;
+        let sp = sp_phone();
+        for (p, &name) in PHONES.iter().enumerate() {
+            if p == sp {
+                phone_states.push(Vec::new());
+                continue;
+            }
+            let n = if name == "sil" {
+                SIL_STATES
+            } else {
+                SPEECH_STATES
+            };
+            phone_states.push((next..next + n).collect());
+            next += n;
+        }
+        let sil = &phone_states[sil_phone()];
+        phone_states[sp] = vec![sil[SIL_STATES / 2]];
+        Self {
+            format: FORMAT,
+            features: FeatureSpec::current(),
+            phones: PHONES.iter().map(|s| s.to_string()).collect(),
+            phone_states,
+            self_loop: vec![0.75; next],
+            states: vec![init.clone(); next],
+            training: TrainingInfo::default(),
+        }
+    }
+
+    pub fn num_states(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn gaussians(&self) -> usize {
+        self.states.iter().map(DiagGmm::components).sum()
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("model serialises")
+    }
+
+    /// Parse a saved model; checks the format and that the features match.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let mut m: AcousticModel =
+            serde_json::from_str(text).map_err(|e| format!("not an acoustic model: {e}"))?;
+        if m.format != FORMAT {
+            return Err(format!(
+                "model format {} is not the supported {FORMAT}; retrain it",
+                m.format
+            ));
+        }
+        if m.features != FeatureSpec::current() {
+            return Err(format!(
+                "model was trained on other features ({:?}); retrain it",
+                m.features
+            ));
+        }
+        if m.phones
+            .iter()
+            .map(String::as_str)
+            .ne(PHONES.iter().copied())
+        {
+            return Err("model has another phone set; retrain it".into());
+        }
+        let n = m.states.len();
+        let bad_state = m.phone_states.iter().flatten().any(|&s| s >= n);
+        let bad_gmm = m.states.iter().any(|g| {
+            g.weights.is_empty()
+                || g.means.len() != g.components() * DIMS
+                || g.vars.len() != g.components() * DIMS
+                || g.vars.iter().any(|&v| !(v > 0.0 && v.is_finite()))
+        });
+        if bad_state || bad_gmm || m.self_loop.len() != n || m.phone_states.len() != PHONES.len() {
+            return Err("model is inconsistent (state indices, GMM sizes or variances)".into());
+        }
+        m.states.iter_mut().for_each(DiagGmm::refresh);
+        Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topology_and_round_trip() {
+        let g = DiagGmm::new(vec![1.0], vec![0.5; DIMS], vec![2.0; DIMS]);
+        let m = AcousticModel::flat(&g);
+        assert_eq!(m.num_states(), 39 * 3 + 5);
+        let sil = &m.phone_states[sil_phone()];
+        assert_eq!(m.phone_states[sp_phone()], vec![sil[2]]);
+        let back = AcousticModel::from_json(&m.to_json()).unwrap();
+        assert_eq!(back, m);
+        let mut old = m.clone();
+        old.format = 0;
+        assert!(
+            AcousticModel::from_json(&old.to_json())
+                .unwrap_err()
+                .contains("format")
+        );
+        assert!(AcousticModel::from_json("{").is_err());
+    }
+}
