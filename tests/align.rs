@@ -48,6 +48,19 @@ fn run_until_align(corpus: &Path, build: &Path, config: Option<&Path>) -> Output
     c.output().unwrap()
 }
 
+/// `gesture align-eval` of `build` against the demo's reference TextGrids.
+fn align_eval(build: &Path) -> String {
+    let o = Command::new(BIN)
+        .args(["align-eval", "--build"])
+        .arg(build)
+        .arg("--reference")
+        .arg(demo().join("Alignments"))
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
 /// (share within the first tolerance..., mean abs error ms) of one line of align-eval.
 fn figures(report: &str, what: &str) -> (f64, Vec<f64>) {
     let line = report.lines().find(|l| l.starts_with(what)).expect(what);
@@ -76,15 +89,7 @@ fn the_demo_corpus_aligns_from_a_flat_start_within_the_accuracy_gate() {
     assert!(err.contains("0 could not be aligned"), "{err}");
     assert!(build.join("align/model/acoustic_model.json").is_file());
 
-    let o = Command::new(BIN)
-        .args(["align-eval", "--build"])
-        .arg(&build)
-        .arg("--reference")
-        .arg(demo().join("Alignments"))
-        .output()
-        .unwrap();
-    assert_ok(&o);
-    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    let report = align_eval(&build);
     println!("{report}");
     let (phone_mae, phone) = figures(&report, "phone boundaries");
     let (word_mae, word) = figures(&report, "word boundaries");
@@ -173,15 +178,7 @@ fn a_transcript_of_other_audio_is_dropped_and_textgrids_import() {
         !build.join("align/model/acoustic_model.json").exists(),
         "nothing to train"
     );
-    let o = Command::new(BIN)
-        .args(["align-eval", "--build"])
-        .arg(&build)
-        .arg("--reference")
-        .arg(demo().join("Alignments"))
-        .output()
-        .unwrap();
-    assert_ok(&o);
-    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    let report = align_eval(&build);
     let (phone_mae, phone) = figures(&report, "phone boundaries");
     let (word_mae, word) = figures(&report, "word boundaries");
     assert!(phone_mae < 1e-3 && word_mae < 1e-3, "{report}");

@@ -173,7 +173,7 @@ fn table_spans(dir: &Path) -> Result<BTreeMap<String, Tiers>, PipelineError> {
         let mut last_token: Option<(String, i32)> = None;
         for r in 0..b.num_rows() {
             let l = label.value(r);
-            if l == "sil" || l == "sp" {
+            if align::is_silence_label(l) {
                 last_token = None;
                 continue;
             }

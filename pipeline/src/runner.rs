@@ -180,10 +180,9 @@ fn run_stage(
         shards: BTreeMap::new(),
         warnings: plan.warnings,
     };
-    let mut todo: Vec<(PlannedShard, String)> = Vec::new();
+    let mut todo: Vec<(&PlannedShard, String)> = Vec::new();
     let planned: BTreeSet<String> = plan.shards.iter().map(|s| s.id.clone()).collect();
-    let all_shards = plan.shards.clone();
-    for shard in plan.shards {
+    for shard in &plan.shards {
         let key = shard_key(stage, &phash, &shard.inputs);
         match old.as_ref().and_then(|m| m.shards.get(&shard.id)) {
             Some(e) if reusable(e, &key, &table_dir) => {
@@ -230,8 +229,8 @@ fn run_stage(
     }
 
     if !todo.is_empty() {
-        let refs: Vec<&PlannedShard> = todo.iter().map(|(s, _)| s).collect();
-        stage.prepare(ctx, &all_shards, &refs, &|line| progress.log(line));
+        let refs: Vec<&PlannedShard> = todo.iter().map(|(s, _)| *s).collect();
+        stage.prepare(ctx, &plan.shards, &refs, &|line| progress.log(line));
     }
     let bar = progress.stage(stage.name(), todo.len());
     let manifest = Mutex::new(manifest);

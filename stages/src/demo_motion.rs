@@ -113,33 +113,7 @@ pub const JOINT_LIMITS: &[(&str, usize, f64, f64)] = &[
     ("Neck", 1, -25.0, 35.0),
 ];
 
-/// splitmix64: a small, well-known deterministic generator (the corpus must
-/// come out the same on every machine, so no OS entropy).
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// A stable seed from a recording name (FNV-1a).
-pub fn seed_of(name: &str, seed: u64) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325 ^ seed, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    })
-}
+pub use crate::rng::{Rng, seed_of};
 
 /// Minimum-jerk interpolation 0 -> 1 over x in [0, 1].
 fn min_jerk(x: f64) -> f64 {

@@ -19,6 +19,7 @@ pub mod lexicon;
 pub mod lexicon_table;
 pub mod motion;
 pub mod output;
+pub mod rng;
 pub mod rotation;
 pub mod savgol;
 pub mod segment;

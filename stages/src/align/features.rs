@@ -52,13 +52,9 @@ fn mfcc_params() -> mfcc::MfccParams {
 /// the floor, which makes every frame whose deltas see an onset look unlike
 /// silence and pulls onsets ~40 ms early.
 fn dither(x: &mut [f32]) {
-    let mut rng = crate::demo_motion::Rng::new(0x5eed_d17e);
-    let step = 1.0 / 32768.0;
+    let mut rng = crate::rng::Rng::new(0x5eed_d17e);
     for v in x.iter_mut() {
-        // Box-Muller from two uniforms in (0, 1].
-        let (u1, u2) = (1.0 - rng.uniform(), rng.uniform());
-        let g = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
-        *v += (g * step) as f32;
+        *v += (rng.normal() / 32768.0) as f32;
     }
 }
 

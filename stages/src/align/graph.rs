@@ -47,6 +47,34 @@ struct Element {
     word: Option<usize>,
 }
 
+impl Graph {
+    /// Append `slot`'s phone: its states in sequence, with self-loops, each
+    /// entered from the node before it unless that node precedes `first`
+    /// (the start of the current alternative). Every new node starts and
+    /// ends with log probability `start_end`.
+    fn push_phone(&mut self, model: &AcousticModel, slot: PhoneSlot, first: usize, start_end: f32) {
+        let id = self.slots.len();
+        let phone = slot.phone;
+        self.slots.push(slot);
+        for &state in &model.phone_states[phone] {
+            let n = self.nodes.len();
+            let preds = if n > first {
+                vec![(n - 1, (1.0 - model.self_loop[self.nodes[n - 1].state]).ln())]
+            } else {
+                Vec::new()
+            };
+            self.nodes.push(Node {
+                state,
+                slot: id,
+                preds,
+                log_loop: model.self_loop[state].ln(),
+                start: start_end,
+                end: start_end,
+            });
+        }
+    }
+}
+
 /// The network for `words`, each a list of pronunciations (phone indices).
 pub fn build(model: &AcousticModel, words: &[Vec<Vec<usize>>]) -> Graph {
     let (sil, sp) = (sil_phone(), sp_phone());
@@ -87,30 +115,17 @@ pub fn build(model: &AcousticModel, words: &[Vec<Vec<usize>>]) -> Graph {
         for (pron, alt) in e.alts.iter().enumerate() {
             let first = g.nodes.len();
             for (position, &phone) in alt.iter().enumerate() {
-                let slot = g.slots.len();
-                g.slots.push(PhoneSlot {
-                    phone,
-                    word: e.word,
-                    pron,
-                    position,
-                });
-                for &state in &model.phone_states[phone] {
-                    let lp = model.self_loop[state];
-                    let preds = match g.nodes.len() {
-                        n if n > first => {
-                            vec![(n - 1, (1.0 - model.self_loop[g.nodes[n - 1].state]).ln())]
-                        }
-                        _ => Vec::new(),
-                    };
-                    g.nodes.push(Node {
-                        state,
-                        slot,
-                        preds,
-                        log_loop: lp.ln(),
-                        start: f32::NEG_INFINITY,
-                        end: f32::NEG_INFINITY,
-                    });
-                }
+                g.push_phone(
+                    model,
+                    PhoneSlot {
+                        phone,
+                        word: e.word,
+                        pron,
+                        position,
+                    },
+                    first,
+                    f32::NEG_INFINITY,
+                );
             }
             alt_spans.push((first, g.nodes.len() - 1));
         }
@@ -167,28 +182,15 @@ pub fn phone_loop(model: &AcousticModel) -> Graph {
         min_frames: 1,
     };
     let mut spans = Vec::new();
-    for (phone, states) in model.phone_states.iter().enumerate() {
+    for phone in 0..model.phone_states.len() {
         let first = g.nodes.len();
-        g.slots.push(PhoneSlot {
+        let slot = PhoneSlot {
             phone,
             word: None,
             pron: 0,
             position: 0,
-        });
-        for &state in states {
-            let preds = match g.nodes.len() {
-                n if n > first => vec![(n - 1, (1.0 - model.self_loop[g.nodes[n - 1].state]).ln())],
-                _ => Vec::new(),
-            };
-            g.nodes.push(Node {
-                state,
-                slot: phone,
-                preds,
-                log_loop: model.self_loop[state].ln(),
-                start: 0.0,
-                end: 0.0,
-            });
-        }
+        };
+        g.push_phone(model, slot, first, 0.0);
         spans.push((first, g.nodes.len() - 1));
     }
     let enter = -(spans.len() as f32).ln();

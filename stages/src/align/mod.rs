@@ -639,6 +639,7 @@ pub fn import_textgrid(
     Ok(ShardOutput::new(batch, issues, stats))
 }
 
-fn is_silence_label(label: &str) -> bool {
+/// Whether an `alignments` label is a silence row (`sil` or `sp`).
+pub fn is_silence_label(label: &str) -> bool {
     label == "sil" || label == "sp"
 }

@@ -6,11 +6,9 @@ use std::time::Instant;
 use super::cmudict::is_plain_word;
 use super::*;
 
-/// FNV-1a, 64 bit: a stable hash for the held-out split.
+/// A stable hash for the held-out split (FNV-1a).
 fn fnv1a(s: &str) -> u64 {
-    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    crate::rng::seed_of(s, 0)
 }
 
 fn symbols(p: &Pronunciation) -> Vec<String> {
