@@ -93,10 +93,10 @@ fn the_demo_corpus_aligns_from_a_flat_start_within_the_accuracy_gate() {
     println!("{report}");
     let (phone_mae, phone) = figures(&report, "phone boundaries");
     let (word_mae, word) = figures(&report, "word boundaries");
-    // Measured 10.3 ms, 85.1% within 20 ms; words 96.2% within 25 ms.
+    // The gate. Measured: phone MAE 8.4 ms, 91.1% within 20 ms; words 96.1%.
     assert!(phone_mae <= 12.0, "phone MAE {phone_mae} ms\n{report}");
     assert!(
-        phone[1] >= 83.0,
+        phone[1] >= 90.0,
         "phones within 20 ms {}%\n{report}",
         phone[1]
     );
@@ -281,6 +281,6 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
         "LibriVox: {close} of {total} word boundaries within 100 ms of pocketsphinx ({:.1}%)",
         100.0 * share
     );
-    // Measured 91.5%.
+    // Measured 94.4%.
     assert!(share >= 0.8, "{close} of {total}");
 }

@@ -4,6 +4,7 @@
 //! only go forward, apart from self-loops), so Viterbi is one sweep per frame.
 
 use super::model::{AcousticModel, sil_phone, sp_phone};
+use super::tree::BOUNDARY;
 
 /// Probability of taking an optional silence (Kaldi's lexicon silence
 /// probability); the graph skips it with the complement.
@@ -18,6 +19,9 @@ pub struct PhoneSlot {
     /// Which of the word's pronunciations, and the position in it.
     pub pron: usize,
     pub position: usize,
+    /// Neighbouring phones within the word ([`BOUNDARY`] at its edges).
+    pub left: usize,
+    pub right: usize,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -54,9 +58,9 @@ impl Graph {
     /// ends with log probability `start_end`.
     fn push_phone(&mut self, model: &AcousticModel, slot: PhoneSlot, first: usize, start_end: f32) {
         let id = self.slots.len();
-        let phone = slot.phone;
+        let states = model.states_for(slot.phone, slot.left, slot.right);
         self.slots.push(slot);
-        for &state in &model.phone_states[phone] {
+        for state in states {
             let n = self.nodes.len();
             let preds = if n > first {
                 vec![(n - 1, (1.0 - model.self_loop[self.nodes[n - 1].state]).ln())]
@@ -115,6 +119,7 @@ pub fn build(model: &AcousticModel, words: &[Vec<Vec<usize>>]) -> Graph {
         for (pron, alt) in e.alts.iter().enumerate() {
             let first = g.nodes.len();
             for (position, &phone) in alt.iter().enumerate() {
+                let at = |i: Option<usize>| i.and_then(|i| alt.get(i)).copied().unwrap_or(BOUNDARY);
                 g.push_phone(
                     model,
                     PhoneSlot {
@@ -122,6 +127,8 @@ pub fn build(model: &AcousticModel, words: &[Vec<Vec<usize>>]) -> Graph {
                         word: e.word,
                         pron,
                         position,
+                        left: at(position.checked_sub(1)),
+                        right: at(Some(position + 1)),
                     },
                     first,
                     f32::NEG_INFINITY,
@@ -189,6 +196,8 @@ pub fn phone_loop(model: &AcousticModel) -> Graph {
             word: None,
             pron: 0,
             position: 0,
+            left: BOUNDARY,
+            right: BOUNDARY,
         };
         g.push_phone(model, slot, first, 0.0);
         spans.push((first, g.nodes.len() - 1));

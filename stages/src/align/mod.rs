@@ -15,6 +15,7 @@ pub mod graph;
 pub mod model;
 pub mod score;
 pub mod train;
+pub mod tree;
 pub mod viterbi;
 
 use std::collections::BTreeMap;
@@ -57,7 +58,7 @@ pub struct AlignParams {
 impl Default for AlignParams {
     fn default() -> Self {
         Self {
-            pad_s: 0.5,
+            pad_s: 1.0,
             import_textgrids: String::new(),
             max_transcript_cost: 2.0,
             train: TrainParams::default(),

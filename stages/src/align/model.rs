@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::features::{DIMS, FRAME_S, NUM_CEPS, SAMPLE_RATE};
 use super::gmm::DiagGmm;
+use super::tree::ContextTree;
 use crate::lexicon::PHONES;
 
 /// Version of the saved model's layout; bump on any change to it.
@@ -76,6 +77,10 @@ pub struct AcousticModel {
     /// Self-loop probability of each state.
     pub self_loop: Vec<f32>,
     pub states: Vec<DiagGmm>,
+    /// Context-dependent tying of the speech phones' states (triphones);
+    /// None for a monophone model.
+    #[serde(default)]
+    pub tree: Option<ContextTree>,
     pub training: TrainingInfo,
 }
 
@@ -107,7 +112,20 @@ impl AcousticModel {
             phone_states,
             self_loop: vec![0.75; next],
             states: vec![init.clone(); next],
+            tree: None,
             training: TrainingInfo::default(),
+        }
+    }
+
+    /// The states of `phone` between contexts `left` and `right` (phone
+    /// indices, or [`super::tree::BOUNDARY`] at a word edge).
+    pub fn states_for(&self, phone: usize, left: usize, right: usize) -> Vec<usize> {
+        let mono = &self.phone_states[phone];
+        match &self.tree {
+            Some(t) if t.roots.get(phone).is_some_and(|r| !r.is_empty()) => (0..mono.len())
+                .map(|k| t.state(phone, k, left, right).unwrap_or(mono[k]))
+                .collect(),
+            _ => mono.clone(),
         }
     }
 
@@ -147,7 +165,15 @@ impl AcousticModel {
             return Err("model has another phone set; retrain it".into());
         }
         let n = m.states.len();
-        let bad_state = m.phone_states.iter().flatten().any(|&s| s >= n);
+        let bad_leaf = m.tree.as_ref().is_some_and(|t| {
+            t.nodes.iter().any(|node| match node {
+                super::tree::TreeNode::Leaf(s) => *s >= n,
+                super::tree::TreeNode::Split { yes, no, .. } => {
+                    *yes >= t.nodes.len() || *no >= t.nodes.len()
+                }
+            }) || t.roots.iter().flatten().any(|&r| r >= t.nodes.len())
+        });
+        let bad_state = bad_leaf || m.phone_states.iter().flatten().any(|&s| s >= n);
         let bad_gmm = m.states.iter().any(|g| {
             g.weights.is_empty()
                 || g.means.len() != g.components() * DIMS

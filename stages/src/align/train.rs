@@ -14,6 +14,7 @@ use super::features::DIMS;
 use super::gmm::{DiagGmm, GmmStats, reestimate, split_to};
 use super::graph::{Graph, build};
 use super::model::{AcousticModel, TrainingInfo, sil_phone};
+use super::tree::{self, BOUNDARY, ContextStats};
 use super::viterbi::{Path, viterbi};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,8 +22,12 @@ use super::viterbi::{Path, viterbi};
 pub struct TrainParams {
     /// Rounds of re-estimation after the flat start.
     pub iterations: usize,
-    /// Gaussians in the whole model at the end of mixture growth.
+    /// Gaussians in the whole model at the end of mixture growth...
     pub max_gaussians: usize,
+    /// ...but at most one per this many frames of training audio, so a small
+    /// corpus gets a small model (measured on the demo corpus: 200 Gaussians
+    /// for 5.7 min place boundaries better than 1000).
+    pub corpus_frames_per_gaussian: f64,
     /// Last round that adds Gaussians.
     pub max_iter_inc: usize,
     /// Rounds that realign before re-estimating (1-based).
@@ -33,6 +38,16 @@ pub struct TrainParams {
     pub min_frames_per_gaussian: f64,
     /// Variance floor, as a fraction of the corpus variance of each dimension.
     pub var_floor: f64,
+    /// Tied triphone states at most (0: stop after the monophones).
+    pub triphone_leaves: usize,
+    /// A tied state needs at least this many frames of its contexts.
+    pub triphone_min_leaf_frames: f64,
+    /// Rounds of triphone re-estimation.
+    pub triphone_iterations: usize,
+    /// Gaussians in the triphone model once mixture growth ends.
+    pub triphone_gaussians: usize,
+    /// Triphone rounds that realign first (1-based).
+    pub triphone_realign: Vec<usize>,
 }
 
 impl Default for TrainParams {
@@ -40,13 +55,17 @@ impl Default for TrainParams {
         Self {
             iterations: 40,
             max_gaussians: 1000,
+            corpus_frames_per_gaussian: 170.0,
             max_iter_inc: 30,
-            realign: vec![
-                1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 14, 16, 18, 20, 23, 26, 29, 32, 35, 38,
-            ],
+            realign: (1..=40).collect(),
             power: 0.25,
             min_frames_per_gaussian: 20.0,
             var_floor: 0.01,
+            triphone_leaves: 0,
+            triphone_min_leaf_frames: 100.0,
+            triphone_iterations: 35,
+            triphone_gaussians: 10000,
+            triphone_realign: vec![10, 20, 30],
         }
     }
 }
@@ -226,7 +245,70 @@ pub enum TrainError {
     NoData,
 }
 
-/// Train a monophone model from a flat start on `utts`.
+/// One schedule of re-estimation rounds.
+struct Rounds<'a> {
+    iterations: usize,
+    realign: &'a [usize],
+    max_gaussians: usize,
+    max_iter_inc: usize,
+}
+
+/// Re-estimate `model` from `alis` for `r.iterations` rounds (plus round 0
+/// on the given alignments), realigning and growing mixtures as scheduled.
+fn estimate(
+    model: &mut AcousticModel,
+    utts: &[Utterance<'_>],
+    alis: &mut [Option<StateAlignment>],
+    r: &Rounds<'_>,
+    p: &TrainParams,
+    floor: &[f64],
+) {
+    let start_gauss = model.gaussians();
+    let step = r.max_gaussians.saturating_sub(start_gauss) as f64 / r.max_iter_inc.max(1) as f64;
+    let mut target_total = start_gauss as f64;
+    for it in 0..=r.iterations {
+        if it > 0 && r.realign.contains(&it) {
+            let fresh: Vec<Option<StateAlignment>> = utts
+                .par_iter()
+                .map(|u| align_one(model, u).map(|(g, path)| state_alignment(&g, &path)))
+                .collect();
+            // An utterance the model cannot fit keeps its previous alignment.
+            for (old, new) in alis.iter_mut().zip(fresh) {
+                if new.is_some() {
+                    *old = new;
+                }
+            }
+        }
+        let acc = accumulate(model, utts, alis);
+        for s in 0..model.num_states() {
+            if let Some(g) = reestimate(&model.states[s], &acc.gmm[s], 10.0, floor) {
+                model.states[s] = g;
+            }
+            let (stay, leave) = (acc.stay[s], acc.leave[s]);
+            if stay + leave > 0.0 {
+                model.self_loop[s] = ((stay + 0.5) / (stay + leave + 1.0)).clamp(0.05, 0.95) as f32;
+            }
+        }
+        if it > 0 && it <= r.max_iter_inc {
+            target_total += step;
+            let occ: Vec<f64> = acc.gmm.iter().map(GmmStats::total).collect();
+            let targets = split_targets(
+                &occ,
+                target_total.round() as usize,
+                p.power,
+                p.min_frames_per_gaussian,
+            );
+            for (s, &t) in targets.iter().enumerate() {
+                if t > model.states[s].components() {
+                    model.states[s] = split_to(&model.states[s], t);
+                }
+            }
+        }
+    }
+}
+
+/// Train a model from a flat start on `utts`: monophones, then (unless
+/// `triphone_leaves` is 0) tree-tied word-internal triphones.
 pub fn train(utts: &[Utterance<'_>], p: &TrainParams) -> Result<AcousticModel, TrainError> {
     // Global mean and variance, for the flat start and the variance floor.
     let mut stats = GmmStats::new(1);
@@ -252,56 +334,118 @@ pub fn train(utts: &[Utterance<'_>], p: &TrainParams) -> Result<AcousticModel, T
     if alis.iter().all(Option::is_none) {
         return Err(TrainError::NoData);
     }
-    let start_gauss = model.num_states();
-    let step = p.max_gaussians.saturating_sub(start_gauss) as f64 / p.max_iter_inc.max(1) as f64;
-    let mut target_total = start_gauss as f64;
-    for it in 0..=p.iterations {
-        if it > 0 && p.realign.contains(&it) {
-            let fresh: Vec<Option<StateAlignment>> = utts
-                .par_iter()
-                .map(|u| align_one(&model, u).map(|(g, path)| state_alignment(&g, &path)))
-                .collect();
-            // An utterance the model cannot fit keeps its previous alignment.
-            for (old, new) in alis.iter_mut().zip(fresh) {
-                if new.is_some() {
-                    *old = new;
-                }
-            }
-        }
-        let acc = accumulate(&model, utts, &alis);
-        for s in 0..model.num_states() {
-            if let Some(g) = reestimate(&model.states[s], &acc.gmm[s], 10.0, &floor) {
-                model.states[s] = g;
-            }
-            let (stay, leave) = (acc.stay[s], acc.leave[s]);
-            if stay + leave > 0.0 {
-                model.self_loop[s] = ((stay + 0.5) / (stay + leave + 1.0)).clamp(0.05, 0.95) as f32;
-            }
-        }
-        if it > 0 && it <= p.max_iter_inc {
-            target_total += step;
-            let occ: Vec<f64> = acc.gmm.iter().map(GmmStats::total).collect();
-            let targets = split_targets(
-                &occ,
-                target_total.round() as usize,
-                p.power,
-                p.min_frames_per_gaussian,
-            );
-            for (s, &t) in targets.iter().enumerate() {
-                if t > model.states[s].components() {
-                    model.states[s] = split_to(&model.states[s], t);
-                }
-            }
-        }
+    let frames: usize = utts.iter().map(Utterance::frames).sum();
+    let by_corpus = |n: usize, per: f64| n.min((frames as f64 / per.max(1.0)) as usize);
+    let mono = Rounds {
+        iterations: p.iterations,
+        realign: &p.realign,
+        max_gaussians: by_corpus(p.max_gaussians, p.corpus_frames_per_gaussian),
+        max_iter_inc: p.max_iter_inc,
+    };
+    estimate(&mut model, utts, &mut alis, &mono, p, &floor);
+    let mut iterations = p.iterations;
+    if p.triphone_leaves > 0 {
+        let (tri, mut tri_alis) = triphone_start(&model, utts, p, &floor);
+        model = tri;
+        let rounds = Rounds {
+            iterations: p.triphone_iterations,
+            realign: &p.triphone_realign,
+            max_gaussians: by_corpus(p.triphone_gaussians, p.corpus_frames_per_gaussian),
+            max_iter_inc: p.triphone_iterations * 5 / 7,
+        };
+        estimate(&mut model, utts, &mut tri_alis, &rounds, p, &floor);
+        iterations += p.triphone_iterations;
+        alis = tri_alis;
     }
     model.training = TrainingInfo {
         key: String::new(),
         utterances: alis.iter().filter(|a| a.is_some()).count(),
-        frames: utts.iter().map(Utterance::frames).sum(),
-        iterations: p.iterations,
+        frames,
+        iterations,
         gaussians: model.gaussians(),
     };
     Ok(model)
+}
+
+/// The triphone model's first form: the monophone alignment's frames pooled
+/// by (phone, state, left, right), trees grown on them, one Gaussian per
+/// tied state; and that alignment in the tied states.
+fn triphone_start(
+    mono: &AcousticModel,
+    utts: &[Utterance<'_>],
+    p: &TrainParams,
+    floor: &[f64],
+) -> (AcousticModel, Vec<Option<StateAlignment>>) {
+    let paths: Vec<Option<(Graph, Path)>> = utts.par_iter().map(|u| align_one(mono, u)).collect();
+    // (phone, k, left, right) of every frame; None for silences.
+    let key = |g: &Graph, n: usize| {
+        let node = &g.nodes[n];
+        let slot = &g.slots[node.slot];
+        slot.word?;
+        let k = mono.phone_states[slot.phone]
+            .iter()
+            .position(|&s| s == node.state)?;
+        Some((slot.phone, k, slot.left, slot.right))
+    };
+    let mut stats = ContextStats::new();
+    for (u, gp) in utts.iter().zip(&paths) {
+        let Some((g, path)) = gp else { continue };
+        for (t, &n) in path.nodes.iter().enumerate() {
+            if let Some(k) = key(g, n) {
+                stats
+                    .entry(k)
+                    .or_default()
+                    .add_frame(&u.features[t * DIMS..(t + 1) * DIMS]);
+            }
+        }
+    }
+    // Silence states keep their monophone models and come first.
+    let sil = mono.phone_states[sil_phone()].clone();
+    let (tree, leaves) = tree::build(
+        &stats,
+        p.triphone_leaves,
+        p.triphone_min_leaf_frames,
+        floor,
+        sil.len(),
+    );
+    let mut model = mono.clone();
+    model.states = sil.iter().map(|&s| mono.states[s].clone()).collect();
+    model.self_loop = sil.iter().map(|&s| mono.self_loop[s]).collect();
+    for g in &leaves {
+        let (m, v) = g.mean_var(floor);
+        model.states.push(DiagGmm::new(vec![1.0], m, v));
+        model.self_loop.push(0.75);
+    }
+    let sil_new: Vec<usize> = (0..sil.len()).collect();
+    let remap_sil = |s: usize| sil.iter().position(|&x| x == s);
+    model.tree = Some(tree);
+    for ph in 0..model.phone_states.len() {
+        model.phone_states[ph] = if ph == sil_phone() {
+            sil_new.clone()
+        } else if ph == super::model::sp_phone() {
+            vec![sil_new[sil_new.len() / 2]]
+        } else {
+            model.states_for(ph, BOUNDARY, BOUNDARY)
+        };
+    }
+    let alis = paths
+        .iter()
+        .map(|gp| {
+            let (g, path) = gp.as_ref()?;
+            path.nodes
+                .iter()
+                .enumerate()
+                .map(|(t, &n)| {
+                    let state = match key(g, n) {
+                        Some((ph, k, l, r)) => model.states_for(ph, l, r)[k],
+                        None => remap_sil(g.nodes[n].state)?,
+                    };
+                    Some((state, t > 0 && path.nodes[t - 1] == n))
+                })
+                .collect()
+        })
+        .collect();
+    (model, alis)
 }
 
 #[cfg(test)]
