@@ -58,6 +58,7 @@ bench: build
 	GESTURE_FIXTURES="$(FIXTURES)" $(CARGO) bench -p gesture-stages --bench motion --bench audio
 	pipeline/benches/audio_baseline.sh "$(FIXTURES)"
 	pipeline/benches/ingest.sh "$(FIXTURES)"
+	pipeline/benches/align.sh
 
 clean:
 	rm -rf $(BUILD) target/test.log

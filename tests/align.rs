@@ -284,3 +284,72 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
     // Measured 94.4%.
     assert!(share >= 0.8, "{close} of {total}");
 }
+
+#[test]
+fn the_demo_model_aligns_an_unseen_voice_and_unseen_texts() {
+    // data/unseen: Festival's kal_diphone voice (a male diphone voice; the
+    // demo is the female SLT HTS voice) reading sentences not in the demo.
+    let dir = tempfile::tempdir().unwrap();
+    let corpus = demo_corpus(dir.path());
+    let build = dir.path().join("build");
+    assert_ok(&run_until_align(&corpus, &build, None));
+    let unseen = demo().join("../unseen");
+    let out = dir.path().join("unseen");
+    fs::create_dir_all(&out).unwrap();
+    for n in ["Unseen_001", "Unseen_002"] {
+        let o = Command::new(BIN)
+            .arg("align")
+            .arg(unseen.join(format!("Audio/{n}.wav")))
+            .arg(unseen.join(format!("Transcripts/{n}.json")))
+            .arg("-o")
+            .arg(out.join(format!("{n}.TextGrid")))
+            .arg("--model")
+            .arg(build.join("align/model"))
+            .output()
+            .unwrap();
+        assert_ok(&o);
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("not aligned"));
+    }
+    let o = Command::new(BIN)
+        .args(["align-eval", "--textgrids"])
+        .arg(&out)
+        .arg("--reference")
+        .arg(unseen.join("Alignments"))
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    println!("{report}");
+    let (phone_mae, _) = figures(&report, "phone boundaries");
+    let (_, word) = figures(&report, "word boundaries");
+    // Measured: phone MAE 29.5 ms; words 94.5% within 100 ms, 81.3% within 50 ms.
+    assert!(phone_mae <= 40.0, "{report}");
+    assert!(word[3] >= 90.0, "{report}");
+}
+
+#[test]
+fn triphones_train_and_align_when_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let corpus = demo_corpus(dir.path());
+    let build = dir.path().join("build");
+    let cfg = dir.path().join("tri.toml");
+    fs::write(&cfg, "[align.train]\ntriphone_leaves = 2000\n").unwrap();
+    let o = run_until_align(&corpus, &build, Some(&cfg));
+    assert_ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("0 could not be aligned"), "{err}");
+    let model = fs::read_to_string(build.join("align/model/acoustic_model.json")).unwrap();
+    let model: serde_json::Value = serde_json::from_str(&model).unwrap();
+    let leaves = model["tree"]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n.get("Leaf").is_some())
+        .count();
+    // More tied states than the 117 monophone speech states.
+    assert!(leaves > 117, "{leaves} leaves");
+    let report = align_eval(&build);
+    let (phone_mae, _) = figures(&report, "phone boundaries");
+    // Measured 8.3 ms (90.2% within 20 ms; monophones: 8.4 ms, 91.1%).
+    assert!(phone_mae <= 12.0, "{report}");
+}

@@ -13,7 +13,13 @@ GENEA 2020 layout beside this file:
 Deterministic: the same texts, Festival and voice give the same bytes.
 Run through generate.sh, which installs Festival when it is missing. Not run
 by `make test`; the generated files are committed.
+
+`generate.py --voice kal_diphone --texts ../unseen/texts.txt --out ../unseen`
+makes the aligner's unseen-speaker check set the same way (another voice,
+texts not in the demo corpus).
 """
+
+import argparse
 
 import json
 import os
@@ -39,8 +45,8 @@ ARPABET = set(
     "AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N NG OW OY P R S SH T TH UH UW V W Y Z ZH".split()
 )
 
+VOICE = "cmu_us_slt_arctic_hts"
 SCHEME = r"""
-(voice_cmu_us_slt_arctic_hts)
 (define (dump utt file)
   (let ((fd (fopen file "w")))
     (mapcar
@@ -84,9 +90,9 @@ def scheme_string(s):
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def synthesise(sentences, tmp):
+def synthesise(sentences, tmp, voice):
     """Run Festival once over all sentences; returns [(samples, segments, tokens)]."""
-    script = [SCHEME]
+    script = [f"(voice_{voice})", SCHEME]
     for i, s in enumerate(sentences):
         script.append(f'(say {scheme_string(s)} "{tmp}/{i}.wav" "{tmp}/{i}.txt")')
     path = os.path.join(tmp, "run.scm")
@@ -215,23 +221,29 @@ def textgrid(duration, words, phones):
 
 
 def main():
-    recs = read_texts(os.path.join(HERE, "texts.txt"))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    ap.add_argument("--voice", default=VOICE)
+    ap.add_argument("--texts", default=os.path.join(HERE, "texts.txt"))
+    ap.add_argument("--out", default=HERE)
+    args = ap.parse_args()
+    out_dir = args.out
+    recs = read_texts(args.texts)
     for sub in ("Audio", "Transcripts", "Alignments"):
-        os.makedirs(os.path.join(HERE, sub), exist_ok=True)
+        os.makedirs(os.path.join(out_dir, sub), exist_ok=True)
     rng = random.Random(SEED)
     total = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for rec_id, sentences in recs:
-            synthesised = synthesise(sentences, tmp)
+            synthesised = synthesise(sentences, tmp, args.voice)
             audio, words, phones, spans, gaps, duration = assemble(rec_id, synthesised, rng)
-            with wave.open(os.path.join(HERE, "Audio", f"{rec_id}.wav"), "wb") as w:
+            with wave.open(os.path.join(out_dir, "Audio", f"{rec_id}.wav"), "wb") as w:
                 w.setnchannels(1)
                 w.setsampwidth(2)
                 w.setframerate(RATE)
                 w.writeframes(audio)
-            with open(os.path.join(HERE, "Transcripts", f"{rec_id}.json"), "w", encoding="utf-8") as f:
+            with open(os.path.join(out_dir, "Transcripts", f"{rec_id}.json"), "w", encoding="utf-8") as f:
                 f.write(transcript(words, gaps))
-            with open(os.path.join(HERE, "Alignments", f"{rec_id}.TextGrid"), "w", encoding="utf-8") as f:
+            with open(os.path.join(out_dir, "Alignments", f"{rec_id}.TextGrid"), "w", encoding="utf-8") as f:
                 f.write(textgrid(duration, words, phones))
             total += duration
             print(f"{rec_id}: {len(sentences)} sentences, {duration:.1f} s", file=sys.stderr)

@@ -202,12 +202,48 @@ fn table_spans(dir: &Path) -> Result<BTreeMap<String, Tiers>, PipelineError> {
     Ok(out)
 }
 
-/// Boundary accuracy of the alignments table in `alignments` (a table
-/// folder) against `<reference>/<recording_id>.TextGrid` files. Words are
-/// compared as transcript words: the reference's labels normalised like the
-/// lexicon's, ours joined per transcript word ("45" = forty five).
-pub fn align_eval(alignments: &Path, reference: &Path) -> Result<String, PipelineError> {
-    let hyp = table_spans(alignments)?;
+/// What `align-eval` scores.
+pub enum Hypothesis<'a> {
+    /// An `alignments` table folder.
+    Table(&'a Path),
+    /// A folder of `<recording_id>.TextGrid` files (e.g. from `gesture align` or MFA).
+    TextGrids(&'a Path),
+}
+
+/// Each TextGrid's word and phone spans, silences left out.
+fn textgrid_spans(dir: &Path) -> Result<BTreeMap<String, Tiers>, PipelineError> {
+    let mut out = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).map_err(PipelineError::io(dir))? {
+        let path = entry.map_err(PipelineError::io(dir))?.path();
+        let (Some(stem), Some("TextGrid")) = (
+            path.file_stem().and_then(|s| s.to_str()),
+            path.extension().and_then(|s| s.to_str()),
+        ) else {
+            continue;
+        };
+        let bytes = std::fs::read(&path).map_err(PipelineError::io(&path))?;
+        let tg = textgrid::parse(&bytes).map_err(|e| input_error(&path, e))?;
+        out.insert(
+            stem.to_string(),
+            (
+                tier_spans(&tg, "words", false),
+                tier_spans(&tg, "phones", true),
+            ),
+        );
+    }
+    Ok(out)
+}
+
+/// Boundary accuracy of `hypothesis` against `<reference>/<recording_id>.TextGrid`
+/// files. Words are compared as transcript words: the reference's labels
+/// normalised like the lexicon's, a table's words joined per transcript word
+/// ("45" = forty five).
+pub fn align_eval(hypothesis: Hypothesis<'_>, reference: &Path) -> Result<String, PipelineError> {
+    let (hyp, source) = match hypothesis {
+        Hypothesis::Table(dir) => (table_spans(dir)?, dir),
+        Hypothesis::TextGrids(dir) => (textgrid_spans(dir)?, dir),
+    };
+    let alignments = source;
     let (mut words, mut phones) = (BoundaryErrors::default(), BoundaryErrors::default());
     let mut recordings = 0;
     let lexicon = Lexicon::new(None).map_err(|e| PipelineError::Other(e.to_string()))?;

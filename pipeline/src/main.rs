@@ -159,11 +159,14 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         lexicon: Option<PathBuf>,
     },
-    /// Score a build's alignments against reference TextGrids (<DIR>/<recording_id>.TextGrid).
+    /// Score a build's alignments (or a folder of TextGrids) against reference TextGrids (<DIR>/<recording_id>.TextGrid).
     AlignEval {
         /// Build folder holding align/alignments/.
         #[arg(long, value_name = "DIR", default_value = "build")]
         build: PathBuf,
+        /// Score these TextGrids (<DIR>/<recording_id>.TextGrid) instead of a build.
+        #[arg(long, value_name = "DIR")]
+        textgrids: Option<PathBuf>,
         /// Folder of reference TextGrids.
         #[arg(long, value_name = "DIR")]
         reference: PathBuf,
@@ -371,12 +374,18 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             );
             Ok(0)
         }
-        Command::AlignEval { build, reference } => {
+        Command::AlignEval {
+            build,
+            textgrids,
+            reference,
+        } => {
+            use gesture_pipeline::align_tools::{Hypothesis, align_eval};
             let dir = build.join("align").join("alignments");
-            print!(
-                "{}",
-                gesture_pipeline::align_tools::align_eval(&dir, &reference)?
-            );
+            let hyp = match &textgrids {
+                Some(t) => Hypothesis::TextGrids(t),
+                None => Hypothesis::Table(&dir),
+            };
+            print!("{}", align_eval(hyp, &reference)?);
             Ok(0)
         }
         Command::DemoMotion { data } => {
