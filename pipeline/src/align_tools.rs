@@ -96,9 +96,19 @@ pub fn align_file(
         .map_err(|e| input_error(audio, e))?;
     let mut done = Vec::new();
     let mut problems = Vec::new();
+    let mut warnings = Vec::new();
     for s in &input.sentences {
         match align::align_sentence(&input, s, model) {
-            Ok(a) => done.push(a),
+            Ok(a) => {
+                // Kept (the user asked for this file), but said.
+                if a.transcript_cost > params.max_transcript_cost {
+                    warnings.push(format!(
+                        "{}: the audio fits the transcript poorly ({:.2} nats per frame below a free phone loop; align.max_transcript_cost = {}); check the transcript",
+                        s.sentence_id, a.transcript_cost, params.max_transcript_cost
+                    ));
+                }
+                done.push(a);
+            }
             Err(why) => problems.push(format!("{}: {why}", s.sentence_id)),
         }
     }
@@ -125,6 +135,9 @@ pub fn align_file(
     );
     for p in problems {
         let _ = write!(msg, "\n  not aligned: {p}");
+    }
+    for w in warnings {
+        let _ = write!(msg, "\n  warning: {w}");
     }
     Ok(msg)
 }

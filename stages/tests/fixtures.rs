@@ -377,3 +377,44 @@ mod audio_on_real_speech {
         }
     }
 }
+
+#[test]
+fn every_word_of_the_fixture_transcripts_gets_a_pronunciation() {
+    use gesture_stages::lexicon::{Lexicon, Source, normalise};
+    let t = "every_word_of_the_fixture_transcripts_gets_a_pronunciation";
+    let lexicon = Lexicon::new(None).unwrap();
+    let mut files = vec![
+        (
+            "trinity-gesticulator/jeremy_howard.json",
+            "jeremy_howard.json",
+        ),
+        ("dsg-tts/tts_align.txt", "tts_align.json"),
+        ("dsg-tts/tts_align_process.tsv", "tts_align_process.tsv"),
+        ("dsg-tts/tts.txt", "tts.txt"),
+        ("praatio/mary.TextGrid", "mary.TextGrid"),
+    ];
+    let lv: Vec<String> = ["0870", "0880", "0890", "0920", "0930"]
+        .iter()
+        .map(|u| format!("librivox-pocketsphinx/sense_and_sensibility_01_austen_64kb-{u}.txt"))
+        .collect();
+    files.extend(lv.iter().map(|f| (f.as_str(), "utterance.txt")));
+    let (mut words, mut guessed) = (0, 0);
+    for (rel, name) in files {
+        let Some(bytes) = read(t, rel) else { return };
+        let tr = transcript::parse(name, &bytes).unwrap();
+        for token in tr.words() {
+            for w in normalise(&token.word, &|w| lexicon.contains(w)) {
+                let e = lexicon.lookup(&w);
+                assert!(
+                    e.prons.iter().any(|p| !p.phones.is_empty()),
+                    "{rel}: {:?} -> {w:?} has no pronunciation",
+                    token.word
+                );
+                words += 1;
+                guessed += usize::from(e.source == Source::G2p);
+            }
+        }
+    }
+    println!("{words} fixture words pronounced, {guessed} by letter-to-sound");
+    assert!(words > 200, "{words}");
+}
