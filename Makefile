@@ -21,12 +21,14 @@ lint:
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
 # Python readers (pyarrow, DuckDB, polars) for the test that reads every table
-# as a data engineer would. Optional: without them that test prints SKIPPED.
+# as a data engineer would. Optional on a developer's machine (that test then
+# prints SKIPPED); under CI=true a failed install fails the build.
 # Pinned, so that a reader's API change cannot break CI unannounced.
 venv: $(VENV)/.installed
 $(VENV)/.installed:
 	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 \
-	  && touch $@ || echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"
+	  && touch $@ || { if [ "$$CI" = true ]; then echo "error: could not set up $(VENV) (pyarrow, duckdb, polars, bvh)"; exit 1; fi; \
+	  echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"; }
 
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.
 test: venv lint

@@ -87,7 +87,11 @@ fn the_demo_corpus_aligns_from_a_flat_start_within_the_accuracy_gate() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("[align] 85 sentences aligned"), "{err}");
     assert!(err.contains("0 could not be aligned"), "{err}");
-    assert!(build.join("align/model/acoustic_model.json").is_file());
+    assert!(
+        build
+            .join("align_model/acoustic_model/acoustic_model.json")
+            .is_file()
+    );
 
     let report = align_eval(&build);
     println!("{report}");
@@ -175,7 +179,9 @@ fn a_transcript_of_other_audio_is_dropped_and_textgrids_import() {
     let o = run_until_align(&corpus, &build, Some(&cfg));
     assert_ok(&o);
     assert!(
-        !build.join("align/model/acoustic_model.json").exists(),
+        !build
+            .join("align_model/acoustic_model/acoustic_model.json")
+            .exists(),
         "nothing to train"
     );
     let report = align_eval(&build);
@@ -255,7 +261,8 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
         if k == 0 {
             c.arg("--train-on").arg(&corpus).arg("--build").arg(&build);
         } else {
-            c.arg("--model").arg(build.join("align/model"));
+            c.arg("--model")
+                .arg(build.join("align_model/acoustic_model"));
         }
         assert_ok(&c.output().unwrap());
         let tg = gesture_stages::textgrid::parse(&fs::read(&out).unwrap()).unwrap();
@@ -304,7 +311,7 @@ fn the_demo_model_aligns_an_unseen_voice_and_unseen_texts() {
             .arg("-o")
             .arg(out.join(format!("{n}.TextGrid")))
             .arg("--model")
-            .arg(build.join("align/model"))
+            .arg(build.join("align_model/acoustic_model"))
             .output()
             .unwrap();
         assert_ok(&o);
@@ -338,7 +345,8 @@ fn triphones_train_and_align_when_asked_for() {
     assert_ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("0 could not be aligned"), "{err}");
-    let model = fs::read_to_string(build.join("align/model/acoustic_model.json")).unwrap();
+    let model =
+        fs::read_to_string(build.join("align_model/acoustic_model/acoustic_model.json")).unwrap();
     let model: serde_json::Value = serde_json::from_str(&model).unwrap();
     let leaves = model["tree"]["nodes"]
         .as_array()

@@ -27,24 +27,26 @@ impl Corpus {
         for sub in ["Audio", "Motion", "Transcripts"] {
             fs::create_dir_all(data.join(sub)).unwrap();
         }
+        // The demo corpus's speech and transcripts (copies: tests edit them),
+        // so that every stage, the aligner included, does its real work;
+        // generated motion of the audio's length.
+        let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo");
         let mut generated = Vec::new();
-        for (i, seconds) in [6.0, 7.5, 5.0, 8.0].iter().enumerate() {
-            let id = format!("Recording_{:03}", i + 1);
-            fs::write(
-                data.join(format!("Audio/{id}.wav")),
-                support::wav_bytes(*seconds, 16000, i as u32),
+        for i in 1..=4 {
+            let id = format!("Recording_{i:03}");
+            let wav = data.join(format!("Audio/{id}.wav"));
+            fs::copy(demo.join(format!("Audio/{id}.wav")), &wav).unwrap();
+            fs::copy(
+                demo.join(format!("Transcripts/{id}.json")),
+                data.join(format!("Transcripts/{id}.json")),
             )
             .unwrap();
-            let frames = (seconds * 60.0) as usize;
+            let r = hound::WavReader::open(&wav).unwrap();
+            let seconds = f64::from(r.duration()) / f64::from(r.spec().sample_rate);
+            let frames = (seconds * 60.0).round() as usize;
             fs::write(
                 data.join(format!("Motion/{id}.bvh")),
                 support::bvh_text(frames, 60.0),
-            )
-            .unwrap();
-            let t = support::transcript_for(*seconds, i as u32);
-            fs::write(
-                data.join(format!("Transcripts/{id}.json")),
-                support::google_json(&t),
             )
             .unwrap();
             generated.push(id);
@@ -151,7 +153,8 @@ fn snapshot(build: &Path) -> BTreeMap<String, Vec<u8>> {
         for e in fs::read_dir(dir).unwrap().flatten() {
             let p = e.path();
             let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
-            if rel == ".lock" || rel.starts_with(".cache") {
+            // Wall-clock timings are the one non-deterministic file.
+            if rel == ".lock" || rel.starts_with(".cache") || rel.ends_with("_timings.json") {
                 continue;
             }
             if p.is_dir() {
@@ -281,7 +284,6 @@ fn editing_one_transcript_reruns_only_that_recording() {
     let t = c.data().join("Transcripts/Recording_002.json");
     let text = fs::read_to_string(&t)
         .unwrap()
-        .replacen("\"so", "\"So", 1)
         .replacen("\"the", "\"The", 1);
     fs::write(&t, text).unwrap();
 
@@ -537,7 +539,9 @@ fn a_changed_segment_param_reruns_segment_only() {
 
     // --only on a stale upstream runs, and says the upstream is stale.
     let t = c.data().join("Transcripts/Recording_001.json");
-    let text = fs::read_to_string(&t).unwrap().replacen("\"so", "\"So", 1);
+    let text = fs::read_to_string(&t)
+        .unwrap()
+        .replacen("\"the", "\"The", 1);
     fs::write(&t, text).unwrap();
     let o = c.gesture(&["run", "--only", "segment", "--config", cfg]);
     assert_ok(&o);
@@ -558,58 +562,134 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
     assert_same_files(&snapshot(&b1), &snapshot(&b2), "1 vs 2 threads");
 }
 
+/// The stages in run order, with the folder of what each writes.
+const OUTPUTS: [(&str, &str); 9] = [
+    ("ingest", "ingest/recordings"),
+    ("segment", "segment/sentences"),
+    ("motion", "motion/motion"),
+    ("motion_stats", "motion_stats/motion_stats"),
+    ("audio_features", "audio_features/audio_features"),
+    ("audio_stats", "audio_stats/audio_stats"),
+    ("lexicon", "lexicon/lexicon"),
+    ("align_model", "align_model"),
+    ("align", "align/alignments"),
+];
+
+/// Shards (or the artifact) the manifest of a stage's output lists as complete.
+fn listed(build: &Path, out: &str) -> usize {
+    let Ok(bytes) = fs::read(build.join(out).join("_manifest.json")) else {
+        return 0;
+    };
+    // Written atomically, so any manifest read is whole.
+    let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+    m["shards"]
+        .as_object()
+        .unwrap()
+        .values()
+        .filter(|e| !e["file"].is_null())
+        .count()
+}
+
+/// Every shard and artifact file a manifest lists is complete: the size it records.
+fn assert_listed_outputs_complete(build: &Path, what: &str) {
+    for (_, out) in OUTPUTS {
+        let Ok(bytes) = fs::read(build.join(out).join("_manifest.json")) else {
+            continue;
+        };
+        let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        for (id, e) in m["shards"].as_object().unwrap() {
+            let Some(file) = e["file"].as_str() else {
+                continue;
+            };
+            let files = e["files"].as_object();
+            match files {
+                // An artifact: each file of its folder at its size.
+                Some(files) => {
+                    for (name, f) in files {
+                        let p = build.join(out).join(file).join(name);
+                        assert_eq!(
+                            fs::metadata(&p).map(|m| m.len()).ok(),
+                            f["bytes"].as_u64(),
+                            "{what}: {out} {id} {name}"
+                        );
+                    }
+                }
+                None => assert_eq!(
+                    fs::metadata(build.join(out).join(file))
+                        .map(|m| m.len())
+                        .ok(),
+                    e["bytes"].as_u64(),
+                    "{what}: {out} {id}"
+                ),
+            }
+        }
+    }
+}
+
 #[test]
-fn a_run_killed_anywhere_resumes_to_the_same_bytes() {
-    let c = Corpus::new("a_run_killed_anywhere_resumes_to_the_same_bytes");
+fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
+    let c = Corpus::new("a_run_crashed_in_any_stage_resumes_to_the_same_bytes");
     let reference = c.dir.path().join("reference");
     assert_ok(&c.gesture_in(&reference, &["run"], &[]));
     let want = snapshot(&reference);
 
-    // Crash injection at each point where a write is half done.
-    let points = [
-        "tmp-written:1",
-        "tmp-written:4",
-        "shard-renamed:1",
-        "shard-renamed:6",
-        "manifest-written:2",
-        "manifest-written:7",
-    ];
+    // Crash injection in every stage, at each step of a write, and mid-fit.
+    let mut points: Vec<String> = OUTPUTS
+        .iter()
+        .map(|(stage, _)| format!("shard-renamed@{stage}:1"))
+        .collect();
+    points.extend(
+        [
+            "tmp-written@ingest:2",
+            "manifest-written@segment:3",
+            "tmp-written@motion:1",
+            "manifest-written@audio_features:2",
+            "tmp-written@align_model:1",
+            "tmp-written@align:2",
+            "manifest-written@align:3",
+        ]
+        .map(String::from),
+    );
     for (i, point) in points.iter().enumerate() {
         let b = c.dir.path().join(format!("crash{i}"));
         let o = c.gesture_in(&b, &["run"], &[("GESTURE_CRASH_AT", point)]);
         assert!(
-            !o.status.success(),
+            !o.status.success() && stderr(&o).contains("GESTURE_CRASH_AT: aborting"),
             "{point}: the run was not interrupted\n{}",
             stderr(&o)
         );
+        assert_listed_outputs_complete(&b, point);
         assert!(
-            stderr(&o).contains("GESTURE_CRASH_AT: aborting"),
-            "{point}: {}",
-            stderr(&o)
+            snapshot(&b) != want,
+            "{point}: the crash left a complete build"
         );
-        // Every shard the interrupted manifest lists must be complete and valid.
-        let m = b.join("ingest/recordings/_manifest.json");
-        if m.exists() {
-            let v: serde_json::Value = serde_json::from_slice(&fs::read(&m).unwrap()).unwrap();
-            for (id, s) in v["shards"].as_object().unwrap() {
-                let f = b
-                    .join("ingest/recordings")
-                    .join(s["file"].as_str().unwrap());
-                assert_eq!(
-                    fs::metadata(&f).unwrap().len(),
-                    s["bytes"].as_u64().unwrap(),
-                    "{point}: {id}"
-                );
-            }
-        }
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
         assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
     }
+}
 
-    // Real SIGKILLs at a spread of moments.
-    for (i, delay_ms) in [0u64, 2, 5, 10, 20, 40].iter().enumerate() {
-        let b = c.dir.path().join(format!("kill{i}"));
+#[test]
+fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
+    let c = Corpus::new("a_run_killed_mid_stage_resumes_to_the_same_bytes");
+    let reference = c.dir.path().join("reference");
+    assert_ok(&c.gesture_in(&reference, &["run"], &[]));
+    let want = snapshot(&reference);
+
+    // SIGKILL once the k-th shard of a stage is listed, in every stage with
+    // several shards, and while align_model fits; read from the manifests.
+    let moments: [(&str, usize); 7] = [
+        ("ingest", 2),
+        ("segment", 3),
+        ("motion", 1),
+        ("audio_features", 2),
+        ("lexicon", 1),
+        ("align_model", 0),
+        ("align", 2),
+    ];
+    for (stage, k) in moments {
+        let out = OUTPUTS.iter().find(|(s, _)| *s == stage).unwrap().1;
+        let b = c.dir.path().join(format!("kill-{stage}"));
         let mut child = Command::new(BIN)
             .args(["run", "--data"])
             .arg(c.data())
@@ -619,12 +699,45 @@ fn a_run_killed_anywhere_resumes_to_the_same_bytes() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(*delay_ms));
-        let _ = child.kill();
-        let _ = child.wait();
+        let fitting = |b: &Path| {
+            fs::read_dir(b.join("align_model/_work")).is_ok_and(|mut d| d.next().is_some())
+        };
+        loop {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "{stage}: the run ended before its shard {k} was listed"
+            );
+            let reached = if stage == "align_model" {
+                fitting(&b)
+            } else {
+                listed(&b, out) >= k
+            };
+            if reached {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        if stage == "align_model" {
+            // Into the training, past reading the features.
+            std::thread::sleep(std::time::Duration::from_millis(1500));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        // The kill interrupted real work: the last stage is not complete.
+        assert!(
+            listed(&b, "align/alignments") < listed(&reference, "align/alignments"),
+            "{stage}: killed after the run was done"
+        );
+        if stage == "align_model" {
+            assert!(
+                !b.join("align_model/acoustic_model").exists() && fitting(&b),
+                "align_model: the kill did not land mid-fit"
+            );
+        }
+        assert_listed_outputs_complete(&b, stage);
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
-        assert_same_files(&want, &snapshot(&b), &format!("kill after {delay_ms} ms"));
+        assert_same_files(&want, &snapshot(&b), &format!("killed in {stage}"));
     }
 }
 
@@ -1166,7 +1279,8 @@ fn demo_motion_reads_in_an_independent_bvh_parser() {
 fn audio_features_cli_writes_a_table_and_names_bad_files() {
     let c = Corpus::new("audio_features_cli_writes_a_table_and_names_bad_files");
     let d = c.dir.path();
-    let wav = c.data().join("Audio/Recording_001.wav");
+    let wav = d.join("six_seconds.wav");
+    fs::write(&wav, support::wav_bytes(6.0, 16000, 1)).unwrap();
     let out = d.join("a.parquet");
     assert_ok(&c.gesture(&[
         "audio-features",
@@ -1275,11 +1389,19 @@ fn python_with_pyarrow(test: &str) -> Option<PathBuf> {
 #[test]
 fn every_table_reads_in_pyarrow_duckdb_and_polars() {
     let test = "every_table_reads_in_pyarrow_duckdb_and_polars";
+    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
     let Some(py) = python_with_pyarrow(test) else {
+        assert!(
+            !ci,
+            "CI=true: the reader venv must be installed (make venv)"
+        );
         return;
     };
     let c = Corpus::new(test);
-    assert_ok(&c.run(&[]));
+    // A full run, with a failing recording so that failures tables have rows.
+    fs::write(c.data().join("Audio/Recording_009.wav"), b"RIFF garbage").unwrap();
+    let o = c.gesture(&["run"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/read_tables.py");
     let o = Command::new(&py)
         .arg(&script)
@@ -1288,16 +1410,36 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
         .unwrap();
     assert_ok(&o);
     let counts: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for (stage, table) in [("ingest", "recordings"), ("segment", "sentences")] {
-        let key = format!("{stage}/{table}");
+    let graph = gesture_pipeline::stages::registry::pipeline(&gesture_pipeline::Config::default());
+    let mut expected = Vec::new();
+    for s in graph.stages() {
+        if let gesture_pipeline::stages::Output::Table(t) = s.output() {
+            expected.push((
+                format!("{}/{}", s.name(), t.name),
+                rows(&c.build(), s.name(), t.name),
+            ));
+        }
+        let failures = read_failures(&c.build(), s.name()).len() as u64;
+        expected.push((format!("{}/_failures", s.name()), failures));
+    }
+    assert!(
+        expected
+            .iter()
+            .any(|(k, n)| k == "ingest/_failures" && *n == 1),
+        "{expected:?}"
+    );
+    let read: Vec<&String> = counts.as_object().unwrap().keys().collect();
+    for (key, n) in &expected {
+        assert!(read.contains(&key), "{key} not read: {counts}");
         assert_eq!(
-            counts[&key]["pyarrow"].as_u64(),
-            Some(rows(&c.build(), stage, table)),
-            "{key}: {counts}"
+            counts[key]["pyarrow"].as_u64(),
+            Some(*n),
+            "pyarrow {key}: {counts}"
         );
         for reader in ["duckdb", "polars"] {
-            match counts[&key][reader].as_u64() {
-                Some(n) => assert_eq!(n, rows(&c.build(), stage, table), "{reader} {key}"),
+            match counts[key][reader].as_u64() {
+                Some(got) => assert_eq!(got, *n, "{reader} {key}"),
+                None if ci => panic!("CI=true: {reader} is not installed for {}", py.display()),
                 None => support::skipped(
                     test,
                     &format!("{reader} not installed for {}", py.display()),
@@ -1308,5 +1450,104 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
     assert_eq!(
         counts["doc"].as_str(),
         Some("Start of the first word; null when the transcript has no times")
+    );
+}
+
+#[test]
+fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_only() {
+    let c = Corpus::new("until_runs_a_stage_and_its_ancestors");
+    let o = c.gesture(&["run", "--until", "lexicon"]);
+    assert_ok(&o);
+    let mut built: Vec<String> = fs::read_dir(c.build())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    built.sort();
+    assert_eq!(built, ["ingest", "lexicon", "segment"], "{}", stderr(&o));
+    assert!(!stderr(&o).contains("[audio_features]"), "{}", stderr(&o));
+
+    assert_ok(&c.gesture(&["run"]));
+    let before = snapshot(&c.build());
+    let cfg = c.dir.path().join("align.toml");
+    fs::write(&cfg, "[align]\nmax_transcript_cost = 2.5\n").unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let o = c.gesture(&["run", "--config", cfg]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(err.contains("[align_model] 1 to run"), "{err}");
+    assert!(
+        err.contains(&format!(
+            "[align] {} to run",
+            listed(&c.build(), "align/alignments")
+        )),
+        "{err}"
+    );
+    for (stage, _) in &OUTPUTS[..7] {
+        assert!(
+            err.contains(&format!("[{stage}] up to date")),
+            "{stage}: {err}"
+        );
+    }
+    let after = snapshot(&c.build());
+    for (k, v) in &before {
+        let changed = after.get(k) != Some(v);
+        let aligner = k.starts_with("align_model/") || k.starts_with("align/");
+        assert!(!changed || aligner, "{k} changed");
+        if k.ends_with("_manifest.json") && aligner {
+            assert!(changed, "{k} did not change");
+        }
+    }
+    let o = c.gesture(&["run", "--config", cfg]);
+    assert!(stderr(&o).contains("Nothing to do"), "{}", stderr(&o));
+
+    // Every input a stage plans belongs to one of its declared upstreams.
+    let config = gesture_pipeline::Config::layered(None, Some(&c.data())).unwrap();
+    let hashes = gesture_pipeline::hashes::FileHashes::open(&c.build());
+    let ctx = gesture_pipeline::stages::Ctx {
+        data_dir: c.data(),
+        build_dir: c.build(),
+        hashes: &hashes,
+    };
+    let graph = gesture_pipeline::stages::registry::pipeline(&config);
+    for s in graph.stages() {
+        let declared: Vec<&str> = s.upstream().iter().map(|u| u.name).collect();
+        let plan = s.plan(&ctx).unwrap();
+        assert!(!plan.shards.is_empty(), "{}", s.name());
+        for shard in &plan.shards {
+            for (name, input) in shard.inputs.iter() {
+                use gesture_pipeline::stages::InputKind;
+                match input.kind {
+                    InputKind::Corpus => assert!(input.stage.is_none()),
+                    InputKind::Shard | InputKind::Artifact => assert!(
+                        input.stage.is_some_and(|u| declared.contains(&u)),
+                        "{}: input {name} from {:?} is not a declared upstream",
+                        s.name(),
+                        input.stage
+                    ),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn graph_prints_the_dag_the_readme_draws() {
+    let o = Command::new(BIN).arg("graph").output().unwrap();
+    assert_ok(&o);
+    let text = stdout(&o);
+    let readme =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
+    assert!(
+        readme.contains(&text),
+        "README.md's pipeline section must hold `gesture graph`'s output:\n{text}"
+    );
+    let o = Command::new(BIN).args(["graph", "--dot"]).output().unwrap();
+    assert_ok(&o);
+    let dot = stdout(&o);
+    assert!(
+        dot.starts_with("digraph gesture {") && dot.contains("lexicon -> align_model;"),
+        "{dot}"
     );
 }

@@ -27,7 +27,7 @@ mkdir -p "$work/unseen"
 for wav in "$root"/data/unseen/Audio/*.wav; do
   n=$(basename "$wav" .wav)
   "$gesture" align "$wav" "$root/data/unseen/Transcripts/$n.json" -o "$work/unseen/$n.TextGrid" \
-    --model "$work/demo-build/align/model" 2>/dev/null
+    --model "$work/demo-build/align_model/acoustic_model" 2>/dev/null
 done
 "$gesture" align-eval --textgrids "$work/unseen" --reference "$root/data/unseen/Alignments"
 

@@ -31,7 +31,7 @@ pub fn load_model(path: &Path) -> Result<AcousticModel, PipelineError> {
     };
     let text = std::fs::read_to_string(&file).map_err(|e| {
         PipelineError::Other(format!(
-            "{}: cannot read the acoustic model: {e}; train one with `gesture run --until align` (it is saved in <build>/align/model/) or pass --train-on DATA",
+            "{}: cannot read the acoustic model: {e}; train one with `gesture run --until align_model` (it is saved in <build>/align_model/acoustic_model/) or pass --train-on DATA",
             file.display()
         ))
     })?;

@@ -41,14 +41,19 @@ pub fn write_atomic_if_changed(path: &Path, bytes: &[u8]) -> Result<(), Pipeline
     write_atomic(path, bytes)
 }
 
-/// Remove temporary files a killed run left in `dir`.
+/// Remove temporary files and folders a killed run left in `dir`.
 pub fn remove_tmp_files(dir: &Path) {
     let Ok(entries) = fs::read_dir(dir) else {
         return;
     };
     for e in entries.flatten() {
         if e.file_name().to_string_lossy().contains(TMP_MARKER) {
-            let _ = fs::remove_file(e.path());
+            let p = e.path();
+            let _ = if p.is_dir() {
+                fs::remove_dir_all(p)
+            } else {
+                fs::remove_file(p)
+            };
         }
     }
 }

@@ -13,9 +13,10 @@ use arrow::util::display::{ArrayFormatter, FormatOptions};
 use arrow::util::pretty::pretty_format_batches;
 use gesture_schemas::{FIELD_DOC_KEY, FIELD_UNIT_KEY};
 
+use crate::config::Config;
 use crate::error::PipelineError;
 use crate::parquet_io;
-use crate::stage::all_stages;
+use crate::stages::registry::pipeline;
 
 /// Resolve `target`: a Parquet file, a table folder, a table name in
 /// `build` (`sentences`), or `<stage>/_failures`.
@@ -25,10 +26,12 @@ pub fn resolve(target: &str, build: &Path) -> Result<PathBuf, PipelineError> {
         return Ok(p.to_path_buf());
     }
     let mut candidates = Vec::new();
-    for stage in all_stages() {
+    let graph = pipeline(&Config::default());
+    for stage in graph.stages() {
         let dir = build.join(stage.name());
-        if target == stage.table().name || target == stage.name() {
-            candidates.push(dir.join(stage.table().name));
+        let table = matches!(stage.output(), crate::stages::Output::Table(_));
+        if table && (target == stage.output().name() || target == stage.name()) {
+            candidates.push(dir.join(stage.output().name()));
         }
         if target == format!("{}/_failures", stage.name())
             || target == format!("{}_failures", stage.name())
@@ -39,11 +42,12 @@ pub fn resolve(target: &str, build: &Path) -> Result<PathBuf, PipelineError> {
     if let Some(dir) = candidates.into_iter().find(|d| d.exists()) {
         return Ok(dir);
     }
-    let known: Vec<String> = all_stages()
-        .iter()
+    let known: Vec<String> = graph
+        .stages()
+        .filter(|s| matches!(s.output(), crate::stages::Output::Table(_)))
         .flat_map(|s| {
             [
-                s.table().name.to_string(),
+                s.output().name().to_string(),
                 format!("{}/_failures", s.name()),
             ]
         })

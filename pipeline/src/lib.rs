@@ -1,13 +1,13 @@
 //! The gesture pipeline: stage graph, fingerprints, manifests, atomic
 //! writes, rayon scheduling, progress, and the commands of the `gesture` CLI.
 
-pub mod align_stage;
 pub mod align_tools;
 pub mod config;
 pub mod error;
 pub mod failures;
 pub mod faults;
 pub mod fsutil;
+pub mod graph;
 pub mod hashes;
 pub mod inspect;
 pub mod lock;
@@ -15,7 +15,7 @@ pub mod manifest;
 pub mod parquet_io;
 pub mod progress;
 pub mod runner;
-pub mod stage;
+pub mod stages;
 pub mod status;
 pub mod tools;
 

@@ -5,14 +5,19 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::{Args, Parser, Subcommand};
+use clap::Parser;
 use gesture_pipeline::config::Config;
 use gesture_pipeline::fsutil::absolute;
+use gesture_pipeline::graph::Selection;
 use gesture_pipeline::hashes::FileHashes;
 use gesture_pipeline::progress::Progress;
-use gesture_pipeline::runner::{self, Selection};
-use gesture_pipeline::stage::Ctx;
+use gesture_pipeline::runner;
+use gesture_pipeline::stages::Ctx;
+use gesture_pipeline::stages::registry::pipeline;
 use gesture_pipeline::{PipelineError, inspect, status, tools};
+
+mod cli;
+use cli::{Cli, Command, Paths};
 
 /// Exit status of a run that finished but left failed shards.
 const EXIT_FAILED_SHARDS: u8 = 1;
@@ -20,166 +25,6 @@ const EXIT_FAILED_SHARDS: u8 = 1;
 const EXIT_ERROR: u8 = 2;
 /// Exit status when another run holds the build folder (EX_TEMPFAIL).
 const EXIT_BUSY: u8 = 75;
-
-#[derive(Parser)]
-#[command(
-    name = "gesture",
-    version,
-    about = "Speech-driven gesture generation: dataset build, training and rendering (NECTEC GENEA 2020)"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Args, Clone)]
-struct Paths {
-    /// Config file (TOML); default: the built-in data/gesture.toml.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Corpus folder (overrides paths.data).
-    #[arg(long, value_name = "DIR")]
-    data: Option<PathBuf>,
-    /// Build folder (overrides paths.build).
-    #[arg(long, value_name = "DIR")]
-    build: Option<PathBuf>,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Run the stages whose inputs, params or code changed, and only those.
-    Run {
-        #[command(flatten)]
-        paths: Paths,
-        /// Run the stages up to and including STAGE.
-        #[arg(long, value_name = "STAGE", conflicts_with = "only")]
-        until: Option<String>,
-        /// Run only STAGE, on the upstream tables as they are.
-        #[arg(long, value_name = "STAGE")]
-        only: Option<String>,
-        /// Wait for another run on the same build folder instead of exiting.
-        #[arg(long)]
-        wait: bool,
-    },
-    /// Show every stage as up to date or stale, and why.
-    Status {
-        #[command(flatten)]
-        paths: Paths,
-    },
-    /// Print schema, row count and first rows of a table or Parquet file.
-    Inspect {
-        /// A Parquet file, a table folder, a table name (sentences) or STAGE/_failures.
-        target: String,
-        /// Rows to print.
-        #[arg(long, default_value_t = 5, value_name = "N")]
-        head: usize,
-        /// Build folder to look table names up in.
-        #[arg(long, value_name = "DIR", default_value = "build")]
-        build: PathBuf,
-    },
-    /// One BVH file to a motion table (exponential maps, one row per frame, with time).
-    Bvh2features {
-        /// Input BVH.
-        input: PathBuf,
-        /// Output Parquet file.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Frame rate of the features: a number, or `source` for the BVH's own rate.
-        #[arg(long, default_value = "20")]
-        fps: String,
-        /// Joints, comma-separated (default: the paper's 15 upper-body joints).
-        #[arg(long, value_delimiter = ',')]
-        joints: Option<Vec<String>>,
-    },
-    /// A motion table back to BVH on a reference skeleton.
-    Features2bvh {
-        /// Input Parquet motion table (from bvh2features, the motion stage or predictions).
-        input: PathBuf,
-        /// BVH whose hierarchy (and, unless --reference-pose, first frame) the output uses.
-        #[arg(long)]
-        skeleton: PathBuf,
-        /// Output BVH.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Output frame rate (default: the skeleton file's rate).
-        #[arg(long)]
-        fps: Option<f64>,
-        /// Savitzky-Golay smoothing WINDOW,ORDER at the features' rate (e.g. 9,3).
-        #[arg(long, value_name = "WINDOW,ORDER")]
-        smooth: Option<String>,
-        /// Sentence to render when the table holds several.
-        #[arg(long)]
-        sentence: Option<String>,
-        /// BVH whose first frame gives every channel the features do not drive (default: the skeleton file).
-        #[arg(long)]
-        reference_pose: Option<PathBuf>,
-        /// Take the mean pose over the reference's frames instead of its first frame.
-        #[arg(long)]
-        mean_pose: bool,
-    },
-    /// One WAV file to an audio feature table (MFCC, F0, energy, deltas; one row per frame, with time).
-    AudioFeatures {
-        /// Input WAV.
-        input: PathBuf,
-        /// Output Parquet file.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Frame rate: 20 (the model rate, 5-frame means) or 100 (the analysis frames).
-        #[arg(long, default_value_t = 20)]
-        fps: u32,
-        /// Config whose [audio_features] section to use (default: the built-in one).
-        #[arg(long)]
-        config: Option<PathBuf>,
-    },
-    /// Generate the demo corpus's procedural motion (Motion/*.bvh) from its exact alignments and audio.
-    DemoMotion {
-        /// Corpus folder with Audio/, Transcripts/ and Alignments/.
-        #[arg(default_value = "data/demo")]
-        data: PathBuf,
-    },
-    /// Align one audio file to its transcript (word and phone times) and write a TextGrid.
-    Align {
-        /// Input WAV.
-        audio: PathBuf,
-        /// Transcript: plain text (.txt) or any form ingest reads (Google STT JSON, TextGrid, TSV, ...).
-        transcript: PathBuf,
-        /// Output TextGrid (long text form, tiers words and phones).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Acoustic model: a folder holding acoustic_model.json (e.g. <build>/align/model) or the file.
-        #[arg(long, value_name = "PATH", conflicts_with = "train_on")]
-        model: Option<PathBuf>,
-        /// Train the model on this corpus first (`gesture run --until align` into --build).
-        #[arg(long, value_name = "DATA")]
-        train_on: Option<PathBuf>,
-        /// Build folder for --train-on (default: build/align-<corpus folder name>).
-        #[arg(long, value_name = "DIR")]
-        build: Option<PathBuf>,
-        /// Extra pronunciations (CMUdict format) that replace CMUdict's.
-        #[arg(long, value_name = "FILE")]
-        lexicon: Option<PathBuf>,
-    },
-    /// Score a build's alignments (or a folder of TextGrids) against reference TextGrids (<DIR>/<recording_id>.TextGrid).
-    AlignEval {
-        /// Build folder holding align/alignments/.
-        #[arg(long, value_name = "DIR", default_value = "build")]
-        build: PathBuf,
-        /// Score these TextGrids (<DIR>/<recording_id>.TextGrid) instead of a build.
-        #[arg(long, value_name = "DIR")]
-        textgrids: Option<PathBuf>,
-        /// Folder of reference TextGrids.
-        #[arg(long, value_name = "DIR")]
-        reference: PathBuf,
-    },
-    /// Print the dataset format: every table, or one table's columns.
-    Schema {
-        /// Table name; all tables when omitted.
-        table: Option<String>,
-        /// Print the whole format as Markdown (schemas/README.md).
-        #[arg(long)]
-        markdown: bool,
-    },
-}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -205,7 +50,6 @@ fn load(paths: &Paths) -> anyhow::Result<Config> {
 
 fn context<'a>(config: &'a Config, hashes: &'a FileHashes) -> Ctx<'a> {
     Ctx {
-        config,
         data_dir: absolute(&config.paths.data),
         build_dir: absolute(&config.paths.build),
         hashes,
@@ -223,14 +67,28 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             let config = load(&paths)?;
             let hashes = FileHashes::open(&absolute(&config.paths.build));
             let ctx = context(&config, &hashes);
-            let reports = runner::run(&ctx, &Selection { until, only }, wait, Progress::auto())?;
+            let graph = pipeline(&config);
+            let sel = Selection { until, only };
+            let reports = runner::run(&ctx, &graph, &sel, wait, Progress::auto())?;
             Ok(print_run_summary(&ctx, &reports))
+        }
+        Command::Graph { dot } => {
+            let graph = pipeline(&Config::default());
+            print!(
+                "{}",
+                if dot {
+                    graph.render_dot()
+                } else {
+                    graph.render_text()
+                }
+            );
+            Ok(0)
         }
         Command::Status { paths } => {
             let config = load(&paths)?;
             let hashes = FileHashes::open(&absolute(&config.paths.build));
             let ctx = context(&config, &hashes);
-            let st = status::status(&ctx);
+            let st = status::status(&ctx, &pipeline(&config));
             // Saving the hash cache only spares the next command re-reading files.
             let _ = hashes.save();
             print!("{}", status::render(&st));
@@ -349,15 +207,16 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     let hashes = FileHashes::open(&absolute(&config.paths.build));
                     let ctx = context(&config, &hashes);
                     let sel = Selection {
-                        until: Some("align".into()),
+                        until: Some("align_model".into()),
                         only: None,
                     };
-                    let reports = runner::run(&ctx, &sel, false, Progress::auto())?;
+                    let reports =
+                        runner::run(&ctx, &pipeline(&config), &sel, false, Progress::auto())?;
                     print_run_summary(&ctx, &reports);
-                    gesture_pipeline::align_stage::model_path(&ctx.build_dir)
+                    gesture_pipeline::stages::align_model::model_dir(&ctx.build_dir)
                 }
                 (None, None) => anyhow::bail!(
-                    "give --model PATH (e.g. build/align/model, trained by `gesture run --until align`) or --train-on DATA"
+                    "give --model PATH (e.g. build/align_model/acoustic_model, trained by `gesture run --until align_model`) or --train-on DATA"
                 ),
             };
             let model = gesture_pipeline::align_tools::load_model(&model_dir)?;

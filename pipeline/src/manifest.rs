@@ -45,6 +45,20 @@ pub struct ShardEntry {
     pub stats: BTreeMap<String, f64>,
     #[serde(default)]
     pub issues: Vec<IssueRecord>,
+    /// Facts downstream planners read without opening the shard (ingest:
+    /// the recording's `split`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub labels: BTreeMap<String, String>,
+    /// An artifact's files (relative to its folder) with their blake3 and
+    /// size; `blake3` above is then the hash of this listing.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub files: BTreeMap<String, FileEntry>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileEntry {
+    pub blake3: String,
+    pub bytes: u64,
 }
 
 impl ShardEntry {

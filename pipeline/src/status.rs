@@ -4,9 +4,10 @@ use std::collections::BTreeMap;
 
 use serde_json::Value;
 
+use crate::graph::Graph;
 use crate::manifest::Manifest;
 use crate::runner::{params_hash, reusable, shard_key};
-use crate::stage::{Ctx, Stage, all_stages};
+use crate::stages::{Ctx, Stage};
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum State {
@@ -27,14 +28,16 @@ pub struct StageStatus {
     pub reasons: Vec<String>,
 }
 
-pub fn status(ctx: &Ctx<'_>) -> Vec<StageStatus> {
+/// Every stage of `graph`, in graph order; a stage whose upstream is not
+/// up to date is stale too, so staleness follows the DAG downstream.
+pub fn status(ctx: &Ctx<'_>, graph: &Graph) -> Vec<StageStatus> {
     let mut out: Vec<StageStatus> = Vec::new();
-    for stage in all_stages() {
-        let mut st = stage_status(ctx, stage.as_ref());
+    for stage in graph.stages() {
+        let mut st = stage_status(ctx, stage);
         let stale_upstream: Vec<&str> = stage
             .upstream()
             .iter()
-            .copied()
+            .map(|u| u.name)
             .filter(|u| {
                 out.iter()
                     .any(|s| s.stage == *u && s.state != State::UpToDate)
@@ -60,7 +63,8 @@ fn stage_status(ctx: &Ctx<'_>, stage: &dyn Stage) -> StageStatus {
         failed: 0,
         reasons: Vec::new(),
     };
-    let manifest = match Manifest::load(&ctx.manifest_path(stage)) {
+    let at = stage.as_ref();
+    let manifest = match Manifest::load(&at.manifest_path(ctx)) {
         Ok(Some(m)) => m,
         Ok(None) => {
             st.state = State::NeverRun;
@@ -74,8 +78,8 @@ fn stage_status(ctx: &Ctx<'_>, stage: &dyn Stage) -> StageStatus {
     };
     st.shards = manifest.shards.len();
     st.failed = manifest.shards.values().filter(|e| e.failed()).count();
-    let params = stage.params(ctx.config);
-    let phash = params_hash(&params);
+    let params = stage.params();
+    let phash = params_hash(params);
     if manifest.stage_version != stage.version() {
         st.reasons.push(format!(
             "code version {} -> {}",
@@ -85,7 +89,7 @@ fn stage_status(ctx: &Ctx<'_>, stage: &dyn Stage) -> StageStatus {
     }
     if manifest.params_hash != phash {
         let mut changed = Vec::new();
-        diff(stage.name(), &manifest.params, &params, &mut changed);
+        diff(stage.name(), &manifest.params, params, &mut changed);
         st.reasons
             .push(format!("params changed: {}", changed.join(", ")));
     }
@@ -96,15 +100,15 @@ fn stage_status(ctx: &Ctx<'_>, stage: &dyn Stage) -> StageStatus {
             return st;
         }
     };
-    let dir = ctx.table_dir(stage);
+    let dir = at.output_dir(ctx);
     let mut shard_reasons = Vec::new();
     for shard in &plan.shards {
-        let key = shard_key(stage, &phash, &shard.inputs);
+        let inputs = shard.inputs.fingerprints();
+        let key = shard_key(stage, &phash, &inputs);
         match manifest.shards.get(&shard.id) {
             None => shard_reasons.push(format!("{}: new", shard.id)),
-            Some(e) if !reusable(e, &key, &dir) => {
-                let changed: Vec<String> = shard
-                    .inputs
+            Some(e) if !reusable(e, &key, &dir, stage.output()) => {
+                let changed: Vec<String> = inputs
                     .iter()
                     .filter(|(name, fp)| e.inputs.get(*name) != Some(*fp))
                     .map(|(name, fp)| match fp.split_once(':') {
@@ -118,7 +122,7 @@ fn stage_status(ctx: &Ctx<'_>, stage: &dyn Stage) -> StageStatus {
                     .chain(
                         e.inputs
                             .keys()
-                            .filter(|k| !shard.inputs.contains_key(*k))
+                            .filter(|k| !inputs.contains_key(*k))
                             .map(|k| format!("{k} removed")),
                     )
                     .collect();

@@ -43,12 +43,6 @@ fn list_f32() -> DataType {
 fn f32x3() -> DataType {
     fixed_f32(3)
 }
-fn f32x40() -> DataType {
-    fixed_f32(40)
-}
-fn f32x45() -> DataType {
-    fixed_f32(45)
-}
 
 /// Struct type of one transcript word in `recordings.words`.
 pub(crate) fn transcript_word_type() -> DataType {
@@ -747,53 +741,68 @@ pub const MOTION_STATS: TableDef = TableDef {
 
 pub const DAE_CODES: TableDef = TableDef {
     name: "dae_codes",
-    version: 1,
+    version: 2,
     status: TableStatus::Draft,
-    stage: "dae",
+    stage: "dae_codes",
     grain: "one row per (sentence, frame)",
     sharding: "one shard per recording",
-    doc: "40-D bottleneck codes of the denoising autoencoder: the model's motion target",
+    doc: "Bottleneck codes of the denoising autoencoder (40-D in the paper): the model's motion target. \
+          The width is a param, recorded in the file metadata `gesture.code_width`",
     columns: &[
         RECORDING_ID,
         SENTENCE_ID,
         FRAME,
         FRAME_TIME,
-        col("code", f32x40, false, "", "DAE bottleneck activation"),
+        col(
+            "code",
+            list_f32,
+            false,
+            "",
+            "DAE bottleneck activation; `gesture.code_width` values",
+        ),
     ],
 };
 
 pub const PREDICTIONS: TableDef = TableDef {
     name: "predictions",
-    version: 1,
+    version: 2,
     status: TableStatus::Draft,
     stage: "predict",
     grain: "one row per (sentence, frame)",
     sharding: "one shard per recording",
-    doc: "BiLSTM predictions: the 40-D code and its decoded, smoothed exponential maps",
+    doc: "BiLSTM predictions: the DAE code and its decoded, smoothed exponential maps. Widths \
+          follow the params: `gesture.code_width` and `gesture.joints` in the file metadata",
     columns: &[
         RECORDING_ID,
         SENTENCE_ID,
         FRAME,
         FRAME_TIME,
-        col("code", f32x40, false, "", "Predicted DAE code"),
+        col(
+            "code",
+            list_f32,
+            false,
+            "",
+            "Predicted DAE code; `gesture.code_width` values",
+        ),
         col(
             "expmap",
-            f32x45,
+            list_f32,
             false,
             "rad",
-            "Decoded and Savitzky-Golay smoothed exponential maps",
+            "Decoded and Savitzky-Golay smoothed exponential maps: (x, y, z) per joint of `gesture.joints`",
         ),
     ],
 };
 
 pub const TRAINING_LOG: TableDef = TableDef {
     name: "training_log",
-    version: 1,
+    version: 2,
     status: TableStatus::Draft,
     stage: "train",
     grain: "one row per (model, phase, epoch)",
     sharding: "one shard per model",
-    doc: "Loss curves of every training run",
+    doc: "Loss curves of every training run. No wall-clock times: the log is promised \
+          byte-identical; wall time goes to the console and the stage's `_timings.json`",
     columns: &[
         col("model", utf8, false, "", "dae | blstm"),
         col("phase", utf8, false, "", "pretrain | finetune | train"),
@@ -801,7 +810,6 @@ pub const TRAINING_LOG: TableDef = TableDef {
         col("train_loss", f64_, false, "MSE", "Mean training loss"),
         col("val_loss", f64_, true, "MSE", "Validation loss"),
         col("learning_rate", f64_, false, "", "Learning rate"),
-        col("seconds", f64_, false, "s", "Wall time of the epoch"),
         col(
             "best",
             bool_,

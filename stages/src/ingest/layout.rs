@@ -58,6 +58,20 @@ pub struct Discovery {
 
 const SUBSETS: &[&str] = &["Training_data", "Test_data"];
 
+/// The release subset a recording's file lies in (`Test_data/Audio/x.wav`
+/// -> `Test_data`), as [`discover`] assigns it: only the release layout has
+/// files under a subset folder.
+pub fn subset_of(path: &str) -> Option<&'static str> {
+    let first = first_component(path);
+    if first == path {
+        return None;
+    }
+    SUBSETS
+        .iter()
+        .copied()
+        .find(|s| first.eq_ignore_ascii_case(s))
+}
+
 /// Group a folder listing into recordings.
 pub fn discover(files: &[String]) -> Discovery {
     let in_dir = |dir: &str| {
@@ -274,6 +288,9 @@ mod tests {
             Some("Training_data/Transcripts/Recording_001.json")
         );
         assert_eq!(d.recordings[1].subset.as_deref(), Some("Test_data"));
+        for r in &d.recordings {
+            assert_eq!(subset_of(&r.audio), r.subset.as_deref(), "{}", r.audio);
+        }
     }
 
     #[test]

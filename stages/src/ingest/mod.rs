@@ -22,7 +22,7 @@ use arrow::record_batch::RecordBatch;
 use gesture_schemas::RECORDINGS;
 use serde::{Deserialize, Serialize};
 
-pub use layout::{Discovery, Layout, RecordingFiles, discover};
+pub use layout::{Discovery, Layout, RecordingFiles, discover, subset_of};
 pub use split::SplitRules;
 
 use crate::error::{InputError, Issue};

@@ -1,0 +1,171 @@
+//! The `gesture` command line: subcommands, their arguments and help.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "gesture",
+    version,
+    about = "Speech-driven gesture generation: dataset build, training and rendering (NECTEC GENEA 2020)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Args, Clone)]
+pub struct Paths {
+    /// Config file (TOML); default: the built-in data/gesture.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Corpus folder (overrides paths.data).
+    #[arg(long, value_name = "DIR")]
+    pub data: Option<PathBuf>,
+    /// Build folder (overrides paths.build).
+    #[arg(long, value_name = "DIR")]
+    pub build: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run the stages whose inputs, params or code changed, and only those.
+    Run {
+        #[command(flatten)]
+        paths: Paths,
+        /// Run STAGE and the stages it depends on, only.
+        #[arg(long, value_name = "STAGE", conflicts_with = "only")]
+        until: Option<String>,
+        /// Run only STAGE, on the upstream outputs as they are.
+        #[arg(long, value_name = "STAGE")]
+        only: Option<String>,
+        /// Wait for another run on the same build folder instead of exiting.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Print the stage graph: each stage, what it writes and reads.
+    Graph {
+        /// Print Graphviz dot instead of text.
+        #[arg(long)]
+        dot: bool,
+    },
+    /// Show every stage as up to date or stale, and why.
+    Status {
+        #[command(flatten)]
+        paths: Paths,
+    },
+    /// Print schema, row count and first rows of a table or Parquet file.
+    Inspect {
+        /// A Parquet file, a table folder, a table name (sentences) or STAGE/_failures.
+        target: String,
+        /// Rows to print.
+        #[arg(long, default_value_t = 5, value_name = "N")]
+        head: usize,
+        /// Build folder to look table names up in.
+        #[arg(long, value_name = "DIR", default_value = "build")]
+        build: PathBuf,
+    },
+    /// One BVH file to a motion table (exponential maps, one row per frame, with time).
+    Bvh2features {
+        /// Input BVH.
+        input: PathBuf,
+        /// Output Parquet file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate of the features: a number, or `source` for the BVH's own rate.
+        #[arg(long, default_value = "20")]
+        fps: String,
+        /// Joints, comma-separated (default: the paper's 15 upper-body joints).
+        #[arg(long, value_delimiter = ',')]
+        joints: Option<Vec<String>>,
+    },
+    /// A motion table back to BVH on a reference skeleton.
+    Features2bvh {
+        /// Input Parquet motion table (from bvh2features, the motion stage or predictions).
+        input: PathBuf,
+        /// BVH whose hierarchy (and, unless --reference-pose, first frame) the output uses.
+        #[arg(long)]
+        skeleton: PathBuf,
+        /// Output BVH.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Output frame rate (default: the skeleton file's rate).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Savitzky-Golay smoothing WINDOW,ORDER at the features' rate (e.g. 9,3).
+        #[arg(long, value_name = "WINDOW,ORDER")]
+        smooth: Option<String>,
+        /// Sentence to render when the table holds several.
+        #[arg(long)]
+        sentence: Option<String>,
+        /// BVH whose first frame gives every channel the features do not drive (default: the skeleton file).
+        #[arg(long)]
+        reference_pose: Option<PathBuf>,
+        /// Take the mean pose over the reference's frames instead of its first frame.
+        #[arg(long)]
+        mean_pose: bool,
+    },
+    /// One WAV file to an audio feature table (MFCC, F0, energy, deltas; one row per frame, with time).
+    AudioFeatures {
+        /// Input WAV.
+        input: PathBuf,
+        /// Output Parquet file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate: 20 (the model rate, 5-frame means) or 100 (the analysis frames).
+        #[arg(long, default_value_t = 20)]
+        fps: u32,
+        /// Config whose [audio_features] section to use (default: the built-in one).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Generate the demo corpus's procedural motion (Motion/*.bvh) from its exact alignments and audio.
+    DemoMotion {
+        /// Corpus folder with Audio/, Transcripts/ and Alignments/.
+        #[arg(default_value = "data/demo")]
+        data: PathBuf,
+    },
+    /// Align one audio file to its transcript (word and phone times) and write a TextGrid.
+    Align {
+        /// Input WAV.
+        audio: PathBuf,
+        /// Transcript: plain text (.txt) or any form ingest reads (Google STT JSON, TextGrid, TSV, ...).
+        transcript: PathBuf,
+        /// Output TextGrid (long text form, tiers words and phones).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Acoustic model: a folder holding acoustic_model.json (e.g. <build>/align_model/acoustic_model) or the file.
+        #[arg(long, value_name = "PATH", conflicts_with = "train_on")]
+        model: Option<PathBuf>,
+        /// Train the model on this corpus first (`gesture run --until align_model` into --build).
+        #[arg(long, value_name = "DATA")]
+        train_on: Option<PathBuf>,
+        /// Build folder for --train-on (default: build/align-<corpus folder name>).
+        #[arg(long, value_name = "DIR")]
+        build: Option<PathBuf>,
+        /// Extra pronunciations (CMUdict format) that replace CMUdict's.
+        #[arg(long, value_name = "FILE")]
+        lexicon: Option<PathBuf>,
+    },
+    /// Score a build's alignments (or a folder of TextGrids) against reference TextGrids (<DIR>/<recording_id>.TextGrid).
+    AlignEval {
+        /// Build folder holding align/alignments/.
+        #[arg(long, value_name = "DIR", default_value = "build")]
+        build: PathBuf,
+        /// Score these TextGrids (<DIR>/<recording_id>.TextGrid) instead of a build.
+        #[arg(long, value_name = "DIR")]
+        textgrids: Option<PathBuf>,
+        /// Folder of reference TextGrids.
+        #[arg(long, value_name = "DIR")]
+        reference: PathBuf,
+    },
+    /// Print the dataset format: every table, or one table's columns.
+    Schema {
+        /// Table name; all tables when omitted.
+        table: Option<String>,
+        /// Print the whole format as Markdown (schemas/README.md).
+        #[arg(long)]
+        markdown: bool,
+    },
+}

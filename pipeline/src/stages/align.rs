@@ -1,0 +1,115 @@
+//! Stage `align`: sentences + recordings + lexicon + the acoustic model (+
+//! the WAV) -> table `alignments`, one shard per recording; or a corpus
+//! TextGrid imported instead (`[align] import_textgrids`).
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::ALIGNMENTS;
+use gesture_stages::align::model::AcousticModel;
+use gesture_stages::align::{self, AlignParams};
+use gesture_stages::lexicon_table::Pronouncer;
+use gesture_stages::{InputError, ShardOutput, textgrid};
+
+use super::align_model::{AlignModel, MODEL_FILE, add_lexicon, recording_input, textgrid_file};
+use super::ingest::Ingest;
+use super::lexicon::LexiconStage;
+use super::plan::{per_recording, upstream_manifest};
+use super::segment::Segment;
+use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct Align;
+
+const MODEL: StageRef = StageRef::of::<AlignModel>();
+/// The input name of the model and of an imported TextGrid.
+const MODEL_INPUT: &str = "acoustic_model";
+const TEXTGRID: &str = "textgrid";
+
+impl StageDef for Align {
+    type Params = AlignParams;
+    const NAME: &'static str = "align";
+    const VERSION: u32 = align::VERSION;
+    const OUTPUT: Output = Output::Table(&ALIGNMENTS);
+    const UPSTREAM: &'static [StageRef] = &[
+        StageRef::of::<Segment>(),
+        StageRef::of::<Ingest>(),
+        StageRef::of::<LexiconStage>(),
+        MODEL,
+    ];
+
+    fn params(config: &Config) -> AlignParams {
+        config.align.clone()
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, params: &AlignParams) -> Result<Plan, PipelineError> {
+        let mut plan = per_recording(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])?;
+        let model = upstream_manifest(ctx, Self::NAME, MODEL)?;
+        let model = model.shards.get("all").filter(|e| !e.failed());
+        let mut lexicon = Inputs::default();
+        add_lexicon(ctx, Self::NAME, &mut lexicon)?;
+        for s in &mut plan.shards {
+            s.inputs.absorb(&lexicon, str::to_string);
+            if let Some(tg) = textgrid_file(ctx, params, &s.id) {
+                let h = ctx
+                    .hashes
+                    .hash(&ctx.data_dir.join(&tg))
+                    .unwrap_or_else(|e| format!("unreadable:{e}"));
+                s.inputs.corpus(TEXTGRID, &tg, format!("{tg}:{h}"));
+            } else if let Some(e) = model {
+                // Without a model (its fit failed) the shard fails, saying so.
+                let fp = e.blake3.clone().unwrap_or_default();
+                s.inputs
+                    .artifact(MODEL_INPUT, MODEL.name, MODEL.output_dir(ctx), fp);
+            }
+        }
+        Ok(plan)
+    }
+
+    fn run(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &AlignParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        let pron = Pronouncer::from_table(&shard.inputs.read("lexicon")?)?;
+        if let Some(rel) = shard.inputs.corpus_path(TEXTGRID) {
+            let bytes = std::fs::read(ctx.data_dir.join(rel))
+                .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+            let tg = textgrid::parse(&bytes).map_err(|e| e.in_file(rel))?;
+            let sentences = shard.inputs.read("sentences")?;
+            return align::import_textgrid(&shard.id, &sentences, &tg, &pron, params)
+                .map_err(|e| e.in_file(rel));
+        }
+        if !shard.inputs.contains(MODEL_INPUT) {
+            return Err(InputError::new(format!(
+                "no acoustic model: stage {} failed (see {}/_failures)",
+                MODEL.name, MODEL.name
+            )));
+        }
+        let file = shard.inputs.artifact_dir(MODEL_INPUT)?.join(MODEL_FILE);
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
+        let model = AcousticModel::from_json(&text)
+            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
+        let input = recording_input(
+            ctx,
+            &shard.id,
+            shard.inputs.table("sentences")?,
+            shard.inputs.table("recordings")?,
+            &pron,
+            params,
+        )?;
+        align::alignments_table(&input, &model, params)
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+        format!(
+            "{} sentences aligned ({:.1} min), {} could not be aligned",
+            get("sentences"),
+            get("frames") / 6000.0,
+            get("dropped")
+        )
+    }
+}

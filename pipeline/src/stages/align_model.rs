@@ -1,0 +1,194 @@
+//! Stage `align_model`: fit the aligner's acoustic model on the corpus
+//! (every recording `align` will force-align, with the lexicon) -> artifact
+//! `acoustic_model` (`<build>/align_model/acoustic_model/`).
+//!
+//! The model depends on the whole corpus, so the stage has one shard whose
+//! inputs are every training recording's sentences and recordings shards,
+//! the lexicon and the params; `align` applies it per recording.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use gesture_stages::align::{self, AlignParams, RecordingInput};
+use gesture_stages::lexicon_table::Pronouncer;
+use gesture_stages::{InputError, segment};
+use rayon::prelude::*;
+
+use super::ingest::Ingest;
+use super::lexicon::LexiconStage;
+use super::plan::{add_shard, per_recording, recording_audio, upstream_manifest};
+use super::segment::Segment;
+use super::{
+    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
+    StageRef,
+};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct AlignModel;
+
+pub const ACOUSTIC_MODEL: ArtifactDef = ArtifactDef {
+    name: "acoustic_model",
+    version: 1,
+    doc: "The forced aligner's GMM-HMM acoustic model (acoustic_model.json: features, phones, states, \
+          training summary) and the params that built it (config.json)",
+};
+
+/// The model file inside the artifact folder.
+pub const MODEL_FILE: &str = "acoustic_model.json";
+
+/// Where `gesture run` puts the acoustic model of build folder `build`.
+pub fn model_dir(build: &Path) -> PathBuf {
+    build.join(AlignModel::NAME).join(ACOUSTIC_MODEL.name)
+}
+
+const SENTENCES: StageRef = StageRef::of::<Segment>();
+const RECORDINGS: StageRef = StageRef::of::<Ingest>();
+const LEXICON: StageRef = StageRef::of::<LexiconStage>();
+
+/// The corpus TextGrid imported for recording `id` instead of aligning it, if any.
+pub fn textgrid_file(ctx: &Ctx<'_>, params: &AlignParams, id: &str) -> Option<String> {
+    let dir = &params.import_textgrids;
+    if dir.is_empty() {
+        return None;
+    }
+    let rel = format!("{}/{id}.TextGrid", dir.trim_end_matches('/'));
+    ctx.data_dir.join(&rel).is_file().then_some(rel)
+}
+
+/// Add the lexicon's one shard as input `lexicon`, or say that it failed.
+pub fn add_lexicon(ctx: &Ctx<'_>, me: &str, inputs: &mut Inputs) -> Result<(), PipelineError> {
+    let m = upstream_manifest(ctx, me, LEXICON)?;
+    match m.shards.get("all") {
+        Some(e) if add_shard(inputs, ctx, "lexicon", LEXICON, e) => Ok(()),
+        _ => Err(PipelineError::Other(format!(
+            "{me} needs the lexicon, whose build failed; see `gesture status`"
+        ))),
+    }
+}
+
+/// The aligner's input for one recording: its sentences, pronounced, and its audio's features.
+pub fn recording_input(
+    ctx: &Ctx<'_>,
+    id: &str,
+    sentences: &Path,
+    recordings: &Path,
+    pron: &Pronouncer,
+    params: &AlignParams,
+) -> Result<RecordingInput, InputError> {
+    let mut inputs = Inputs::default();
+    inputs.shard("sentences", SENTENCES.name, sentences.into(), String::new());
+    inputs.shard(
+        "recordings",
+        RECORDINGS.name,
+        recordings.into(),
+        String::new(),
+    );
+    let (file, samples, rate) = recording_audio(ctx, &inputs.read("recordings")?)?;
+    let rows = segment::sentence_words(&inputs.read("sentences")?)?;
+    align::recording_input(id, &rows, &samples, rate, pron, params).map_err(|e| e.in_file(&file))
+}
+
+impl StageDef for AlignModel {
+    type Params = AlignParams;
+    const NAME: &'static str = "align_model";
+    const VERSION: u32 = align::VERSION;
+    const OUTPUT: Output = Output::Artifact(&ACOUSTIC_MODEL);
+    const UPSTREAM: &'static [StageRef] = &[SENTENCES, RECORDINGS, LEXICON];
+
+    fn params(config: &Config) -> AlignParams {
+        config.align.clone()
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, params: &AlignParams) -> Result<Plan, PipelineError> {
+        let mut inputs = Inputs::default();
+        add_lexicon(ctx, Self::NAME, &mut inputs)?;
+        let mut training = 0;
+        for s in per_recording(ctx, Self::NAME, SENTENCES, RECORDINGS)?.shards {
+            if textgrid_file(ctx, params, &s.id).is_some() {
+                continue;
+            }
+            inputs.absorb(&s.inputs, |name| format!("{name}/{}", s.id));
+            training += 1;
+        }
+        if training == 0 {
+            return Ok(Plan::default());
+        }
+        Ok(Plan::one(inputs))
+    }
+
+    fn fit(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &AlignParams,
+        shard: &PlannedShard,
+        work: &FitWork<'_>,
+    ) -> Result<ArtifactOutput, InputError> {
+        let pron = Pronouncer::from_table(&shard.inputs.read("lexicon")?)?;
+        let recordings: BTreeMap<&str, &Path> =
+            shard.inputs.tables("recordings").into_iter().collect();
+        let started = std::time::Instant::now();
+        let ok: Vec<RecordingInput> = shard
+            .inputs
+            .tables("sentences")
+            .par_iter()
+            .filter_map(|(id, sentences)| {
+                let rec = recordings.get(id)?;
+                // A recording that cannot be read fails in `align`, with the reason.
+                recording_input(ctx, id, sentences, rec, &pron, params).ok()
+            })
+            .collect();
+        let refs: Vec<&RecordingInput> = ok.iter().collect();
+        let sentences: usize = refs.iter().map(|r| r.sentences.len()).sum();
+        let frames: usize = refs
+            .iter()
+            .flat_map(|r| &r.sentences)
+            .map(|s| s.frames.len())
+            .sum();
+        let features_s = started.elapsed().as_secs_f64();
+        (work.log)(&format!(
+            "[{}] training the acoustic model from a flat start on {sentences} sentences ({:.1} min of audio)",
+            Self::NAME,
+            frames as f64 / 6000.0
+        ));
+        let mut model = align::train_model(&refs, params)
+            .map_err(|e| InputError::new(format!("training the acoustic model: {e}")))?;
+        model.training.key = work.key.to_string();
+        let mut files = BTreeMap::new();
+        files.insert(MODEL_FILE.to_string(), model.to_json().into_bytes());
+        let config =
+            serde_json::json!({ "align": params, "sentences": sentences, "frames": frames });
+        let mut config = serde_json::to_vec_pretty(&config).expect("config serialises");
+        config.push(b'\n');
+        files.insert("config.json".to_string(), config);
+        let stats = BTreeMap::from([
+            ("gaussians".to_string(), model.gaussians() as f64),
+            ("sentences".to_string(), sentences as f64),
+            ("frames".to_string(), frames as f64),
+        ]);
+        let total_s = started.elapsed().as_secs_f64();
+        let timings = BTreeMap::from([
+            ("features_s".to_string(), features_s),
+            ("training_s".to_string(), total_s - features_s),
+        ]);
+        Ok(ArtifactOutput {
+            files,
+            issues: Vec::new(),
+            stats,
+            timings,
+        })
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+        if get("sentences") == 0.0 {
+            return "no acoustic model needed (every recording imports its TextGrid)".into();
+        }
+        format!(
+            "acoustic model of {} Gaussians from {} sentences ({:.1} min)",
+            get("gaussians"),
+            get("sentences"),
+            get("frames") / 6000.0
+        )
+    }
+}

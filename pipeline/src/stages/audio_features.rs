@@ -1,0 +1,47 @@
+//! Stage `audio_features`: sentences + recordings + the WAV file -> table
+//! `audio_features` (one shard per recording).
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::AUDIO_FEATURES;
+use gesture_stages::audio::AudioParams;
+use gesture_stages::audio_features;
+use gesture_stages::{InputError, ShardOutput};
+
+use super::ingest::Ingest;
+use super::plan::{per_recording, recording_audio};
+use super::segment::Segment;
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct AudioFeatures;
+
+impl StageDef for AudioFeatures {
+    type Params = AudioParams;
+    const NAME: &'static str = "audio_features";
+    const VERSION: u32 = audio_features::VERSION;
+    const OUTPUT: Output = Output::Table(&AUDIO_FEATURES);
+    const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Segment>(), StageRef::of::<Ingest>()];
+
+    fn params(config: &Config) -> AudioParams {
+        config.audio_features.clone()
+    }
+    fn plan(&self, ctx: &Ctx<'_>, _: &AudioParams) -> Result<Plan, PipelineError> {
+        per_recording(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+    }
+    fn run(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &AudioParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        let sentences = shard.inputs.read("sentences")?;
+        let (file, samples, rate) = recording_audio(ctx, &shard.inputs.read("recordings")?)?;
+        audio_features::audio_table(&sentences, &samples, rate, params)
+            .map_err(|e| e.in_file(&file))
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        audio_features::summary(stats)
+    }
+}

@@ -1,0 +1,38 @@
+//! Stage `audio_stats`: the train split's audio features -> per-dimension mean and std.
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::AUDIO_STATS;
+use gesture_stages::audio_features;
+use gesture_stages::{InputError, ShardOutput};
+
+use super::audio_features::AudioFeatures;
+use super::ingest::Ingest;
+use super::motion_stats::stats_summary;
+use super::plan::train_split;
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct AudioStats;
+
+impl StageDef for AudioStats {
+    /// None: the statistics follow from the features alone.
+    type Params = ();
+    const NAME: &'static str = "audio_stats";
+    const VERSION: u32 = audio_features::VERSION;
+    const OUTPUT: Output = Output::Table(&AUDIO_STATS);
+    const UPSTREAM: &'static [StageRef] =
+        &[StageRef::of::<AudioFeatures>(), StageRef::of::<Ingest>()];
+
+    fn params(_config: &Config) {}
+    fn plan(&self, ctx: &Ctx<'_>, _: &()) -> Result<Plan, PipelineError> {
+        train_split(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+    }
+    fn run(&self, _ctx: &Ctx<'_>, _: &(), shard: &PlannedShard) -> Result<ShardOutput, InputError> {
+        audio_features::audio_stats(&shard.inputs.read_all("audio_features")?)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        stats_summary(stats)
+    }
+}

@@ -1,0 +1,134 @@
+//! Stage `ingest`: corpus files -> table `recordings` (one shard per recording).
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::RECORDINGS;
+use gesture_stages::ingest::{self, IngestParams, RecordingSource, SourceFile};
+use gesture_stages::{InputError, Severity, ShardOutput};
+use rayon::prelude::*;
+
+use super::plan::SPLIT_LABEL;
+use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, corpus_fingerprint};
+use crate::config::Config;
+use crate::error::PipelineError;
+use crate::fsutil::list_files;
+use crate::hashes::blake3_hex;
+use crate::manifest::IssueRecord;
+
+pub struct Ingest;
+
+/// The corpus files of a recording, as shard inputs.
+const FILES: [&str; 3] = ["audio", "motion", "transcript"];
+
+impl StageDef for Ingest {
+    type Params = IngestParams;
+    const NAME: &'static str = "ingest";
+    const VERSION: u32 = ingest::VERSION;
+    const OUTPUT: Output = Output::Table(&RECORDINGS);
+    const UPSTREAM: &'static [StageRef] = &[];
+
+    fn params(config: &Config) -> IngestParams {
+        config.ingest.clone()
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, _: &IngestParams) -> Result<Plan, PipelineError> {
+        if !ctx.data_dir.is_dir() {
+            return Err(PipelineError::NoCorpus {
+                path: ctx.data_dir.clone(),
+                hint: "; pass --data DIR or set paths.data in the config".into(),
+            });
+        }
+        let files = list_files(&ctx.data_dir, 3)?;
+        let found = ingest::discover(&files);
+        if found.recordings.is_empty() {
+            return Err(PipelineError::Other(format!(
+                "no recordings in {}: expected Audio/NAME.wav (GENEA 2020 layout), Training_data/ and \
+                 Test_data/ (release root), or NAME.wav files at the top level",
+                ctx.data_dir.display()
+            )));
+        }
+        let shards = found
+            .recordings
+            .into_par_iter()
+            .map(|r| {
+                let mut inputs = Inputs::default();
+                let files = [Some(&r.audio), r.motion.as_ref(), r.transcript.as_ref()];
+                for (name, f) in FILES.iter().zip(files) {
+                    if let Some(f) = f {
+                        inputs.corpus(*name, f, corpus_fingerprint(ctx, f));
+                    }
+                }
+                PlannedShard { id: r.id, inputs }
+            })
+            .collect();
+        let warnings = found
+            .orphans
+            .iter()
+            .map(|(id, e)| IssueRecord::new(id, Severity::Warning, None, e))
+            .collect();
+        Ok(Plan { shards, warnings })
+    }
+
+    fn run(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &IngestParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        struct Read {
+            path: String,
+            bytes: Vec<u8>,
+            blake3: String,
+        }
+        let read = |name: &str| -> Result<Option<Read>, InputError> {
+            let Some(input) = shard.inputs.get(name) else {
+                return Ok(None);
+            };
+            let rel = shard.inputs.corpus_path(name).unwrap_or_default();
+            let bytes = std::fs::read(ctx.data_dir.join(rel))
+                .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+            let blake3 = blake3_hex(&bytes);
+            if input.fingerprint != format!("{rel}:{blake3}") {
+                return Err(InputError::new("file changed during the run; run again").in_file(rel));
+            }
+            Ok(Some(Read {
+                path: rel.to_string(),
+                bytes,
+                blake3,
+            }))
+        };
+        let audio = read("audio")?
+            .ok_or_else(|| InputError::new("internal: ingest shard without audio"))?;
+        let motion = read("motion")?;
+        let transcript = read("transcript")?;
+        fn src_of(f: &Read) -> SourceFile<'_> {
+            SourceFile {
+                path: &f.path,
+                bytes: &f.bytes,
+                blake3: &f.blake3,
+            }
+        }
+        let src = RecordingSource {
+            id: &shard.id,
+            subset: ingest::subset_of(&audio.path),
+            audio: src_of(&audio),
+            motion: motion.as_ref().map(src_of),
+            transcript: transcript.as_ref().map(src_of),
+        };
+        ingest::ingest_recording(&src, params)
+    }
+
+    fn labels(&self, out: &ShardOutput) -> BTreeMap<String, String> {
+        use arrow::array::{Array, StringArray};
+        out.batch
+            .column_by_name("split")
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+            .filter(|c| c.len() == 1 && !c.is_null(0))
+            .map(|c| BTreeMap::from([(SPLIT_LABEL.to_string(), c.value(0).to_string())]))
+            .unwrap_or_default()
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        ingest::summary(stats)
+    }
+}

@@ -1,0 +1,64 @@
+//! Stage `lexicon`: every sentences shard (+ an optional user lexicon file)
+//! -> table `lexicon`, one shard `all`.
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::LEXICON;
+use gesture_stages::lexicon::Lexicon;
+use gesture_stages::lexicon_table::{self, LexiconParams};
+use gesture_stages::{InputError, ShardOutput};
+
+use super::plan::all_shards;
+use super::segment::Segment;
+use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct LexiconStage;
+
+impl StageDef for LexiconStage {
+    type Params = LexiconParams;
+    const NAME: &'static str = "lexicon";
+    const VERSION: u32 = lexicon_table::VERSION;
+    const OUTPUT: Output = Output::Table(&LEXICON);
+    const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Segment>()];
+
+    fn params(config: &Config) -> LexiconParams {
+        config.lexicon.clone()
+    }
+    fn plan(&self, ctx: &Ctx<'_>, params: &LexiconParams) -> Result<Plan, PipelineError> {
+        let mut inputs = Inputs::default();
+        all_shards(ctx, Self::NAME, Self::UPSTREAM[0], &mut inputs)?;
+        let user = &params.user_lexicon;
+        if !user.is_empty() {
+            let h = ctx
+                .hashes
+                .hash(&ctx.data_dir.join(user))
+                .unwrap_or_else(|e| format!("unreadable:{e}"));
+            inputs.corpus(format!("user_lexicon/{user}"), user, h);
+        }
+        Ok(Plan::one(inputs))
+    }
+    fn run(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &LexiconParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        let user = &params.user_lexicon;
+        let text = if user.is_empty() {
+            None
+        } else {
+            Some(
+                std::fs::read_to_string(ctx.data_dir.join(user))
+                    .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(user))?,
+            )
+        };
+        let lexicon = Lexicon::new(text.as_deref().map(|t| (t, user.as_str())))
+            .map_err(|e| InputError::new(e.to_string()).in_file(user))?;
+        lexicon_table::lexicon_table(&shard.inputs.read_all("sentences")?, &lexicon)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        lexicon_table::summary(stats)
+    }
+}

@@ -1,0 +1,49 @@
+//! Stage `motion`: sentences + recordings + the BVH file -> table `motion`
+//! (one shard per recording).
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::MOTION;
+use gesture_stages::motion::{self, MotionParams};
+use gesture_stages::{InputError, ShardOutput, bvh};
+
+use super::ingest::Ingest;
+use super::plan::{corpus_file, per_recording};
+use super::segment::Segment;
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct Motion;
+
+impl StageDef for Motion {
+    type Params = MotionParams;
+    const NAME: &'static str = "motion";
+    const VERSION: u32 = motion::VERSION;
+    const OUTPUT: Output = Output::Table(&MOTION);
+    const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Segment>(), StageRef::of::<Ingest>()];
+
+    fn params(config: &Config) -> MotionParams {
+        config.motion.clone()
+    }
+    fn plan(&self, ctx: &Ctx<'_>, _: &MotionParams) -> Result<Plan, PipelineError> {
+        per_recording(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+    }
+    fn run(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &MotionParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        let sentences = shard.inputs.read("sentences")?;
+        let recordings = shard.inputs.read("recordings")?;
+        let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
+            return motion::motion_table(&sentences, None, params);
+        };
+        let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
+        motion::motion_table(&sentences, Some(&b), params).map_err(|e| e.in_file(&file))
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        motion::summary(stats)
+    }
+}

@@ -1,0 +1,198 @@
+//! The shared planners: one shard per upstream shard, one per recording
+//! (its sentences and recordings shards), one over the train split, one
+//! over every shard of a table; and reading a corpus file a recordings row
+//! names.
+
+use arrow::array::{Array, StringArray};
+use arrow::record_batch::RecordBatch;
+use gesture_stages::InputError;
+
+use super::{Ctx, Inputs, Plan, PlannedShard, StageRef};
+use crate::error::PipelineError;
+use crate::hashes::blake3_hex;
+use crate::manifest::{Manifest, ShardEntry};
+use crate::parquet_io;
+
+/// The label ingest puts on each recordings shard: the recording's split.
+pub const SPLIT_LABEL: &str = "split";
+
+/// An upstream stage's manifest, or an error saying which stage to run first.
+pub fn upstream_manifest(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+) -> Result<Manifest, PipelineError> {
+    Manifest::load(&upstream.manifest_path(ctx))?.ok_or_else(|| {
+        PipelineError::Other(format!(
+            "{me} reads {} of stage {}, which has not been built in {}; run `gesture run --until {}` first",
+            upstream.output.name(),
+            upstream.name,
+            ctx.build_dir.display(),
+            upstream.name
+        ))
+    })
+}
+
+/// Add the shard `e` of `upstream` as input `name`; false when it failed (no file).
+pub fn add_shard(
+    inputs: &mut Inputs,
+    ctx: &Ctx<'_>,
+    name: impl Into<String>,
+    upstream: StageRef,
+    e: &ShardEntry,
+) -> bool {
+    let Some(file) = &e.file else {
+        return false;
+    };
+    inputs.shard(
+        name,
+        upstream.name,
+        upstream.output_dir(ctx).join(file),
+        e.blake3.clone().unwrap_or_default(),
+    );
+    true
+}
+
+/// One shard per successful shard of `upstream`, reading it as input `name`.
+pub fn per_upstream_shard(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    name: &str,
+) -> Result<Plan, PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    let shards = m
+        .shards
+        .iter()
+        .filter_map(|(id, e)| {
+            let mut inputs = Inputs::default();
+            add_shard(&mut inputs, ctx, name, upstream, e).then(|| PlannedShard {
+                id: id.clone(),
+                inputs,
+            })
+        })
+        .collect();
+    Ok(Plan::new(shards))
+}
+
+/// One shard per recording that has both a sentences and a recordings
+/// shard: inputs `sentences` and `recordings` (the latter names and hashes
+/// the recording's corpus files).
+pub fn per_recording(
+    ctx: &Ctx<'_>,
+    me: &str,
+    sentences: StageRef,
+    recordings: StageRef,
+) -> Result<Plan, PipelineError> {
+    let s = upstream_manifest(ctx, me, sentences)?;
+    let r = upstream_manifest(ctx, me, recordings)?;
+    let shards = s
+        .shards
+        .iter()
+        .filter_map(|(id, se)| {
+            let re = r.shards.get(id)?;
+            let mut inputs = Inputs::default();
+            (add_shard(&mut inputs, ctx, "sentences", sentences, se)
+                && add_shard(&mut inputs, ctx, "recordings", recordings, re))
+            .then(|| PlannedShard {
+                id: id.clone(),
+                inputs,
+            })
+        })
+        .collect();
+    Ok(Plan::new(shards))
+}
+
+/// Whether a recordings shard is in the train split: from the manifest's
+/// label, or (builds made before labels) from the shard itself.
+fn is_train(ctx: &Ctx<'_>, recordings: StageRef, e: &ShardEntry) -> Result<bool, PipelineError> {
+    if let Some(split) = e.labels.get(SPLIT_LABEL) {
+        return Ok(split == "train");
+    }
+    let Some(f) = &e.file else {
+        return Ok(false);
+    };
+    let b = parquet_io::read(&recordings.output_dir(ctx).join(f))?;
+    let split = b
+        .column_by_name("split")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
+    Ok(split.is_some_and(|s| s.len() == 1 && s.value(0) == "train"))
+}
+
+/// One shard, `all`, over the train recordings' shards of `upstream`
+/// (inputs `<table>/<recording id>`). The split comes from the recordings
+/// manifest's labels, so planning opens no shard.
+pub fn train_split(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    recordings: StageRef,
+) -> Result<Plan, PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    let rec = upstream_manifest(ctx, me, recordings)?;
+    let mut inputs = Inputs::default();
+    for (id, r) in &rec.shards {
+        if is_train(ctx, recordings, r)?
+            && let Some(e) = m.shards.get(id)
+        {
+            let name = format!("{}/{id}", upstream.output.name());
+            add_shard(&mut inputs, ctx, name, upstream, e);
+        }
+    }
+    Ok(Plan::one(inputs))
+}
+
+/// Every successful shard of `upstream` as inputs `<table>/<shard id>` of one shard.
+pub fn all_shards(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    inputs: &mut Inputs,
+) -> Result<(), PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    for (id, e) in &m.shards {
+        add_shard(
+            inputs,
+            ctx,
+            format!("{}/{id}", upstream.output.name()),
+            upstream,
+            e,
+        );
+    }
+    Ok(())
+}
+
+/// A corpus file a recordings row names (`{kind}_file`, `{kind}_blake3`),
+/// read and checked against the hash ingest recorded; None when the row has none.
+pub fn corpus_file(
+    ctx: &Ctx<'_>,
+    recordings: &RecordBatch,
+    kind: &str,
+) -> Result<Option<(String, Vec<u8>)>, InputError> {
+    let text = |name: &str| {
+        recordings
+            .column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+            .and_then(|c| (c.len() == 1 && !c.is_null(0)).then(|| c.value(0).to_string()))
+    };
+    let Some(file) = text(&format!("{kind}_file")) else {
+        return Ok(None);
+    };
+    let bytes = std::fs::read(ctx.data_dir.join(&file))
+        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&file))?;
+    if Some(blake3_hex(&bytes)) != text(&format!("{kind}_blake3")) {
+        return Err(InputError::new("changed since ingest read it; run again").in_file(&file));
+    }
+    Ok(Some((file, bytes)))
+}
+
+/// A recording's audio, decoded to mono, from its recordings row.
+pub fn recording_audio(
+    ctx: &Ctx<'_>,
+    recordings: &RecordBatch,
+) -> Result<(String, Vec<f32>, u32), InputError> {
+    let (file, bytes) = corpus_file(ctx, recordings, "audio")?
+        .ok_or_else(|| InputError::new("recording has no audio"))?;
+    let (samples, rate) = gesture_stages::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
+    Ok((file, samples, rate))
+}

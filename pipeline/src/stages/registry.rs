@@ -1,0 +1,32 @@
+//! The registry: every stage of the pipeline, bound to its params, in one
+//! place. The order is a topological order of the DAG (checked by
+//! [`Graph::new`]); it is the order runs and `gesture status` follow.
+
+use super::align::Align;
+use super::align_model::AlignModel;
+use super::audio_features::AudioFeatures;
+use super::audio_stats::AudioStats;
+use super::bind;
+use super::ingest::Ingest;
+use super::lexicon::LexiconStage;
+use super::motion::Motion;
+use super::motion_stats::MotionStats;
+use super::segment::Segment;
+use crate::config::Config;
+use crate::graph::Graph;
+
+/// The pipeline's stage graph with the params `config` gives each stage.
+pub fn pipeline(config: &Config) -> Graph {
+    Graph::new(vec![
+        bind(Ingest, config),
+        bind(Segment, config),
+        bind(Motion, config),
+        bind(MotionStats, config),
+        bind(AudioFeatures, config),
+        bind(AudioStats, config),
+        bind(LexiconStage, config),
+        bind(AlignModel, config),
+        bind(Align, config),
+    ])
+    .expect("the built-in stage graph is a DAG")
+}

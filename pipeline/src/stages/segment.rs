@@ -1,0 +1,43 @@
+//! Stage `segment`: recordings -> table `sentences` (one shard per recording).
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::SENTENCES;
+use gesture_stages::segment::{self, SegmentParams};
+use gesture_stages::{InputError, ShardOutput};
+
+use super::ingest::Ingest;
+use super::plan::per_upstream_shard;
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct Segment;
+
+const RECORDINGS: StageRef = StageRef::of::<Ingest>();
+
+impl StageDef for Segment {
+    type Params = SegmentParams;
+    const NAME: &'static str = "segment";
+    const VERSION: u32 = segment::VERSION;
+    const OUTPUT: Output = Output::Table(&SENTENCES);
+    const UPSTREAM: &'static [StageRef] = &[RECORDINGS];
+
+    fn params(config: &Config) -> SegmentParams {
+        config.segment.clone()
+    }
+    fn plan(&self, ctx: &Ctx<'_>, _: &SegmentParams) -> Result<Plan, PipelineError> {
+        per_upstream_shard(ctx, Self::NAME, RECORDINGS, "recordings")
+    }
+    fn run(
+        &self,
+        _ctx: &Ctx<'_>,
+        params: &SegmentParams,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        segment::segment(&shard.inputs.read("recordings")?, params)
+    }
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        segment::summary(stats)
+    }
+}
