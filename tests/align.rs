@@ -258,7 +258,7 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
             c.arg("--model").arg(build.join("align/model"));
         }
         assert_ok(&c.output().unwrap());
-        let tg = gesture_stages::textgrid::parse(&fs::read(&out).unwrap()).unwrap();
+        let tg = gesture_stages::formats::textgrid::parse(&fs::read(&out).unwrap()).unwrap();
         let ours: Vec<_> = tg
             .tier("words")
             .unwrap()

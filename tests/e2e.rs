@@ -337,7 +337,7 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         let m = gesture_pipeline::parquet_io::read(&b.join(format!("motion/motion/{id}.parquet")))
             .unwrap();
         assert_eq!(m.num_rows() as i64, want, "{id}");
-        let (e, width) = gesture_stages::motion::expmap_rows(&m).unwrap();
+        let (e, width) = gesture_stages::tables::motion_table::expmap_rows(&m).unwrap();
         assert_eq!(width, 45, "{id}");
         assert!(
             e.iter()
@@ -391,18 +391,18 @@ fn bvh2features_and_features2bvh_round_trip_a_file() {
         out.to_str().unwrap(),
     ]);
     assert_ok(&o);
-    let a = gesture_stages::bvh::parse(&fs::read_to_string(&bvh).unwrap()).unwrap();
-    let b = gesture_stages::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let a = gesture_stages::formats::bvh::parse(&fs::read_to_string(&bvh).unwrap()).unwrap();
+    let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(a.num_frames(), b.num_frames());
     assert_eq!(a.joints, b.joints);
     for f in 0..a.num_frames() {
         for j in 1..a.joints.len() {
             let (qa, qb) = (
-                gesture_stages::fk::local_rotation(&a.joints[j], a.frame(f)),
-                gesture_stages::fk::local_rotation(&b.joints[j], b.frame(f)),
+                gesture_stages::geometry::fk::local_rotation(&a.joints[j], a.frame(f)),
+                gesture_stages::geometry::fk::local_rotation(&b.joints[j], b.frame(f)),
             );
             assert!(
-                gesture_stages::rotation::angle_between(qa, qb) < 1e-4,
+                gesture_stages::geometry::rotation::angle_between(qa, qb) < 1e-4,
                 "frame {f} joint {j}"
             );
         }
@@ -424,7 +424,7 @@ fn bvh2features_and_features2bvh_round_trip_a_file() {
         "--smooth",
         "9,3",
     ]));
-    let b = gesture_stages::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
     assert!(
         (b.fps() - 60.0).abs() < 1e-3 && b.num_frames() + 3 >= a.num_frames(),
         "{} frames",
@@ -998,7 +998,9 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
 
 #[test]
 fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vowels() {
-    use gesture_stages::{bvh, demo_motion, fk, textgrid, transcript, wav};
+    use gesture_stages::demo_motion;
+    use gesture_stages::formats::{bvh, textgrid, transcript, wav};
+    use gesture_stages::geometry::fk;
     let (dir, demo) = demo_with_motion();
     let first: Vec<Vec<u8>> = (1..=7)
         .map(|i| fs::read(demo.join(format!("Motion/Recording_00{i}.bvh"))).unwrap())
@@ -1147,7 +1149,7 @@ fn demo_motion_reads_in_an_independent_bvh_parser() {
         .unwrap();
     assert_ok(&o);
     for (line, f) in stdout(&o).lines().zip(&files) {
-        let ours = gesture_stages::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
+        let ours = gesture_stages::formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
         let parts: Vec<&str> = line.split_whitespace().collect();
         assert_eq!(parts[0].parse::<usize>().unwrap(), ours.num_frames());
         assert!((parts[1].parse::<f64>().unwrap() - ours.frame_time).abs() < 1e-12);

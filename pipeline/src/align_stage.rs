@@ -15,9 +15,10 @@ use arrow::record_batch::RecordBatch;
 use gesture_schemas::{ALIGNMENTS, LEXICON, TableDef};
 use gesture_stages::align::model::AcousticModel;
 use gesture_stages::align::{self, RecordingInput};
+use gesture_stages::formats::{textgrid, wav};
 use gesture_stages::lexicon::Lexicon;
-use gesture_stages::lexicon_table::{self, Pronouncer};
-use gesture_stages::{InputError, ShardOutput, textgrid, wav};
+use gesture_stages::tables::lexicon_table::{self, Pronouncer};
+use gesture_stages::{InputError, ShardOutput};
 use rayon::prelude::*;
 
 use crate::config::Config;
@@ -139,7 +140,7 @@ impl AlignStage {
         drop(bytes);
         align::recording_input(
             id,
-            &gesture_stages::segment::sentence_words(&tables[0])?,
+            &gesture_stages::tables::segment::sentence_words(&tables[0])?,
             &samples,
             rate,
             pron,

@@ -6,13 +6,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, Float64Array, StringArray};
+use gesture_stages::InputError;
 use gesture_stages::align::model::AcousticModel;
 use gesture_stages::align::score::{BoundaryErrors, Span, boundary_errors};
 use gesture_stages::align::{self, AlignParams, tier_spans};
+use gesture_stages::formats::{textgrid, transcript, wav};
 use gesture_stages::lexicon::{Lexicon, normalise};
-use gesture_stages::lexicon_table::{Pronouncer, words_table};
-use gesture_stages::segment::SentenceWords;
-use gesture_stages::{InputError, textgrid, transcript, wav};
+use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
+use gesture_stages::tables::segment::SentenceWords;
 
 use crate::error::PipelineError;
 use crate::fsutil::write_atomic;

@@ -3,11 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use gesture_stages::align::AlignParams;
-use gesture_stages::audio::AudioParams;
-use gesture_stages::ingest::IngestParams;
-use gesture_stages::lexicon_table::LexiconParams;
 use gesture_stages::motion::MotionParams;
-use gesture_stages::segment::SegmentParams;
+use gesture_stages::signal::audio::AudioParams;
+use gesture_stages::tables::ingest::IngestParams;
+use gesture_stages::tables::lexicon_table::LexiconParams;
+use gesture_stages::tables::segment::SegmentParams;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PipelineError;

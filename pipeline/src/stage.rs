@@ -15,10 +15,10 @@ use arrow::record_batch::RecordBatch;
 use gesture_schemas::{
     AUDIO_FEATURES, AUDIO_STATS, MOTION, MOTION_STATS, RECORDINGS, SENTENCES, TableDef,
 };
-use gesture_stages::ingest::{self, RecordingFiles, RecordingSource, SourceFile};
-use gesture_stages::{
-    InputError, Severity, ShardOutput, audio_features, bvh, motion, segment, wav,
-};
+use gesture_stages::formats::{bvh, wav};
+use gesture_stages::tables::ingest::{self, RecordingFiles, RecordingSource, SourceFile};
+use gesture_stages::tables::{audio_features, motion_table, segment};
+use gesture_stages::{InputError, Severity, ShardOutput};
 use rayon::prelude::*;
 
 use crate::align_stage::{AlignStage, LexiconStage};
@@ -484,7 +484,7 @@ impl Stage for MotionStage {
         "motion"
     }
     fn version(&self) -> u32 {
-        motion::VERSION
+        motion_table::VERSION
     }
     fn table(&self) -> &'static TableDef {
         &MOTION
@@ -501,13 +501,14 @@ impl Stage for MotionStage {
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
         let tables = read_upstream(&shard.work)?;
         let Some((file, bytes)) = corpus_file(ctx, &tables[1], "motion")? else {
-            return motion::motion_table(&tables[0], None, &ctx.config.motion);
+            return motion_table::motion_table(&tables[0], None, &ctx.config.motion);
         };
         let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
-        motion::motion_table(&tables[0], Some(&b), &ctx.config.motion).map_err(|e| e.in_file(&file))
+        motion_table::motion_table(&tables[0], Some(&b), &ctx.config.motion)
+            .map_err(|e| e.in_file(&file))
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
-        motion::summary(stats)
+        motion_table::summary(stats)
     }
 }
 
@@ -519,7 +520,7 @@ impl Stage for MotionStatsStage {
         "motion_stats"
     }
     fn version(&self) -> u32 {
-        motion::VERSION
+        motion_table::VERSION
     }
     fn table(&self) -> &'static TableDef {
         &MOTION_STATS
@@ -534,7 +535,7 @@ impl Stage for MotionStatsStage {
         train_split_aggregate(ctx, self, &MotionStage)
     }
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError> {
-        motion::motion_stats(&read_upstream(&shard.work)?, &ctx.config.motion.joints)
+        motion_table::motion_stats(&read_upstream(&shard.work)?, &ctx.config.motion.joints)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         stats_summary(stats)

@@ -7,8 +7,10 @@ use arrow::array::{Array, Float64Array, StringArray};
 use gesture_schemas::{
     FORMAT_VERSION, META_FORMAT_VERSION, META_SCHEMA_VERSION, META_TABLE, MOTION,
 };
-use gesture_stages::bvh::{self, Bvh};
-use gesture_stages::motion::{self, InverseParams, JOINTS_KEY};
+use gesture_stages::formats::bvh::{self, Bvh};
+use gesture_stages::motion::inverse::{self, InverseParams};
+use gesture_stages::motion::{self, forward};
+use gesture_stages::tables::motion_table::{self, JOINTS_KEY};
 
 use crate::error::PipelineError;
 use crate::fsutil::write_atomic;
@@ -35,12 +37,12 @@ pub fn bvh_to_features(
     let b = read_bvh(input)?;
     let ids = motion::select_joints(&b, joints).map_err(|e| input_error(input, e))?;
     let fps = fps.unwrap_or_else(|| b.fps());
-    let g = motion::sample_on_grid(&b, &ids, fps, motion::grid_frames(&b, fps));
+    let g = forward::sample_on_grid(&b, &ids, fps, forward::grid_frames(&b, fps));
     let stem = input
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("motion");
-    let batch = motion::grid_table(stem, &g).map_err(|e| input_error(input, e))?;
+    let batch = motion_table::grid_table(stem, &g).map_err(|e| input_error(input, e))?;
     let meta = [
         (META_TABLE, MOTION.name.to_string()),
         (META_SCHEMA_VERSION, MOTION.version.to_string()),
@@ -114,7 +116,7 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
         .collect();
     let rows =
         arrow::compute::filter_record_batch(&batch, &mask).map_err(|e| other(e.to_string()))?;
-    let (expmap, width) = motion::expmap_rows(&rows).map_err(|e| input_error(a.input, e))?;
+    let (expmap, width) = motion_table::expmap_rows(&rows).map_err(|e| input_error(a.input, e))?;
     if width != joints.len() * 3 {
         return Err(other(format!(
             "expmap rows have {width} values; joints {} need {}",
@@ -151,7 +153,7 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
         fps_out: a.fps.unwrap_or_else(|| skeleton.fps()),
         smooth: a.smooth,
     };
-    let out = motion::expmaps_to_bvh(&skeleton, &ids, &expmap, reference.frame(0), &p)
+    let out = inverse::expmaps_to_bvh(&skeleton, &ids, &expmap, reference.frame(0), &p)
         .map_err(|e| input_error(a.input, e))?;
     write_atomic(a.output, bvh::write(&out).as_bytes())?;
     Ok(format!(
@@ -172,7 +174,7 @@ pub const DEMO_MOTION_SEED: u64 = 2020;
 /// demo corpus's procedural motion (`gesture_stages::demo_motion`).
 pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
     use gesture_stages::demo_motion;
-    use gesture_stages::{textgrid, transcript, wav};
+    use gesture_stages::formats::{textgrid, transcript, wav};
     let dir = data.join("Alignments");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .map_err(PipelineError::io(&dir))?
@@ -253,10 +255,12 @@ pub fn audio_features_file(
     input: &Path,
     output: &Path,
     fps: f64,
-    params: &gesture_stages::audio::AudioParams,
+    params: &gesture_stages::signal::audio::AudioParams,
 ) -> Result<String, PipelineError> {
     use gesture_schemas::AUDIO_FEATURES;
-    use gesture_stages::{audio, audio_features, wav};
+    use gesture_stages::formats::wav;
+    use gesture_stages::signal::audio;
+    use gesture_stages::tables::audio_features;
     let bytes = std::fs::read(input).map_err(PipelineError::io(input))?;
     let (samples, rate) = wav::read_mono(&bytes).map_err(|e| input_error(input, e))?;
     let feats = audio::features_100(&samples, rate, params).map_err(|e| input_error(input, e))?;

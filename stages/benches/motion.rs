@@ -5,9 +5,9 @@
 
 use divan::Bencher;
 use divan::counter::ItemsCount;
-use gesture_stages::bvh::{self, Bvh};
-use gesture_stages::fk::rotation_channels;
-use gesture_stages::motion;
+use gesture_stages::formats::bvh::{self, Bvh};
+use gesture_stages::geometry::fk::rotation_channels;
+use gesture_stages::motion::{self, forward};
 
 fn main() {
     divan::main();
@@ -57,10 +57,10 @@ fn expmaps_at_source_rate(bencher: Bencher) {
     let Some(text) = zeggs() else { return };
     let b = bvh::parse(&text).unwrap();
     let joints = motion::select_joints(&b, &all_joints(&b)).unwrap();
-    let frames = motion::grid_frames(&b, b.fps());
+    let frames = forward::grid_frames(&b, b.fps());
     bencher
         .counter(ItemsCount::new(frames * joints.len()))
-        .bench(|| motion::sample_on_grid(&b, &joints, b.fps(), frames));
+        .bench(|| forward::sample_on_grid(&b, &joints, b.fps(), frames));
 }
 
 #[divan::bench(sample_count = 20)]
@@ -73,7 +73,7 @@ fn parse_and_expmaps_of_every_joint(bencher: Bencher) {
         .bench(|| {
             let b = bvh::parse(divan::black_box(&text)).unwrap();
             let joints = motion::select_joints(&b, &names).unwrap();
-            motion::sample_on_grid(&b, &joints, b.fps(), motion::grid_frames(&b, b.fps()))
+            forward::sample_on_grid(&b, &joints, b.fps(), forward::grid_frames(&b, b.fps()))
         });
 }
 
@@ -85,6 +85,6 @@ fn parse_and_paper_features_at_20_fps(bencher: Bencher) {
     bencher.counter(ItemsCount::new(b.num_frames())).bench(|| {
         let b = bvh::parse(divan::black_box(&text)).unwrap();
         let joints = motion::select_joints(&b, &names).unwrap();
-        motion::sample_on_grid(&b, &joints, 20.0, motion::grid_frames(&b, 20.0))
+        forward::sample_on_grid(&b, &joints, 20.0, forward::grid_frames(&b, 20.0))
     });
 }

@@ -1,5 +1,7 @@
 //! Reading the feature columns of per-frame tables, and running statistics
 //! over them (shared by motion, audio features and their stats stages).
+//!
+//! Knows column shapes only, not any stage's schema or rules.
 
 use arrow::array::{Array, Float32Array, ListArray};
 use arrow::record_batch::RecordBatch;

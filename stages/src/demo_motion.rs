@@ -20,9 +20,12 @@
 //! - The root stands at 95 cm (its OFFSET is zero, the position channels carry it).
 //! - Every component is smooth (sinusoids and minimum-jerk curves), so the
 //!   motion has no discontinuities; angles stay inside `JOINT_LIMITS`.
+//!
+//! Owns the demo corpus's motion model only (`gesture demo-motion` writes its
+//! BVH files); no stage uses it, and it must not touch tables or files.
 
-use crate::bvh::{Bvh, Channel, Joint};
-use crate::textgrid::{TextGrid, is_silence};
+use crate::formats::bvh::{Bvh, Channel, Joint};
+use crate::formats::textgrid::{TextGrid, is_silence};
 
 pub const FPS: f64 = 60.0;
 const PHRASE_PAUSE_S: f64 = 0.5;
@@ -390,7 +393,7 @@ pub fn generate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::textgrid::{Interval, Tier, TierKind};
+    use crate::formats::textgrid::{Interval, Tier, TierKind};
 
     fn alignment() -> TextGrid {
         let iv = |a: f64, b: f64, t: &str| Interval {

@@ -1,4 +1,6 @@
 //! Errors about input data, and the issues a stage reports without failing.
+//!
+//! Shared vocabulary of every folder; depends on nothing in the crate.
 
 use std::fmt;
 

@@ -2,30 +2,39 @@
 //!
 //! A stage is a pure function from input tables (Arrow record batches) and
 //! typed params to output tables; it knows nothing about files, caching or
-//! threads: the `gesture-pipeline` crate owns those. The building blocks
-//! (readers of the corpus's file formats, later DSP, rotations, models) live
-//! in their own modules with their own tests.
+//! threads: the `gesture-pipeline` crate owns those.
+//!
+//! | folder | owns |
+//! |---|---|
+//! | [`formats`] | file formats: BVH, WAV, TextGrid, transcripts (bytes <-> values) |
+//! | [`signal`] | DSP: resampling, MFCC, YIN pitch, Savitzky-Golay |
+//! | [`geometry`] | rotations, exponential maps, forward kinematics |
+//! | [`motion`] | joint selection, BVH <-> exponential maps on the frame grid |
+//! | [`lexicon`] | phone set, normalisation, CMUdict, letter-to-sound |
+//! | [`align`] | the GMM-HMM forced aligner and its `align` stage |
+//! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features` and their stats |
+//! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model |
+//!
+//! Dependencies point one way: `formats`, `signal` and `geometry` are leaves
+//! (they use only the root vocabulary, and `geometry` the BVH skeleton
+//! types); `motion`, `lexicon` and `demo_motion` build on them; `tables` and
+//! `align` use all of these, and no building block uses a stage. Nothing in
+//! this crate reads files or caches results, and shards are scheduled by the
+//! pipeline (inside a stage, only the aligner's training splits its own work
+//! with rayon, bit-identical at any thread count).
 
 pub mod align;
-pub mod audio;
-pub mod audio_features;
-pub mod bvh;
 pub mod columns;
 pub mod demo_motion;
 pub mod error;
-pub mod fk;
-pub mod ingest;
+pub mod formats;
+pub mod geometry;
 pub mod lexicon;
-pub mod lexicon_table;
 pub mod motion;
 pub mod output;
 pub mod rng;
-pub mod rotation;
-pub mod savgol;
-pub mod segment;
-pub mod textgrid;
-pub mod transcript;
-pub mod wav;
+pub mod signal;
+pub mod tables;
 
 pub use error::{InputError, Issue, Severity};
 pub use output::ShardOutput;

@@ -1,4 +1,6 @@
 //! What a stage returns for one shard.
+//!
+//! Shared vocabulary of the stages; knows no table schema and no file.
 
 use std::collections::BTreeMap;
 

@@ -1,5 +1,7 @@
 //! Deterministic randomness and hashing: the same numbers on every machine
 //! and thread count (the demo corpus, the aligner's dither, held-out splits).
+//!
+//! No OS entropy, clock or global state: every draw comes from an explicit seed.
 
 /// splitmix64: a small, well-known deterministic generator (no OS entropy).
 pub struct Rng(u64);

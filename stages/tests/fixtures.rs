@@ -1,8 +1,8 @@
 //! The corpus readers on real files from ../shared/fixtures (skipped, with a
 //! visible SKIPPED line, when the fixtures are absent).
 
-use gesture_stages::transcript::{self, TranscriptFormat};
-use gesture_stages::{bvh, textgrid, wav};
+use gesture_stages::formats::transcript::{self, TranscriptFormat};
+use gesture_stages::formats::{bvh, textgrid, wav};
 use gesture_test_support::fixture;
 
 fn read(test: &str, rel: &str) -> Option<Vec<u8>> {
@@ -183,10 +183,11 @@ fn real_textgrids_long_and_short_forms() {
 }
 
 mod motion_round_trips {
-    use gesture_stages::bvh::{self, Bvh};
-    use gesture_stages::fk::{global_transforms, local_rotation, rotation_channels};
-    use gesture_stages::motion::{self, InverseParams, PAPER_JOINTS};
-    use gesture_stages::rotation::angle_between;
+    use gesture_stages::formats::bvh::{self, Bvh};
+    use gesture_stages::geometry::fk::{global_transforms, local_rotation, rotation_channels};
+    use gesture_stages::geometry::rotation::angle_between;
+    use gesture_stages::motion::inverse::{self, InverseParams};
+    use gesture_stages::motion::{self, PAPER_JOINTS, forward};
 
     const FILES: [&str; 4] = [
         "trinity-gesticulator/gesticulator_jeremy_howard_20fps.bvh",
@@ -253,7 +254,7 @@ mod motion_round_trips {
             let names = joints_for(&b);
             let joints = motion::select_joints(&b, &names).unwrap();
             let fps = b.fps();
-            let g = motion::sample_on_grid(&b, &joints, fps, motion::grid_frames(&b, fps));
+            let g = forward::sample_on_grid(&b, &joints, fps, forward::grid_frames(&b, fps));
             assert_eq!(g.frames, b.num_frames(), "{rel}");
             // Continuity: no jump of pi or more between consecutive frames,
             // except where the capture itself turns the joint by more than
@@ -294,7 +295,7 @@ mod motion_round_trips {
                 fps_out: fps,
                 smooth: None,
             };
-            let back = motion::expmaps_to_bvh(&b, &joints, &g.expmap, b.frame(0), &p).unwrap();
+            let back = inverse::expmaps_to_bvh(&b, &joints, &g.expmap, b.frame(0), &p).unwrap();
             assert_eq!(back.num_frames(), b.num_frames(), "{rel}");
             let mut worst_rot: f64 = 0.0;
             let mut worst_pos: f64 = 0.0;
@@ -322,8 +323,8 @@ mod motion_round_trips {
 }
 
 mod audio_on_real_speech {
-    use gesture_stages::audio::{AudioParams, features_100};
-    use gesture_stages::wav;
+    use gesture_stages::formats::wav;
+    use gesture_stages::signal::audio::{AudioParams, features_100};
 
     #[test]
     fn real_speech_gives_finite_features_and_plausible_pitch() {

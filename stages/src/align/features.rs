@@ -9,7 +9,7 @@
 //! grid without a half-frame offset.
 
 use crate::InputError;
-use crate::audio::{delta, mfcc, resample};
+use crate::signal::audio::{delta, mfcc, resample};
 
 pub const SAMPLE_RATE: u32 = 16_000;
 /// Frame step in seconds.

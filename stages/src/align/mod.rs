@@ -27,11 +27,11 @@ use gesture_schemas::ALIGNMENTS;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{InputError, Issue};
+use crate::formats::textgrid::{self, Interval, TextGrid, Tier, TierKind};
 use crate::lexicon::PHONES;
-use crate::lexicon_table::{PhonePron, Pronouncer};
 use crate::output::ShardOutput;
-use crate::segment::{SentenceWords, sentence_words};
-use crate::textgrid::{self, Interval, TextGrid, Tier, TierKind};
+use crate::tables::lexicon_table::{PhonePron, Pronouncer};
+use crate::tables::segment::{SentenceWords, sentence_words};
 use features::{FRAME_S, Features};
 use model::AcousticModel;
 use train::{TrainParams, Utterance};

@@ -456,7 +456,7 @@ impl Builder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::{IngestParams, RecordingSource, SourceFile, ingest_recording};
+    use crate::tables::ingest::{IngestParams, RecordingSource, SourceFile, ingest_recording};
     use std::io::Cursor;
 
     fn recordings(transcript_path: &str, transcript: &str, seconds: f64) -> RecordBatch {

@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 
 use crate::error::InputError;
-use crate::transcript::TRANSCRIPT_EXTENSIONS;
+use crate::formats::transcript::TRANSCRIPT_EXTENSIONS;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {

@@ -2,7 +2,7 @@
 
 use super::{Segment, Transcript, TranscriptFormat, Word};
 use crate::error::InputError;
-use crate::textgrid;
+use crate::formats::textgrid;
 
 /// `start end word` per line, separated by tabs or spaces; an optional
 /// header line (`start\tend\tword`) is skipped. A word may contain spaces

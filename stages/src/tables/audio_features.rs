@@ -16,11 +16,11 @@ use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
 
-use crate::audio::{AudioParams, Frame, Frames100, features_100};
 use crate::columns::{MeanStd, float_list};
 use crate::error::{InputError, Issue};
 use crate::output::ShardOutput;
-use crate::segment::sentence_frames;
+use crate::signal::audio::{AudioParams, Frame, Frames100, features_100};
+use crate::tables::segment::sentence_frames;
 
 /// Version of the audio feature code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;

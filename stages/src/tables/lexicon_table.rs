@@ -1,6 +1,7 @@
-//! The `lexicon` table: every normalised word of the corpus's sentences
-//! with its pronunciations and their source ([`crate::lexicon`]), and the
-//! reader the aligner uses to pronounce a sentence.
+//! Stage `lexicon`: table `sentences` (every shard) -> table `lexicon`:
+//! every normalised word of the corpus's sentences with its pronunciations
+//! and their source ([`crate::lexicon`]), and the reader the aligner uses to
+//! pronounce a sentence.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::Arc;
@@ -15,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::InputError;
 use crate::lexicon::{Lexicon, normalise, phone_index};
 use crate::output::ShardOutput;
-use crate::segment::sentence_words;
+use crate::tables::segment::sentence_words;
 
 /// Code version of the lexicon stage; bump when its output changes.
 pub const VERSION: u32 = 1;

@@ -6,8 +6,8 @@
 //! Global position of a joint = parent's global transform applied to that
 //! translation.
 
-use crate::bvh::{Bvh, Channel, Joint};
-use crate::rotation::{self, Axis, IDENTITY, Quat};
+use crate::formats::bvh::{Bvh, Channel, Joint};
+use crate::geometry::rotation::{self, Axis, IDENTITY, Quat};
 
 /// The rotation axes of a joint's channels in order, and where their values
 /// sit in a frame (absolute channel indices).
@@ -78,7 +78,7 @@ pub fn global_positions(b: &Bvh, i: usize) -> Vec<[f64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bvh::parse;
+    use crate::formats::bvh::parse;
 
     const ARM: &str = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Arm\n {\n  OFFSET 10 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  JOINT Hand\n  {\n   OFFSET 5 0 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n   End Site\n   {\n    OFFSET 1 0 0\n   }\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.05\n0 0 0 0 0 0 0 0 0 0 0 0\n1 2 3 90 0 0 0 0 0 -90 0 0\n";
 

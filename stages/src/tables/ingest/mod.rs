@@ -26,9 +26,9 @@ pub use layout::{Discovery, Layout, RecordingFiles, discover};
 pub use split::SplitRules;
 
 use crate::error::{InputError, Issue};
+use crate::formats::transcript::{self, Transcript};
+use crate::formats::{bvh, wav};
 use crate::output::ShardOutput;
-use crate::transcript::{self, Transcript};
-use crate::{bvh, wav};
 
 /// Version of the ingest code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -443,12 +443,12 @@ mod tests {
     #[test]
     fn bad_word_times_are_flagged_on_the_word() {
         let t = Transcript {
-            format: crate::transcript::TranscriptFormat::Tsv,
-            segments: vec![crate::transcript::Segment {
+            format: crate::formats::transcript::TranscriptFormat::Tsv,
+            segments: vec![crate::formats::transcript::Segment {
                 words: [(0.0, 1.0), (0.5, 1.5), (1.0, 0.9), (1.2, 1.4), (2.0, 9.0)]
                     .iter()
                     .enumerate()
-                    .map(|(i, &(s, e))| crate::transcript::Word {
+                    .map(|(i, &(s, e))| crate::formats::transcript::Word {
                         word: format!("w{i}"),
                         start_s: Some(s),
                         end_s: Some(e),
