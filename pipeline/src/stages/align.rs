@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 use gesture_schemas::ALIGNMENTS;
 use gesture_stages::align::model::AcousticModel;
 use gesture_stages::align::{self, AlignParams};
-use gesture_stages::lexicon_table::Pronouncer;
-use gesture_stages::{InputError, ShardOutput, textgrid};
+use gesture_stages::formats::textgrid;
+use gesture_stages::tables::lexicon_table::Pronouncer;
+use gesture_stages::{InputError, ShardOutput};
 
 use super::align_model::{AlignModel, MODEL_FILE, add_lexicon, recording_input, textgrid_file};
 use super::ingest::Ingest;

@@ -9,9 +9,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use gesture_stages::InputError;
 use gesture_stages::align::{self, AlignParams, RecordingInput};
-use gesture_stages::lexicon_table::Pronouncer;
-use gesture_stages::{InputError, segment};
+use gesture_stages::tables::lexicon_table::Pronouncer;
+use gesture_stages::tables::segment;
 use rayon::prelude::*;
 
 use super::ingest::Ingest;

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::AUDIO_FEATURES;
-use gesture_stages::audio::AudioParams;
-use gesture_stages::audio_features;
+use gesture_stages::signal::audio::AudioParams;
+use gesture_stages::tables::audio_features;
 use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;

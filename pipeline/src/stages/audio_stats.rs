@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::AUDIO_STATS;
-use gesture_stages::audio_features;
+use gesture_stages::tables::audio_features;
 use gesture_stages::{InputError, ShardOutput};
 
 use super::audio_features::AudioFeatures;

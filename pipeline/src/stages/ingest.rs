@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::RECORDINGS;
-use gesture_stages::ingest::{self, IngestParams, RecordingSource, SourceFile};
+use gesture_stages::tables::ingest::{self, IngestParams, RecordingSource, SourceFile};
 use gesture_stages::{InputError, Severity, ShardOutput};
 use rayon::prelude::*;
 

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use gesture_schemas::LEXICON;
 use gesture_stages::lexicon::Lexicon;
-use gesture_stages::lexicon_table::{self, LexiconParams};
+use gesture_stages::tables::lexicon_table::{self, LexiconParams};
 use gesture_stages::{InputError, ShardOutput};
 
 use super::plan::all_shards;

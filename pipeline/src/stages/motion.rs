@@ -4,8 +4,10 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::MOTION;
-use gesture_stages::motion::{self, MotionParams};
-use gesture_stages::{InputError, ShardOutput, bvh};
+use gesture_stages::formats::bvh;
+use gesture_stages::motion::MotionParams;
+use gesture_stages::tables::motion_table;
+use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::plan::{corpus_file, per_recording};
@@ -19,7 +21,7 @@ pub struct Motion;
 impl StageDef for Motion {
     type Params = MotionParams;
     const NAME: &'static str = "motion";
-    const VERSION: u32 = motion::VERSION;
+    const VERSION: u32 = motion_table::VERSION;
     const OUTPUT: Output = Output::Table(&MOTION);
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Segment>(), StageRef::of::<Ingest>()];
 
@@ -38,12 +40,12 @@ impl StageDef for Motion {
         let sentences = shard.inputs.read("sentences")?;
         let recordings = shard.inputs.read("recordings")?;
         let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
-            return motion::motion_table(&sentences, None, params);
+            return motion_table::motion_table(&sentences, None, params);
         };
         let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
-        motion::motion_table(&sentences, Some(&b), params).map_err(|e| e.in_file(&file))
+        motion_table::motion_table(&sentences, Some(&b), params).map_err(|e| e.in_file(&file))
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
-        motion::summary(stats)
+        motion_table::summary(stats)
     }
 }

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::MOTION_STATS;
-use gesture_stages::motion;
+use gesture_stages::tables::motion_table;
 use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
@@ -19,7 +19,7 @@ impl StageDef for MotionStats {
     /// The joints, in order: they name the rows.
     type Params = Vec<String>;
     const NAME: &'static str = "motion_stats";
-    const VERSION: u32 = motion::VERSION;
+    const VERSION: u32 = motion_table::VERSION;
     const OUTPUT: Output = Output::Table(&MOTION_STATS);
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Motion>(), StageRef::of::<Ingest>()];
 
@@ -35,7 +35,7 @@ impl StageDef for MotionStats {
         joints: &Vec<String>,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        motion::motion_stats(&shard.inputs.read_all("motion")?, joints)
+        motion_table::motion_stats(&shard.inputs.read_all("motion")?, joints)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         stats_summary(stats)

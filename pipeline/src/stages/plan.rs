@@ -193,6 +193,7 @@ pub fn recording_audio(
 ) -> Result<(String, Vec<f32>, u32), InputError> {
     let (file, bytes) = corpus_file(ctx, recordings, "audio")?
         .ok_or_else(|| InputError::new("recording has no audio"))?;
-    let (samples, rate) = gesture_stages::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
+    let (samples, rate) =
+        gesture_stages::formats::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
     Ok((file, samples, rate))
 }

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use gesture_schemas::SENTENCES;
-use gesture_stages::segment::{self, SegmentParams};
+use gesture_stages::tables::segment::{self, SegmentParams};
 use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
