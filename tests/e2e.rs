@@ -368,6 +368,23 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         err.contains("[motion_stats] normalisation statistics over"),
         "{err}"
     );
+    // The speech is real enough that the aligner aligns every sentence of it.
+    let sentences: u64 = c
+        .generated
+        .iter()
+        .map(|id| {
+            let m = manifest(&b, "segment", "sentences");
+            m["shards"][id]["rows"].as_u64().unwrap()
+        })
+        .sum();
+    let m = manifest(&b, "align", "alignments");
+    let aligned: f64 = c
+        .generated
+        .iter()
+        .map(|id| m["shards"][id]["stats"]["sentences"].as_f64().unwrap())
+        .sum();
+    assert!(sentences >= 40, "{sentences} sentences");
+    assert_eq!(aligned as u64, sentences, "{err}");
 }
 
 #[test]
@@ -596,7 +613,8 @@ fn assert_listed_outputs_complete(build: &Path, what: &str) {
         let Ok(bytes) = fs::read(build.join(out).join("_manifest.json")) else {
             continue;
         };
-        let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        let m: serde_json::Value = serde_json::from_slice(&bytes)
+            .unwrap_or_else(|e| panic!("{what}: {out}/_manifest.json is not whole: {e}"));
         for (id, e) in m["shards"].as_object().unwrap() {
             let Some(file) = e["file"].as_str() else {
                 continue;
