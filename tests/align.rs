@@ -3,6 +3,7 @@
 //! the aligner), mismatch detection, TextGrid import, and `gesture align`
 //! on real speech.
 
+use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -61,20 +62,248 @@ fn align_eval(build: &Path) -> String {
     String::from_utf8_lossy(&o.stdout).to_string()
 }
 
-/// (share within the first tolerance..., mean abs error ms) of one line of align-eval.
-fn figures(report: &str, what: &str) -> (f64, Vec<f64>) {
+/// One line of align-eval: the mean abs error (ms) and the share (%) within
+/// each tolerance (ms) it reports, as `... mean abs error   8.4 ms;  91.1% <= 20 ms ...`.
+struct Figures {
+    mae_ms: f64,
+    within: Vec<(f64, f64)>,
+}
+
+impl Figures {
+    /// The share within `ms`; panics when the report has no such tolerance.
+    fn share(&self, ms: f64) -> f64 {
+        self.within
+            .iter()
+            .find(|(t, _)| (t - ms).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no share within {ms} ms in {:?}", self.within))
+            .1
+    }
+}
+
+fn figures(report: &str, what: &str) -> Figures {
     let line = report.lines().find(|l| l.starts_with(what)).expect(what);
-    let mae: f64 = line
-        .split("mean abs error")
+    let mut parts = line.split(';');
+    let mae_ms = parts
         .nth(1)
-        .and_then(|r| r.trim().split(' ').next())
-        .and_then(|x| x.parse().ok())
-        .expect("mae");
-    let shares = line
-        .split('%')
-        .filter_map(|p| p.rsplit(' ').next().and_then(|x| x.parse().ok()))
+        .and_then(|p| p.trim().strip_prefix("mean abs error"))
+        .and_then(|r| r.trim().strip_suffix("ms"))
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no mean abs error in {line:?}"));
+    let within: Vec<(f64, f64)> = parts
+        .flat_map(|p| {
+            p.split(" ms")
+                .filter(|x| !x.trim().is_empty())
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+        })
+        .map(|x| {
+            let (share, tol) = x
+                .split_once("% <=")
+                .unwrap_or_else(|| panic!("{x:?} in {line:?}"));
+            (
+                tol.trim().parse().expect("tolerance"),
+                share.trim().parse().expect("share"),
+            )
+        })
         .collect();
-    (mae, shares)
+    assert!(!within.is_empty(), "no shares in {line:?}");
+    Figures { mae_ms, within }
+}
+
+/// (sentences aligned, sentences that could not be aligned) from the stage's
+/// summary `[align] {n} sentences aligned ({m:.1} min), {k} could not be aligned`.
+fn align_summary(stderr: &str) -> (usize, usize) {
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("[align]") && l.contains("could not be aligned"))
+        .unwrap_or_else(|| panic!("no align summary in:\n{stderr}"));
+    let rest = line.split("[align]").nth(1).unwrap();
+    let number = |s: &str| -> usize {
+        s.split_whitespace()
+            .next()
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("{line:?}"))
+    };
+    let aligned = number(rest);
+    let failed = number(rest.rsplit("),").next().unwrap());
+    (aligned, failed)
+}
+
+/// The `alignments` table of `build`: per sentence (in recording order),
+/// its word and phone rows (label, start_s, end_s, word_index) by index.
+type Row = (String, f64, f64, Option<i32>);
+/// Rows with their `index`, as read.
+type Indexed = Vec<(i32, Row)>;
+
+fn read_alignments(build: &Path) -> BTreeMap<String, (Vec<Row>, Vec<Row>)> {
+    use arrow::array::{Array, Float64Array, Int32Array, StringArray};
+    let mut out: BTreeMap<String, (Indexed, Indexed)> = BTreeMap::new();
+    let mut files: Vec<PathBuf> = fs::read_dir(build.join("align/alignments"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no alignments shards");
+    for f in files {
+        let b = gesture_pipeline::parquet_io::read(&f).unwrap();
+        let col = |n: &str| b.column_by_name(n).unwrap_or_else(|| panic!("{n}"));
+        let text = |n: &str| col(n).as_any().downcast_ref::<StringArray>().unwrap();
+        let int = |n: &str| col(n).as_any().downcast_ref::<Int32Array>().unwrap();
+        let real = |n: &str| col(n).as_any().downcast_ref::<Float64Array>().unwrap();
+        let (sid, tier, index, label) = (
+            text("sentence_id"),
+            text("tier"),
+            int("index"),
+            text("label"),
+        );
+        let (start, end, word) = (real("start_s"), real("end_s"), int("word_index"));
+        for r in 0..b.num_rows() {
+            let row = (
+                label.value(r).to_string(),
+                start.value(r),
+                end.value(r),
+                (!word.is_null(r)).then(|| word.value(r)),
+            );
+            let s = out.entry(sid.value(r).to_string()).or_default();
+            match tier.value(r) {
+                "word" => s.0.push((index.value(r), row)),
+                "phone" => s.1.push((index.value(r), row)),
+                other => panic!("tier {other:?}"),
+            }
+        }
+    }
+    out.into_iter()
+        .map(|(sid, (mut w, mut p))| {
+            let ordered = |v: &mut Indexed| -> Vec<Row> {
+                v.sort_by_key(|x| x.0);
+                let idx: Vec<i32> = v.iter().map(|x| x.0).collect();
+                assert_eq!(idx, (0..v.len() as i32).collect::<Vec<_>>(), "{sid}");
+                v.drain(..).map(|x| x.1).collect()
+            };
+            let words = ordered(&mut w);
+            let phones = ordered(&mut p);
+            (sid, (words, phones))
+        })
+        .collect()
+}
+
+/// Sentence id -> (start_s, end_s) of its transcript words, from `sentences`.
+fn sentence_spans(build: &Path) -> BTreeMap<String, (f64, f64)> {
+    use arrow::array::{Float64Array, StringArray};
+    let mut out = BTreeMap::new();
+    for e in fs::read_dir(build.join("segment/sentences")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "parquet") {
+            continue;
+        }
+        let b = gesture_pipeline::parquet_io::read(&p).unwrap();
+        let col = |n: &str| b.column_by_name(n).unwrap().as_any();
+        let sid = col("sentence_id").downcast_ref::<StringArray>().unwrap();
+        let start = col("start_s").downcast_ref::<Float64Array>().unwrap();
+        let end = col("end_s").downcast_ref::<Float64Array>().unwrap();
+        for r in 0..b.num_rows() {
+            out.insert(sid.value(r).to_string(), (start.value(r), end.value(r)));
+        }
+    }
+    out
+}
+
+/// Every sentence's phone rows tile one window on the 10 ms grid (no gap, no
+/// overlap, no empty row), its word rows tile the same window, every word
+/// starts and ends on a boundary of its own phones, the window holds the
+/// sentence's transcript span, and the windows of a recording overlap by at
+/// most one frame.
+/// Returns the number of sentences checked.
+fn assert_tiers_tile_the_sentences(build: &Path) -> usize {
+    const TOL: f64 = 1e-6;
+    let on_grid = |x: f64| (x * 100.0 - (x * 100.0).round()).abs() * 0.01 <= TOL;
+    let spans = sentence_spans(build);
+    let sentences = read_alignments(build);
+    let mut last_end: BTreeMap<String, (String, f64)> = BTreeMap::new();
+    let mut shared_frames = 0;
+    for (sid, (words, phones)) in &sentences {
+        for (tier, rows) in [("word", words), ("phone", phones)] {
+            assert!(!rows.is_empty(), "{sid}: no {tier} rows");
+            for (i, r) in rows.iter().enumerate() {
+                assert!(
+                    on_grid(r.1) && on_grid(r.2),
+                    "{sid}: {tier} {i} {r:?} is off the 10 ms grid"
+                );
+                assert!(r.2 - r.1 >= 0.01 - TOL, "{sid}: {tier} {i} {r:?} is empty");
+            }
+            for (i, w) in rows.windows(2).enumerate() {
+                assert!(
+                    (w[0].2 - w[1].1).abs() <= TOL,
+                    "{sid}: {tier} {i} ends at {} but {tier} {} starts at {}",
+                    w[0].2,
+                    i + 1,
+                    w[1].1
+                );
+            }
+        }
+        let window = (phones[0].1, phones[phones.len() - 1].2);
+        assert!(
+            (words[0].1 - window.0).abs() <= TOL
+                && (words[words.len() - 1].2 - window.1).abs() <= TOL,
+            "{sid}: words span {}-{}, phones {}-{}",
+            words[0].1,
+            words[words.len() - 1].2,
+            window.0,
+            window.1
+        );
+        let span = spans[sid];
+        assert!(
+            window.0 <= span.0 + TOL && window.1 >= span.1 - TOL,
+            "{sid}: window {window:?} does not hold the transcript span {span:?}"
+        );
+        let recording = sid.rsplit_once("_s").unwrap().0.to_string();
+        if let Some((prev, end)) = last_end.get(&recording) {
+            // Neighbouring windows meet half way between the sentences, each
+            // rounded outwards to the grid, so they may share one frame.
+            assert!(
+                window.0 >= end - 0.01 - TOL,
+                "{sid} starts at {} before {prev} ends at {end}",
+                window.0
+            );
+            shared_frames += usize::from(window.0 < end - TOL);
+        }
+        last_end.insert(recording, (sid.clone(), window.1));
+        for (w, word) in words.iter().enumerate() {
+            let own: Vec<&Row> = phones.iter().filter(|p| p.3 == Some(w as i32)).collect();
+            if own.is_empty() {
+                // A silence: one phone row with its label, at its times.
+                assert!(
+                    phones.iter().any(|p| p.0 == word.0
+                        && p.3.is_none()
+                        && (p.1 - word.1).abs() <= TOL
+                        && (p.2 - word.2).abs() <= TOL),
+                    "{sid}: word {w} {word:?} has no phones"
+                );
+                continue;
+            }
+            assert!(
+                (own[0].1 - word.1).abs() <= TOL && (own[own.len() - 1].2 - word.2).abs() <= TOL,
+                "{sid}: word {w} {word:?} is not on its phones' boundaries {}-{}",
+                own[0].1,
+                own[own.len() - 1].2
+            );
+        }
+        for (i, p) in phones.iter().enumerate() {
+            if let Some(w) = p.3 {
+                let word = &words[w as usize];
+                assert!(
+                    p.1 >= word.1 - TOL && p.2 <= word.2 + TOL,
+                    "{sid}: phone {i} {p:?} lies outside its word {word:?}"
+                );
+            }
+        }
+    }
+    println!(
+        "{} sentences tile their windows; {shared_frames} share a frame with the previous one",
+        sentences.len()
+    );
+    sentences.len()
 }
 
 #[test]
@@ -85,42 +314,38 @@ fn the_demo_corpus_aligns_from_a_flat_start_within_the_accuracy_gate() {
     let o = run_until_align(&corpus, &build, None);
     assert_ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("[align] 85 sentences aligned"), "{err}");
-    assert!(err.contains("0 could not be aligned"), "{err}");
+    assert_eq!(align_summary(&err), (85, 0), "{err}");
     assert!(build.join("align/model/acoustic_model.json").is_file());
 
     let report = align_eval(&build);
     println!("{report}");
-    let (phone_mae, phone) = figures(&report, "phone boundaries");
-    let (word_mae, word) = figures(&report, "word boundaries");
+    let phone = figures(&report, "phone boundaries");
+    let word = figures(&report, "word boundaries");
     // The gate. Measured: phone MAE 8.4 ms, 91.1% within 20 ms; words 96.1%.
-    assert!(phone_mae <= 12.0, "phone MAE {phone_mae} ms\n{report}");
     assert!(
-        phone[1] >= 90.0,
-        "phones within 20 ms {}%\n{report}",
-        phone[1]
+        phone.mae_ms <= 12.0,
+        "phone MAE {} ms\n{report}",
+        phone.mae_ms
     );
-    assert!(word[1] >= 95.0, "words within 25 ms {}%\n{report}", word[1]);
-    assert!(word_mae <= 12.0, "word MAE {word_mae} ms\n{report}");
+    assert!(
+        phone.share(20.0) >= 90.0,
+        "phones within 20 ms {}%\n{report}",
+        phone.share(20.0)
+    );
+    assert!(
+        word.share(25.0) >= 95.0,
+        "words within 25 ms {}%\n{report}",
+        word.share(25.0)
+    );
+    assert!(word.mae_ms <= 12.0, "word MAE {} ms\n{report}", word.mae_ms);
+
+    // The tiers tile each sentence on the 10 ms grid, words on phone boundaries.
+    assert_eq!(assert_tiers_tile_the_sentences(&build), 85);
 
     // A second run reuses everything, the model included.
     let o = run_until_align(&corpus, &build, None);
     assert_ok(&o);
     assert!(String::from_utf8_lossy(&o.stderr).contains("Nothing to do"));
-
-    // The tiers tile each sentence on the 10 ms grid, words on phone boundaries.
-    let o = Command::new(BIN)
-        .args(["inspect", "--head", "12", "--build"])
-        .arg(&build)
-        .arg("alignments")
-        .output()
-        .unwrap();
-    assert_ok(&o);
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        text.contains("token") && text.contains("word_index"),
-        "{text}"
-    );
 }
 
 #[test]
@@ -179,10 +404,15 @@ fn a_transcript_of_other_audio_is_dropped_and_textgrids_import() {
         "nothing to train"
     );
     let report = align_eval(&build);
-    let (phone_mae, phone) = figures(&report, "phone boundaries");
-    let (word_mae, word) = figures(&report, "word boundaries");
-    assert!(phone_mae < 1e-3 && word_mae < 1e-3, "{report}");
-    assert!(phone[0] >= 99.9 && word[0] >= 99.9, "{report}");
+    let (phone, word) = (
+        figures(&report, "phone boundaries"),
+        figures(&report, "word boundaries"),
+    );
+    assert!(phone.mae_ms < 1e-3 && word.mae_ms < 1e-3, "{report}");
+    assert!(
+        phone.share(10.0) >= 99.9 && word.share(10.0) >= 99.9,
+        "{report}"
+    );
 }
 
 /// pocketsphinx's word times: (begin, end, word) without silences.
@@ -320,11 +550,11 @@ fn the_demo_model_aligns_an_unseen_voice_and_unseen_texts() {
     assert_ok(&o);
     let report = String::from_utf8_lossy(&o.stdout).to_string();
     println!("{report}");
-    let (phone_mae, _) = figures(&report, "phone boundaries");
-    let (_, word) = figures(&report, "word boundaries");
+    let phone = figures(&report, "phone boundaries");
+    let word = figures(&report, "word boundaries");
     // Measured: phone MAE 29.5 ms; words 94.5% within 100 ms, 81.3% within 50 ms.
-    assert!(phone_mae <= 40.0, "{report}");
-    assert!(word[3] >= 90.0, "{report}");
+    assert!(phone.mae_ms <= 40.0, "{report}");
+    assert!(word.share(100.0) >= 90.0, "{report}");
 }
 
 #[test]
@@ -337,7 +567,8 @@ fn triphones_train_and_align_when_asked_for() {
     let o = run_until_align(&corpus, &build, Some(&cfg));
     assert_ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("0 could not be aligned"), "{err}");
+    assert_eq!(align_summary(&err), (85, 0), "{err}");
+    assert_eq!(assert_tiers_tile_the_sentences(&build), 85);
     let model = fs::read_to_string(build.join("align/model/acoustic_model.json")).unwrap();
     let model: serde_json::Value = serde_json::from_str(&model).unwrap();
     let leaves = model["tree"]["nodes"]
@@ -349,7 +580,7 @@ fn triphones_train_and_align_when_asked_for() {
     // More tied states than the 117 monophone speech states.
     assert!(leaves > 117, "{leaves} leaves");
     let report = align_eval(&build);
-    let (phone_mae, _) = figures(&report, "phone boundaries");
+    let phone = figures(&report, "phone boundaries");
     // Measured 8.3 ms (90.2% within 20 ms; monophones: 8.4 ms, 91.1%).
-    assert!(phone_mae <= 12.0, "{report}");
+    assert!(phone.mae_ms <= 12.0, "{report}");
 }

@@ -996,8 +996,75 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
     );
 }
 
+/// One demo recording's wrist speeds, each hand's over its own mean speed in
+/// the recording (so 1.0 is an average frame), and the beats placed in it.
+struct WristTrack {
+    right: Vec<f64>,
+    left: Vec<f64>,
+    fps: f64,
+    beats: Vec<gesture_stages::demo_motion::Beat>,
+}
+
+/// An event for the triggered average: (track, time s, beating hand).
+type BeatEvent = (usize, f64, gesture_stages::demo_motion::Hand);
+
+/// The event-triggered average reaches this many frames either side (0.5 s at 60 fps).
+const ETA_LAGS: i64 = 30;
+
+/// Event-triggered average of the beating hand's normalised wrist speed
+/// (both hands averaged for `Both`) around events (track, time s, hand), at
+/// lags -ETA_LAGS..=ETA_LAGS frames.
+fn wrist_speed_eta(tracks: &[WristTrack], events: &[BeatEvent]) -> Vec<f64> {
+    use gesture_stages::demo_motion::Hand;
+    let n = (2 * ETA_LAGS + 1) as usize;
+    let (mut sum, mut count) = (vec![0.0; n], vec![0usize; n]);
+    for &(k, t, hand) in events {
+        let track = &tracks[k];
+        let c = (t * track.fps).round() as i64;
+        for (i, lag) in (-ETA_LAGS..=ETA_LAGS).enumerate() {
+            let Ok(f) = usize::try_from(c + lag) else {
+                continue;
+            };
+            if f >= track.right.len() {
+                continue;
+            }
+            sum[i] += match hand {
+                Hand::Right => track.right[f],
+                Hand::Left => track.left[f],
+                Hand::Both => 0.5 * (track.right[f] + track.left[f]),
+            };
+            count[i] += 1;
+        }
+    }
+    sum.iter().zip(&count).map(|(s, &c)| s / c as f64).collect()
+}
+
+/// The hand of the beat nearest to `t`: the hand that beats at that time.
+fn beating_hand(track: &WristTrack, t: f64) -> gesture_stages::demo_motion::Hand {
+    track
+        .beats
+        .iter()
+        .min_by(|a, b| (a.onset_s - t).abs().total_cmp(&(b.onset_s - t).abs()))
+        .expect("a beat")
+        .hand
+}
+
+/// Every beat's onset moved by `dt` s, with the hand that beats at the new time
+/// (at `dt` = 0 the beat's own hand).
+fn beat_times(tracks: &[WristTrack], dt: f64) -> Vec<BeatEvent> {
+    tracks
+        .iter()
+        .enumerate()
+        .flat_map(|(k, t)| {
+            t.beats
+                .iter()
+                .map(move |b| (k, b.onset_s + dt, beating_hand(t, b.onset_s + dt)))
+        })
+        .collect()
+}
+
 #[test]
-fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vowels() {
+fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_control_times() {
     use gesture_stages::{bvh, demo_motion, fk, textgrid, transcript, wav};
     let (dir, demo) = demo_with_motion();
     let first: Vec<Vec<u8>> = (1..=7)
@@ -1016,9 +1083,7 @@ fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vo
             "regenerated motion differs"
         );
     }
-    // Expectation: for at least 80% of the beats, the beating hand's speed has
-    // a local maximum within 150 ms of the vowel onset that triggered it.
-    let (mut hit, mut total) = (0, 0);
+    let mut tracks = Vec::new();
     for i in 1..=7 {
         let name = format!("Recording_00{i}");
         let b = bvh::parse(&String::from_utf8_lossy(&first[i - 1])).unwrap();
@@ -1057,6 +1122,22 @@ fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vo
             again.motion, b.motion,
             "{name}: the file is not the model's output"
         );
+        // Every beat is timed to the onset of a primary-stressed vowel of the alignment.
+        let stressed: Vec<f64> = tg
+            .tier("phones")
+            .unwrap()
+            .items
+            .iter()
+            .filter(|p| p.text.ends_with('1'))
+            .map(|p| p.xmin)
+            .collect();
+        for beat in &beats {
+            assert!(
+                stressed.iter().any(|&t| (t - beat.onset_s).abs() < 1e-9),
+                "{name}: a beat at {} s is on no stressed vowel onset",
+                beat.onset_s
+            );
+        }
         let speed = |hand: &str| -> Vec<f64> {
             let j = b.joint_index(hand).unwrap();
             let pos: Vec<[f64; 3]> = (0..b.num_frames())
@@ -1071,28 +1152,9 @@ fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vo
                     * b.fps()
                     / 2.0;
             }
-            v
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            v.iter().map(|x| x / mean).collect()
         };
-        let (right, left) = (speed("RightHand"), speed("LeftHand"));
-        // A peak counts when it is a real stroke: at least a quarter of the
-        // hand's 95th-percentile speed (breathing and sway stay far below).
-        let p95 = |v: &Vec<f64>| {
-            let mut s = v.clone();
-            s.sort_by(f64::total_cmp);
-            s[s.len() * 95 / 100]
-        };
-        let (floor_r, floor_l) = (0.25 * p95(&right), 0.25 * p95(&left));
-        for beat in &beats {
-            let (v, floor) = match beat.hand {
-                demo_motion::Hand::Left => (&left, floor_l),
-                _ => (&right, floor_r),
-            };
-            let c = (beat.onset_s * b.fps()).round() as usize;
-            let (a, z) = (c.saturating_sub(9), (c + 9).min(v.len() - 2));
-            let peak = (a.max(1)..=z).any(|f| v[f] > v[f - 1] && v[f] >= v[f + 1] && v[f] > floor);
-            total += 1;
-            hit += usize::from(peak);
-        }
         // Smooth: no frame-to-frame change of any rotation channel above 10
         // degrees (600 deg/s, about the fastest a forearm beats).
         let c = b.channels_per_frame();
@@ -1104,16 +1166,98 @@ fn demo_motion_is_deterministic_and_its_wrist_speed_peaks_follow_the_stressed_vo
                 );
             }
         }
+        tracks.push(WristTrack {
+            right: speed("RightHand"),
+            left: speed("LeftHand"),
+            fps: b.fps(),
+            beats,
+        });
     }
+    let total: usize = tracks.iter().map(|t| t.beats.len()).sum();
     assert!(total > 400, "{total} beats");
-    assert!(
-        hit * 100 >= total * 80,
-        "{hit} of {total} beats have a wrist speed peak within 150 ms"
-    );
+
+    // Each beat's downstroke is timed so that its speed peak falls on the
+    // vowel onset (the upstroke's follows 0.1-0.2 s later), so the average
+    // speed of the beating hand around the onsets peaks at lag 0. Controls:
+    // the same onsets 250 ms late or early, the next recording's beat times,
+    // and as many uniform random times over the recording's beats' span.
+    let mut rng = demo_motion::Rng::new(demo_motion::seed_of("controls", 1));
+    let sets: Vec<(&str, Vec<BeatEvent>)> = vec![
+        ("true beats", beat_times(&tracks, 0.0)),
+        ("beats +250 ms", beat_times(&tracks, 0.25)),
+        ("beats -250 ms", beat_times(&tracks, -0.25)),
+        (
+            "next recording's beats",
+            tracks
+                .iter()
+                .enumerate()
+                .flat_map(|(k, t)| {
+                    let duration = t.right.len() as f64 / t.fps;
+                    tracks[(k + 1) % tracks.len()]
+                        .beats
+                        .iter()
+                        .filter(move |b| b.onset_s < duration)
+                        .map(move |b| (k, b.onset_s, beating_hand(t, b.onset_s)))
+                })
+                .collect(),
+        ),
+        (
+            "random times",
+            tracks
+                .iter()
+                .enumerate()
+                .flat_map(|(k, t)| {
+                    let (lo, hi) = (t.beats[0].onset_s, t.beats[t.beats.len() - 1].onset_s);
+                    (0..t.beats.len())
+                        .map(|_| {
+                            let at = lo + (hi - lo) * rng.uniform();
+                            (k, at, beating_hand(t, at))
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect(),
+        ),
+    ];
+    let scores: Vec<(&str, f64, i64)> = sets
+        .iter()
+        .map(|(what, events)| {
+            let eta = wrist_speed_eta(&tracks, events);
+            let peak = (0..eta.len())
+                .max_by(|&a, &b| eta[a].total_cmp(&eta[b]))
+                .unwrap() as i64
+                - ETA_LAGS;
+            (*what, eta[ETA_LAGS as usize], peak)
+        })
+        .collect();
+    let shown: Vec<String> = scores
+        .iter()
+        .map(|(what, s, peak)| {
+            format!(
+                "{what}: {s:.2} (peak at {:+.0} ms)",
+                1000.0 * *peak as f64 / tracks[0].fps
+            )
+        })
+        .collect();
     eprintln!(
-        "demo motion: {hit} of {total} beats ({:.1}%) have a wrist speed peak within 150 ms",
-        100.0 * hit as f64 / total as f64
+        "demo motion, {total} beats: beating hand's wrist speed at the event over its mean: {}",
+        shown.join("; ")
     );
+    let (_, truth, peak) = scores[0];
+    assert!(
+        peak.abs() <= 1,
+        "the wrist speed peaks {peak} frames off the vowel onsets: {}",
+        shown.join("; ")
+    );
+    // Measured: true beats 3.82; +250 ms 0.67, -250 ms 1.23, the next
+    // recording's beats 1.17, random times 1.21 (the old score, a speed peak
+    // within 150 ms of 80% of the events, passed the +250 ms onsets).
+    for &(what, score, _) in &scores[1..] {
+        assert!(
+            truth >= 2.0 * score,
+            "true beats score {truth:.2}, {what} {score:.2}: {}",
+            shown.join("; ")
+        );
+    }
     drop(dir);
 }
 

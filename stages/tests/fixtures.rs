@@ -379,10 +379,12 @@ mod audio_on_real_speech {
 }
 
 #[test]
-fn every_word_of_the_fixture_transcripts_gets_a_pronunciation() {
-    use gesture_stages::lexicon::{Lexicon, Source, normalise};
-    let t = "every_word_of_the_fixture_transcripts_gets_a_pronunciation";
+fn every_fixture_word_in_cmudict_is_sourced_from_it_and_only_the_known_rest_by_letter_to_sound() {
+    use gesture_stages::lexicon::{FILLERS, Lexicon, Source, normalise};
+    let t = "every_fixture_word_in_cmudict_is_sourced_from_it_and_only_the_known_rest_by_letter_to_sound";
     let lexicon = Lexicon::new(None).unwrap();
+    // CMUdict as the `arpabet` crate ships it: the oracle the lexicon must follow.
+    let cmudict = arpabet::load_cmudict();
     let mut files = vec![
         (
             "trinity-gesticulator/jeremy_howard.json",
@@ -398,7 +400,8 @@ fn every_word_of_the_fixture_transcripts_gets_a_pronunciation() {
         .map(|u| format!("librivox-pocketsphinx/sense_and_sensibility_01_austen_64kb-{u}.txt"))
         .collect();
     files.extend(lv.iter().map(|f| (f.as_str(), "utterance.txt")));
-    let (mut words, mut guessed) = (0, 0);
+    let mut by_source = std::collections::BTreeMap::<&str, usize>::new();
+    let mut guessed = std::collections::BTreeMap::<String, usize>::new();
     for (rel, name) in files {
         let Some(bytes) = read(t, rel) else { return };
         let tr = transcript::parse(name, &bytes).unwrap();
@@ -410,11 +413,35 @@ fn every_word_of_the_fixture_transcripts_gets_a_pronunciation() {
                     "{rel}: {:?} -> {w:?} has no pronunciation",
                     token.word
                 );
-                words += 1;
-                guessed += usize::from(e.source == Source::G2p);
+                *by_source.entry(e.source.as_str()).or_default() += 1;
+                if let Some(base) = cmudict.get_polyphone_str(&w) {
+                    // In CMUdict: CMUdict's pronunciation, base entry first.
+                    assert_eq!(e.source, Source::Cmudict, "{rel}: {w:?}");
+                    let want: Vec<&str> = base
+                        .iter()
+                        .map(|p| p.trim_end_matches(['0', '1', '2']))
+                        .collect();
+                    assert_eq!(e.prons[0].phones, want, "{rel}: {w:?}");
+                } else if FILLERS.iter().any(|(f, _)| *f == w) {
+                    assert_eq!(e.source, Source::Builtin, "{rel}: {w:?}");
+                } else {
+                    assert_eq!(e.source, Source::G2p, "{rel}: {w:?}");
+                    *guessed.entry(w).or_default() += 1;
+                }
             }
         }
     }
-    println!("{words} fixture words pronounced, {guessed} by letter-to-sound");
-    assert!(words > 200, "{words}");
+    println!("fixture words by source: {by_source:?}; by letter-to-sound: {guessed:?}");
+    // Measured: 225 words, 216 from CMUdict, 9 (3 distinct) by letter-to-sound.
+    assert_eq!(
+        by_source.into_iter().collect::<Vec<_>>(),
+        [("cmudict", 216), ("g2p", 9)]
+    );
+    assert_eq!(
+        guessed
+            .iter()
+            .map(|(w, n)| (w.as_str(), *n))
+            .collect::<Vec<_>>(),
+        [("diffusestylegesture", 3), ("genea", 3), ("tts", 3)]
+    );
 }

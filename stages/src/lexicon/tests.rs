@@ -77,8 +77,12 @@ fn held_out_phone_error_rate() {
         trained,
         predicting,
     );
-    assert!(per <= 0.25, "stress-free PER {per}");
-    assert!(per_stress >= per);
+    // Measured 8.9% stress-free (12.7% with stress).
+    assert!(per <= 0.12, "stress-free PER {per}");
+    assert!(
+        per_stress >= per && per_stress <= 0.15,
+        "PER with stress {per_stress}"
+    );
 }
 
 #[test]
