@@ -235,7 +235,7 @@ pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
             &audio,
             rate,
             &ends,
-            demo_motion::seed_of(name, DEMO_MOTION_SEED),
+            gesture_stages::rng::seed_of(name, DEMO_MOTION_SEED),
         )
         .map_err(|e| fail(&tg_rel, e))?;
         let out = data.join(format!("Motion/{name}.bvh"));
