@@ -9,6 +9,7 @@
 //! between words, optional `sil` ([`graph`]). Times are on the 10 ms frame
 //! grid of [`features`]; silences are explicit rows (`sil`, `sp`).
 
+pub mod checkpoint;
 pub mod features;
 pub mod gmm;
 pub mod graph;
@@ -224,8 +225,21 @@ pub fn train_model(
     inputs: &[&RecordingInput],
     p: &AlignParams,
 ) -> Result<AcousticModel, train::TrainError> {
+    train_model_resumable(inputs, p, None, &mut |_| {})
+}
+
+/// [`train_model`] that checkpoints and resumes (see [`checkpoint`]):
+/// `on_round` gets the state after every round, for the caller to save;
+/// `resume`, such a state of the same inputs and params, goes on from there
+/// to the very model an uninterrupted run makes.
+pub fn train_model_resumable(
+    inputs: &[&RecordingInput],
+    p: &AlignParams,
+    resume: Option<checkpoint::TrainCheckpoint>,
+    on_round: &mut dyn FnMut(&checkpoint::TrainCheckpoint),
+) -> Result<AcousticModel, train::TrainError> {
     let utts: Vec<Utterance<'_>> = inputs.iter().flat_map(|r| r.utterances()).collect();
-    train::train(&utts, &p.train)
+    train::train_resumable(&utts, &p.train, resume, on_round)
 }
 
 /// One aligned interval.

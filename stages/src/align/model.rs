@@ -143,8 +143,15 @@ impl AcousticModel {
 
     /// Parse a saved model; checks the format and that the features match.
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let mut m: AcousticModel =
+        let m: AcousticModel =
             serde_json::from_str(text).map_err(|e| format!("not an acoustic model: {e}"))?;
+        m.checked()
+    }
+
+    /// A deserialised model checked (format, features, phone set, indices)
+    /// and made ready to score; for documents that embed a model.
+    pub fn checked(mut self) -> Result<Self, String> {
+        let m = &mut self;
         if m.format != FORMAT {
             return Err(format!(
                 "model format {} is not the supported {FORMAT}; retrain it",
@@ -184,7 +191,7 @@ impl AcousticModel {
             return Err("model is inconsistent (state indices, GMM sizes or variances)".into());
         }
         m.states.iter_mut().for_each(DiagGmm::refresh);
-        Ok(m)
+        Ok(self)
     }
 }
 

@@ -6,10 +6,15 @@
 //!
 //! Utterances run in parallel (rayon) in fixed chunks whose statistics are
 //! summed in order, so the model is bit-identical whatever the thread count.
+//!
+//! The rounds carry all their state in a [`TrainCheckpoint`], handed out
+//! after each round ([`train_resumable`]): a fit resumed from one ends with
+//! the same bytes as a fit never stopped.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::{DataPrint, Phase, StateAlignment, TrainCheckpoint};
 use super::features::DIMS;
 use super::gmm::{DiagGmm, GmmStats, reestimate, split_to};
 use super::graph::{Graph, build};
@@ -88,9 +93,6 @@ impl Utterance<'_> {
         self.features.len() / DIMS
     }
 }
-
-/// Per-frame state, and whether the frame stayed in the previous frame's node.
-type StateAlignment = Vec<(usize, bool)>;
 
 const CHUNK: usize = 8;
 
@@ -243,6 +245,8 @@ fn split_targets(occ: &[f64], total: usize, power: f64, min_frames: f64) -> Vec<
 pub enum TrainError {
     #[error("no utterance is long enough for its phone string; nothing to train on")]
     NoData,
+    #[error("cannot resume from the checkpoint: {0}")]
+    Checkpoint(String),
 }
 
 /// One schedule of re-estimation rounds.
@@ -253,20 +257,21 @@ struct Rounds<'a> {
     max_iter_inc: usize,
 }
 
-/// Re-estimate `model` from `alis` for `r.iterations` rounds (plus round 0
-/// on the given alignments), realigning and growing mixtures as scheduled.
+/// Run the rounds of `r` that `ck` has not done (round 0 re-estimates on
+/// the phase's starting alignments, then `r.iterations` rounds), realigning
+/// and growing mixtures as scheduled; `on_round` gets `ck` after each.
 fn estimate(
-    model: &mut AcousticModel,
+    ck: &mut TrainCheckpoint,
     utts: &[Utterance<'_>],
-    alis: &mut [Option<StateAlignment>],
     r: &Rounds<'_>,
     p: &TrainParams,
     floor: &[f64],
+    on_round: &mut dyn FnMut(&TrainCheckpoint),
 ) {
-    let start_gauss = model.gaussians();
-    let step = r.max_gaussians.saturating_sub(start_gauss) as f64 / r.max_iter_inc.max(1) as f64;
-    let mut target_total = start_gauss as f64;
-    for it in 0..=r.iterations {
+    let step =
+        r.max_gaussians.saturating_sub(ck.start_gaussians) as f64 / r.max_iter_inc.max(1) as f64;
+    for it in ck.rounds_done..=r.iterations {
+        let (model, alis) = (&mut ck.model, &mut ck.alignments);
         if it > 0 && r.realign.contains(&it) {
             let fresh: Vec<Option<StateAlignment>> = utts
                 .par_iter()
@@ -290,11 +295,11 @@ fn estimate(
             }
         }
         if it > 0 && it <= r.max_iter_inc {
-            target_total += step;
+            ck.target_total += step;
             let occ: Vec<f64> = acc.gmm.iter().map(GmmStats::total).collect();
             let targets = split_targets(
                 &occ,
-                target_total.round() as usize,
+                ck.target_total.round() as usize,
                 p.power,
                 p.min_frames_per_gaussian,
             );
@@ -304,12 +309,26 @@ fn estimate(
                 }
             }
         }
+        ck.rounds_done = it + 1;
+        on_round(ck);
     }
 }
 
 /// Train a model from a flat start on `utts`: monophones, then (unless
 /// `triphone_leaves` is 0) tree-tied word-internal triphones.
 pub fn train(utts: &[Utterance<'_>], p: &TrainParams) -> Result<AcousticModel, TrainError> {
+    train_resumable(utts, p, None, &mut |_| {})
+}
+
+/// [`train`], handing its state to `on_round` after every round of every
+/// phase (for the caller to save) and, given `resume` (such a checkpoint of
+/// the same data and params), going on from it to the same model.
+pub fn train_resumable(
+    utts: &[Utterance<'_>],
+    p: &TrainParams,
+    resume: Option<TrainCheckpoint>,
+    on_round: &mut dyn FnMut(&TrainCheckpoint),
+) -> Result<AcousticModel, TrainError> {
     // Global mean and variance, for the flat start and the variance floor.
     let mut stats = GmmStats::new(1);
     let unit = DiagGmm::new(vec![1.0], vec![0.0; DIMS], vec![1.0; DIMS]);
@@ -325,41 +344,53 @@ pub fn train(utts: &[Utterance<'_>], p: &TrainParams) -> Result<AcousticModel, T
         .iter()
         .map(|&v| f64::from(v) * p.var_floor)
         .collect();
-    let mut model = AcousticModel::flat(&global);
-
-    let mut alis: Vec<Option<StateAlignment>> = utts
-        .par_iter()
-        .map(|u| equal_alignment(&model, u))
-        .collect();
-    if alis.iter().all(Option::is_none) {
-        return Err(TrainError::NoData);
-    }
+    let mut ck = match resume {
+        Some(ck) => {
+            ck.check(utts, p).map_err(TrainError::Checkpoint)?;
+            ck
+        }
+        None => {
+            let model = AcousticModel::flat(&global);
+            let alis: Vec<Option<StateAlignment>> = utts
+                .par_iter()
+                .map(|u| equal_alignment(&model, u))
+                .collect();
+            if alis.iter().all(Option::is_none) {
+                return Err(TrainError::NoData);
+            }
+            TrainCheckpoint::start(DataPrint::of(utts), p, Phase::Monophone, model, alis)
+        }
+    };
     let frames: usize = utts.iter().map(Utterance::frames).sum();
     let by_corpus = |n: usize, per: f64| n.min((frames as f64 / per.max(1.0)) as usize);
-    let mono = Rounds {
-        iterations: p.iterations,
-        realign: &p.realign,
-        max_gaussians: by_corpus(p.max_gaussians, p.corpus_frames_per_gaussian),
-        max_iter_inc: p.max_iter_inc,
-    };
-    estimate(&mut model, utts, &mut alis, &mono, p, &floor);
     let mut iterations = p.iterations;
-    if p.triphone_leaves > 0 {
-        let (tri, mut tri_alis) = triphone_start(&model, utts, p, &floor);
-        model = tri;
+    if ck.phase == Phase::Monophone {
+        let mono = Rounds {
+            iterations: p.iterations,
+            realign: &p.realign,
+            max_gaussians: by_corpus(p.max_gaussians, p.corpus_frames_per_gaussian),
+            max_iter_inc: p.max_iter_inc,
+        };
+        estimate(&mut ck, utts, &mono, p, &floor, on_round);
+        if p.triphone_leaves > 0 {
+            let (tri, alis) = triphone_start(&ck.model, utts, p, &floor);
+            ck = TrainCheckpoint::start(ck.data, p, Phase::Triphone, tri, alis);
+        }
+    }
+    if ck.phase == Phase::Triphone {
         let rounds = Rounds {
             iterations: p.triphone_iterations,
             realign: &p.triphone_realign,
             max_gaussians: by_corpus(p.triphone_gaussians, p.corpus_frames_per_gaussian),
             max_iter_inc: p.triphone_iterations * 5 / 7,
         };
-        estimate(&mut model, utts, &mut tri_alis, &rounds, p, &floor);
+        estimate(&mut ck, utts, &rounds, p, &floor, on_round);
         iterations += p.triphone_iterations;
-        alis = tri_alis;
     }
+    let mut model = ck.model;
     model.training = TrainingInfo {
         key: String::new(),
-        utterances: alis.iter().filter(|a| a.is_some()).count(),
+        utterances: ck.alignments.iter().filter(|a| a.is_some()).count(),
         frames,
         iterations,
         gaussians: model.gaussians(),
