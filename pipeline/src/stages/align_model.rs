@@ -10,7 +10,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gesture_stages::InputError;
+use gesture_stages::align::checkpoint::{Phase, TrainCheckpoint};
+use gesture_stages::align::model::AcousticModel;
+use gesture_stages::align::train::TrainError;
 use gesture_stages::align::{self, AlignParams, RecordingInput};
+use serde::{Deserialize, Serialize};
 use gesture_stages::tables::lexicon_table::Pronouncer;
 use gesture_stages::tables::segment;
 use rayon::prelude::*;
@@ -32,8 +36,106 @@ pub const ACOUSTIC_MODEL: ArtifactDef = ArtifactDef {
     name: "acoustic_model",
     version: 1,
     doc: "The forced aligner's GMM-HMM acoustic model (acoustic_model.json: features, phones, states, \
-          training summary) and the params that built it (config.json)",
+          training summary), the params that built it (config.json) and one line per training round \
+          (training_log.json: phase, round, Gaussians)",
 };
+
+/// The fit's checkpoint in its work folder (the trainer's state after the
+/// last finished round) and the training log up to it, saved before it.
+const CHECKPOINT: &str = "checkpoint.json";
+const LOG: &str = "training_log.json";
+
+/// One row of the training log: no wall-clock time, so the artifact stays byte-identical.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct LogRow {
+    phase: Phase,
+    round: usize,
+    gaussians: usize,
+}
+
+/// The checkpoint an interrupted fit of the same key left, with the log up
+/// to its round; None when there is none or it does not fit together.
+fn load_checkpoint(work: &FitWork<'_>) -> Option<(TrainCheckpoint, Vec<LogRow>)> {
+    let text = String::from_utf8(work.load(CHECKPOINT)?).ok()?;
+    let ck = TrainCheckpoint::from_json(&text).ok()?;
+    let mut log: Vec<LogRow> = serde_json::from_slice(&work.load(LOG)?).ok()?;
+    // The log is saved first: it may hold one round more than the checkpoint.
+    let end = log
+        .iter()
+        .position(|r| r.phase == ck.phase && r.round == ck.rounds_done)?;
+    log.truncate(end + 1);
+    Some((ck, log))
+}
+
+/// Train, checkpointing after every round into the fit's work folder, and
+/// resuming from the checkpoint an interrupted fit of the same key left.
+fn train_resumably(
+    refs: &[&RecordingInput],
+    params: &AlignParams,
+    work: &FitWork<'_>,
+) -> Result<(AcousticModel, Vec<LogRow>), InputError> {
+    let mut log: Vec<LogRow> = Vec::new();
+    let resume = load_checkpoint(work).map(|(ck, saved)| {
+        (work.log)(&format!(
+            "[{}] resuming from the checkpoint after {:?} round {}",
+            AlignModel::NAME,
+            ck.phase,
+            ck.rounds_done
+        ));
+        log = saved;
+        ck
+    });
+    let mut failed: Option<InputError> = None;
+    let mut on_round = |ck: &TrainCheckpoint| {
+        log.push(LogRow {
+            phase: ck.phase,
+            round: ck.rounds_done,
+            gaussians: ck.model.gaussians(),
+        });
+        let log_json = serde_json::to_vec(&log).expect("log serialises");
+        let saved = work
+            .save(LOG, &log_json)
+            .and_then(|()| work.save(CHECKPOINT, ck.to_json().as_bytes()));
+        if let Err(e) = saved {
+            failed.get_or_insert(e);
+        }
+    };
+    let trained = align::train_model_resumable(refs, params, resume, &mut on_round);
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    let err = |e| InputError::new(format!("training the acoustic model: {e}"));
+    match trained {
+        Ok(m) => Ok((m, log)),
+        Err(TrainError::Checkpoint(why)) => {
+            (work.log)(&format!(
+                "[{}] checkpoint not usable ({why}); training from the start",
+                AlignModel::NAME
+            ));
+            let mut log = Vec::new();
+            let mut on_round = |ck: &TrainCheckpoint| {
+                log.push(LogRow {
+                    phase: ck.phase,
+                    round: ck.rounds_done,
+                    gaussians: ck.model.gaussians(),
+                })
+            };
+            let m = align::train_model_resumable(refs, params, None, &mut on_round).map_err(err)?;
+            Ok((m, log))
+        }
+        Err(e) => Err(err(e)),
+    }
+}
+
+/// JSON lines: one object per row, each on its own line.
+fn json_lines<T: Serialize>(rows: &[T]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for r in rows {
+        out.extend(serde_json::to_vec(r).expect("row serialises"));
+        out.push(b'\n');
+    }
+    out
+}
 
 /// The model file inside the artifact folder.
 pub const MODEL_FILE: &str = "acoustic_model.json";
@@ -152,8 +254,7 @@ impl StageDef for AlignModel {
             Self::NAME,
             frames as f64 / 6000.0
         ));
-        let mut model = align::train_model(&refs, params)
-            .map_err(|e| InputError::new(format!("training the acoustic model: {e}")))?;
+        let (mut model, log) = train_resumably(&refs, params, work)?;
         model.training.key = work.key.to_string();
         let mut files = BTreeMap::new();
         files.insert(MODEL_FILE.to_string(), model.to_json().into_bytes());
@@ -162,6 +263,7 @@ impl StageDef for AlignModel {
         let mut config = serde_json::to_vec_pretty(&config).expect("config serialises");
         config.push(b'\n');
         files.insert("config.json".to_string(), config);
+        files.insert(LOG.to_string(), json_lines(&log));
         let stats = BTreeMap::from([
             ("gaussians".to_string(), model.gaussians() as f64),
             ("sentences".to_string(), sentences as f64),
