@@ -663,6 +663,9 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             "tmp-written@motion:1",
             "manifest-written@audio_features:2",
             "tmp-written@align_model:1",
+            // Mid-training: after a round's log, before its checkpoint; after a checkpoint.
+            "fit-checkpoint@align_model:7",
+            "fit-checkpoint@align_model:12",
             "tmp-written@align:2",
             "manifest-written@align:3",
         ]
@@ -717,8 +720,12 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
+        // A checkpoint of the fit in progress.
         let fitting = |b: &Path| {
-            fs::read_dir(b.join("align_model/_work")).is_ok_and(|mut d| d.next().is_some())
+            fs::read_dir(b.join("align_model/_work")).is_ok_and(|d| {
+                d.flatten()
+                    .any(|e| e.path().join("checkpoint.json").is_file())
+            })
         };
         loop {
             assert!(
@@ -736,8 +743,8 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
         if stage == "align_model" {
-            // Into the training, past reading the features.
-            std::thread::sleep(std::time::Duration::from_millis(1500));
+            // A few rounds further into the training.
+            std::thread::sleep(std::time::Duration::from_millis(300));
         }
         child.kill().unwrap();
         child.wait().unwrap();
@@ -755,6 +762,13 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         assert_listed_outputs_complete(&b, stage);
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
+        if stage == "align_model" {
+            assert!(
+                stderr(&o).contains("[align_model] resuming from the checkpoint after"),
+                "{}",
+                stderr(&o)
+            );
+        }
         assert_same_files(&want, &snapshot(&b), &format!("killed in {stage}"));
     }
 }
@@ -1115,6 +1129,24 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
     assert_eq!(split("Recording_001").as_deref(), Some("dev"), "{out}");
     assert_eq!(split("Recording_007").as_deref(), Some("test"), "{out}");
     assert_eq!(split("Recording_004").as_deref(), Some("train"), "{out}");
+    // --until lexicon runs lexicon and its ancestors (ingest, segment) only.
+    let partial = dir.path().join("until-lexicon");
+    let o = Command::new(BIN)
+        .args(["run", "--until", "lexicon", "--data"])
+        .arg(&demo)
+        .arg("--build")
+        .arg(&partial)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let mut built: Vec<String> = fs::read_dir(&partial)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    built.sort();
+    assert_eq!(built, ["ingest", "lexicon", "segment"], "{}", stderr(&o));
     // The whole pipeline runs on it.
     assert_ok(
         &Command::new(BIN)

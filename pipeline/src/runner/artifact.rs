@@ -49,7 +49,6 @@ pub(super) fn fit(
     let work = FitWork {
         dir: at.work_root(ctx).join(key),
         key,
-        stage: stage.name(),
         log,
     };
     fs::create_dir_all(&work.dir).map_err(PipelineError::io(&work.dir))?;

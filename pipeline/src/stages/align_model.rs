@@ -14,10 +14,10 @@ use gesture_stages::align::checkpoint::{Phase, TrainCheckpoint};
 use gesture_stages::align::model::AcousticModel;
 use gesture_stages::align::train::TrainError;
 use gesture_stages::align::{self, AlignParams, RecordingInput};
-use serde::{Deserialize, Serialize};
 use gesture_stages::tables::lexicon_table::Pronouncer;
 use gesture_stages::tables::segment;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;

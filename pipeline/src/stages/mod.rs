@@ -28,7 +28,7 @@ pub mod registry;
 pub mod segment;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use gesture_schemas::TableDef;
 use gesture_stages::{InputError, Issue, ShardOutput};
@@ -190,7 +190,6 @@ pub struct FitWork<'a> {
     pub dir: PathBuf,
     /// The shard's key (recorded in artifacts that name their provenance).
     pub key: &'a str,
-    pub stage: &'static str,
     pub log: &'a (dyn Fn(&str) + Sync),
 }
 
@@ -344,9 +343,4 @@ pub fn corpus_fingerprint(ctx: &Ctx<'_>, rel: &str) -> String {
         // Reading it in `run` fails with the reason; the key changes once it is readable.
         Err(e) => format!("{rel}:unreadable:{e}"),
     }
-}
-
-/// Relative path of `p` under `root`, for messages.
-pub fn shown(p: &Path, root: &Path) -> String {
-    p.strip_prefix(root).unwrap_or(p).display().to_string()
 }
