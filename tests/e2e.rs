@@ -1618,11 +1618,12 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
         let failures = read_failures(&c.build(), s.name()).len() as u64;
         expected.push((format!("{}/_failures", s.name()), failures));
     }
+    let ingest_failures = read_failures(&c.build(), "ingest");
     assert!(
-        expected
+        ingest_failures
             .iter()
-            .any(|(k, n)| k == "ingest/_failures" && *n == 1),
-        "{expected:?}"
+            .any(|f| f["shard"] == "Recording_009" && f["severity"] == "error"),
+        "{ingest_failures:?}"
     );
     let read: Vec<&String> = counts.as_object().unwrap().keys().collect();
     for (key, n) in &expected {
