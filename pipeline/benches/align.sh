@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark and accuracy figures of the lexicon + align stages (issue 6):
+# Benchmark and accuracy figures of the lexicon, align_model and align stages (issue 6):
 #  1. accuracy on the demo corpus, trained from a flat start on its
 #     transcripts only, scored against its exact Festival alignments;
 #  2. the demo-trained model on an unseen voice and unseen texts (data/unseen);
@@ -53,9 +53,13 @@ def timed(stage):
     return time.perf_counter() - t
 minutes = 11 * 5.7
 ref = timed("audio_features")
-align = timed("align")
+fit = timed("align_model")
+apply = timed("align")
+align = fit + apply
 print(f"== one hour of speech ({minutes:.1f} min of audio, 935 sentences), 2 threads")
 print(f"reference: audio_features stage over the same audio  {ref:7.1f} s")
-print(f"align stage: features, flat-start training, alignment {align:7.1f} s"
+print(f"align_model: features, flat-start training           {fit:7.1f} s")
+print(f"align: features, alignment                           {apply:7.1f} s")
+print(f"align_model + align                                  {align:7.1f} s"
       f" = {align / (minutes / 60):.0f} s per hour of audio ({align / ref:.1f}x the reference)")
 PY
