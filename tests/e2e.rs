@@ -1346,7 +1346,7 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
     // speed of the beating hand around the onsets peaks at lag 0. Controls:
     // the same onsets 250 ms late or early, the next recording's beat times,
     // and as many uniform random times over the recording's beats' span.
-    let mut rng = demo_motion::Rng::new(gesture_stages::rng::seed_of("controls", 1));
+    let mut rng = gesture_stages::rng::Rng::new(gesture_stages::rng::seed_of("controls", 1));
     let sets: Vec<(&str, Vec<BeatEvent>)> = vec![
         ("true beats", beat_times(&tracks, 0.0)),
         ("beats +250 ms", beat_times(&tracks, 0.25)),

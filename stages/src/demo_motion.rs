@@ -116,7 +116,7 @@ pub const JOINT_LIMITS: &[(&str, usize, f64, f64)] = &[
     ("Neck", 1, -25.0, 35.0),
 ];
 
-pub use crate::rng::{Rng, seed_of};
+use crate::rng::Rng;
 
 /// Minimum-jerk interpolation 0 -> 1 over x in [0, 1].
 fn min_jerk(x: f64) -> f64 {
