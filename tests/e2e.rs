@@ -919,14 +919,7 @@ fn release_root_layout_marks_test_data_as_test() {
     )
     .unwrap();
     let b = c.build();
-    let o = Command::new(BIN)
-        .args(["run", "--data"])
-        .arg(&root)
-        .arg("--build")
-        .arg(&b)
-        .output()
-        .unwrap();
-    assert_ok(&o);
+    assert_ok(&run_on(&root, &b, &[]));
     let out = stdout(
         &Command::new(BIN)
             .args(["inspect", "recordings", "--head", "20", "--build"])
@@ -1066,17 +1059,36 @@ fn demo_with_motion() -> (tempfile::TempDir, PathBuf) {
     (dir, corpus)
 }
 
+/// `gesture run` on `data` into `build`, with `extra` arguments.
+fn run_on(data: &Path, build: &Path, extra: &[&str]) -> Output {
+    Command::new(BIN)
+        .arg("run")
+        .args(extra)
+        .arg("--data")
+        .arg(data)
+        .arg("--build")
+        .arg(build)
+        .output()
+        .unwrap()
+}
+
+/// The stage folders of a build folder, sorted.
+fn stage_folders(build: &Path) -> Vec<String> {
+    let mut built: Vec<String> = fs::read_dir(build)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    built.sort();
+    built
+}
+
 #[test]
 fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
     let (dir, demo) = demo_with_motion();
     let build = dir.path().join("build");
-    let o = Command::new(BIN)
-        .args(["run", "--until", "segment", "--data"])
-        .arg(&demo)
-        .arg("--build")
-        .arg(&build)
-        .output()
-        .unwrap();
+    let o = run_on(&demo, &build, &["--until", "segment"]);
     assert_ok(&o);
     let err = stderr(&o);
     assert!(
@@ -1131,32 +1143,16 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
     assert_eq!(split("Recording_004").as_deref(), Some("train"), "{out}");
     // --until lexicon runs lexicon and its ancestors (ingest, segment) only.
     let partial = dir.path().join("until-lexicon");
-    let o = Command::new(BIN)
-        .args(["run", "--until", "lexicon", "--data"])
-        .arg(&demo)
-        .arg("--build")
-        .arg(&partial)
-        .output()
-        .unwrap();
+    let o = run_on(&demo, &partial, &["--until", "lexicon"]);
     assert_ok(&o);
-    let mut built: Vec<String> = fs::read_dir(&partial)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| !n.starts_with('.'))
-        .collect();
-    built.sort();
-    assert_eq!(built, ["ingest", "lexicon", "segment"], "{}", stderr(&o));
-    // The whole pipeline runs on it.
-    assert_ok(
-        &Command::new(BIN)
-            .args(["run", "--data"])
-            .arg(&demo)
-            .arg("--build")
-            .arg(&build)
-            .output()
-            .unwrap(),
+    assert_eq!(
+        stage_folders(&partial),
+        ["ingest", "lexicon", "segment"],
+        "{}",
+        stderr(&o)
     );
+    // The whole pipeline runs on it.
+    assert_ok(&run_on(&demo, &build, &[]));
 }
 
 /// One demo recording's wrist speeds, each hand's over its own mean speed in
@@ -1655,14 +1651,12 @@ fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_on
     let c = Corpus::new("until_runs_a_stage_and_its_ancestors");
     let o = c.gesture(&["run", "--until", "lexicon"]);
     assert_ok(&o);
-    let mut built: Vec<String> = fs::read_dir(c.build())
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| !n.starts_with('.'))
-        .collect();
-    built.sort();
-    assert_eq!(built, ["ingest", "lexicon", "segment"], "{}", stderr(&o));
+    assert_eq!(
+        stage_folders(&c.build()),
+        ["ingest", "lexicon", "segment"],
+        "{}",
+        stderr(&o)
+    );
     assert!(!stderr(&o).contains("[audio_features]"), "{}", stderr(&o));
 
     assert_ok(&c.gesture(&["run"]));

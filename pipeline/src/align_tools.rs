@@ -9,7 +9,8 @@ use arrow::array::{Array, Float64Array, StringArray};
 use gesture_stages::InputError;
 use gesture_stages::align::model::AcousticModel;
 use gesture_stages::align::score::{BoundaryErrors, Span, boundary_errors};
-use gesture_stages::align::{self, AlignParams, tier_spans};
+use gesture_stages::align::textgrids::{tier_spans, to_textgrid};
+use gesture_stages::align::{self, AlignParams};
 use gesture_stages::formats::{textgrid, transcript, wav};
 use gesture_stages::lexicon::{Lexicon, normalise};
 use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
@@ -122,7 +123,7 @@ pub fn align_file(
         )));
     }
     let duration = samples.len() as f64 / f64::from(rate);
-    let tg = align::to_textgrid(&done, duration);
+    let tg = to_textgrid(&done, duration);
     write_atomic(output, textgrid::write_long(&tg).as_bytes())?;
     let words: usize = done
         .iter()

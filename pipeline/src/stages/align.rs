@@ -79,7 +79,7 @@ impl StageDef for Align {
                 .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
             let tg = textgrid::parse(&bytes).map_err(|e| e.in_file(rel))?;
             let sentences = shard.inputs.read("sentences")?;
-            return align::import_textgrid(&shard.id, &sentences, &tg, &pron, params)
+            return align::textgrids::import_textgrid(&shard.id, &sentences, &tg, &pron, params)
                 .map_err(|e| e.in_file(rel));
         }
         if !shard.inputs.contains(MODEL_INPUT) {

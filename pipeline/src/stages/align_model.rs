@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::ingest::Ingest;
+use super::inputs::read_shard;
 use super::lexicon::LexiconStage;
 use super::plan::{add_shard, per_recording, recording_audio, upstream_manifest};
 use super::segment::Segment;
@@ -67,31 +68,64 @@ fn load_checkpoint(work: &FitWork<'_>) -> Option<(TrainCheckpoint, Vec<LogRow>)>
     Some((ck, log))
 }
 
+impl LogRow {
+    fn of(ck: &TrainCheckpoint) -> Self {
+        LogRow {
+            phase: ck.phase,
+            round: ck.rounds_done,
+            gaussians: ck.model.gaussians(),
+        }
+    }
+}
+
 /// Train, checkpointing after every round into the fit's work folder, and
-/// resuming from the checkpoint an interrupted fit of the same key left.
+/// resuming from the checkpoint an interrupted fit of the same key left;
+/// from the start when the trainer refuses that checkpoint.
 fn train_resumably(
     refs: &[&RecordingInput],
     params: &AlignParams,
     work: &FitWork<'_>,
 ) -> Result<(AcousticModel, Vec<LogRow>), InputError> {
-    let mut log: Vec<LogRow> = Vec::new();
-    let resume = load_checkpoint(work).map(|(ck, saved)| {
+    let resume = load_checkpoint(work);
+    if let Some((ck, _)) = &resume {
         (work.log)(&format!(
             "[{}] resuming from the checkpoint after {:?} round {}",
             AlignModel::NAME,
             ck.phase,
             ck.rounds_done
         ));
-        log = saved;
-        ck
-    });
+    }
+    match train_from(refs, params, work, resume)? {
+        Err(TrainError::Checkpoint(why)) => {
+            (work.log)(&format!(
+                "[{}] checkpoint not usable ({why}); training from the start",
+                AlignModel::NAME
+            ));
+            train_from(refs, params, work, None)?
+        }
+        trained => trained,
+    }
+    .map_err(|e| InputError::new(format!("training the acoustic model: {e}")))
+}
+
+/// The trained model and its log, or why the trainer stopped.
+type Trained = Result<(AcousticModel, Vec<LogRow>), TrainError>;
+
+/// Train from `resume` (or a flat start), saving the log and then the
+/// checkpoint after every round; Err when a checkpoint cannot be written.
+fn train_from(
+    refs: &[&RecordingInput],
+    params: &AlignParams,
+    work: &FitWork<'_>,
+    resume: Option<(TrainCheckpoint, Vec<LogRow>)>,
+) -> Result<Trained, InputError> {
+    let (resume, mut log) = match resume {
+        Some((ck, log)) => (Some(ck), log),
+        None => (None, Vec::new()),
+    };
     let mut failed: Option<InputError> = None;
     let mut on_round = |ck: &TrainCheckpoint| {
-        log.push(LogRow {
-            phase: ck.phase,
-            round: ck.rounds_done,
-            gaussians: ck.model.gaussians(),
-        });
+        log.push(LogRow::of(ck));
         let log_json = serde_json::to_vec(&log).expect("log serialises");
         let saved = work
             .save(LOG, &log_json)
@@ -101,29 +135,9 @@ fn train_resumably(
         }
     };
     let trained = align::train_model_resumable(refs, params, resume, &mut on_round);
-    if let Some(e) = failed {
-        return Err(e);
-    }
-    let err = |e| InputError::new(format!("training the acoustic model: {e}"));
-    match trained {
-        Ok(m) => Ok((m, log)),
-        Err(TrainError::Checkpoint(why)) => {
-            (work.log)(&format!(
-                "[{}] checkpoint not usable ({why}); training from the start",
-                AlignModel::NAME
-            ));
-            let mut log = Vec::new();
-            let mut on_round = |ck: &TrainCheckpoint| {
-                log.push(LogRow {
-                    phase: ck.phase,
-                    round: ck.rounds_done,
-                    gaussians: ck.model.gaussians(),
-                })
-            };
-            let m = align::train_model_resumable(refs, params, None, &mut on_round).map_err(err)?;
-            Ok((m, log))
-        }
-        Err(e) => Err(err(e)),
+    match failed {
+        Some(e) => Err(e),
+        None => Ok(trained.map(|m| (m, log))),
     }
 }
 
@@ -179,16 +193,8 @@ pub fn recording_input(
     pron: &Pronouncer,
     params: &AlignParams,
 ) -> Result<RecordingInput, InputError> {
-    let mut inputs = Inputs::default();
-    inputs.shard("sentences", SENTENCES.name, sentences.into(), String::new());
-    inputs.shard(
-        "recordings",
-        RECORDINGS.name,
-        recordings.into(),
-        String::new(),
-    );
-    let (file, samples, rate) = recording_audio(ctx, &inputs.read("recordings")?)?;
-    let rows = segment::sentence_words(&inputs.read("sentences")?)?;
+    let (file, samples, rate) = recording_audio(ctx, &read_shard(recordings)?)?;
+    let rows = segment::sentence_words(&read_shard(sentences)?)?;
     align::recording_input(id, &rows, &samples, rate, pron, params).map_err(|e| e.in_file(&file))
 }
 

@@ -163,6 +163,7 @@ impl Inputs {
     }
 }
 
-fn read_shard(p: &Path) -> Result<RecordBatch, InputError> {
+/// A shard file, read; errors as the shard's input error.
+pub fn read_shard(p: &Path) -> Result<RecordBatch, InputError> {
     parquet_io::read(p).map_err(|e| InputError::new(e.to_string()))
 }
