@@ -47,7 +47,8 @@ demo: build
 	  echo "== corpus: $$corpus"; \
 	  $(GESTURE) run --data $$corpus --build $(BUILD)/demo; rc=$$?; \
 	  $(GESTURE) status --data $$corpus --build $(BUILD)/demo; \
-	  $(GESTURE) inspect sentences --build $(BUILD)/demo --head 5; exit $$rc
+	  $(GESTURE) inspect sentences --build $(BUILD)/demo --head 5; \
+	  $(GESTURE) dae-eval --build $(BUILD)/demo --split dev; exit $$rc
 
 # Dataset tables (stages up to the features) for DATA=... (default: paths.data).
 dataset: build
@@ -61,6 +62,7 @@ bench: build
 	pipeline/benches/audio_baseline.sh "$(FIXTURES)"
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 	pipeline/benches/align.sh
+	pipeline/benches/dae.sh
 
 clean:
 	rm -rf $(BUILD) target/test.log

@@ -51,6 +51,13 @@ impl Corpus {
             .unwrap();
             generated.push(id);
         }
+        // A short DAE schedule (2 + 2 pretraining, 3 fine-tuning epochs):
+        // the tests check the machinery; `make demo` trains the paper's.
+        fs::write(
+            data.join("corpus.toml"),
+            "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n",
+        )
+        .unwrap();
         let mut from_fixtures = Vec::new();
         if let Some(fx) = support::fixtures(test) {
             // Real mocap with its real speech (no transcript: audio + motion only).
@@ -385,6 +392,88 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         .sum();
     assert!(sentences >= 40, "{sentences} sentences");
     assert_eq!(aligned as u64, sentences, "{err}");
+    // The DAE encodes every motion frame (40-D codes, finite reconstruction errors)...
+    for id in &c.generated {
+        let codes = gesture_pipeline::parquet_io::read(
+            &b.join(format!("dae_codes/dae_codes/{id}.parquet")),
+        )
+        .unwrap();
+        let motion =
+            gesture_pipeline::parquet_io::read(&b.join(format!("motion/motion/{id}.parquet")))
+                .unwrap();
+        assert_eq!(codes.num_rows(), motion.num_rows(), "{id}");
+        let (code, width) = gesture_stages::columns::float_list(&codes, "code", "code").unwrap();
+        assert_eq!(width, 40);
+        assert!(code.iter().all(|v| v.abs() <= 1.0), "{id}: tanh codes");
+        let e = codes
+            .column_by_name("recon_error")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<arrow::array::Float32Array>()
+            .unwrap()
+            .clone();
+        assert!(
+            e.values().iter().all(|v| v.is_finite() && *v >= 0.0),
+            "{id}"
+        );
+    }
+    assert!(err.contains("[dae_model] DAE trained on"), "{err}");
+    // ...`dae-eval` scores a split...
+    let o = Command::new(BIN)
+        .args(["dae-eval", "--json", "--build"])
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let report: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(report["recordings"], serde_json::json!(["Recording_001"]));
+    let r2 = report["r2"].as_f64().unwrap();
+    assert!(r2 > 0.0 && r2 <= 1.0, "{report}");
+    assert_eq!(report["joint_error_rad"].as_array().unwrap().len(), 15);
+    // ...and features2bvh decodes a codes file back to motion on the skeleton.
+    let out = c.dir.path().join("decoded.bvh");
+    let skeleton = c.data().join("Motion/Recording_002.bvh");
+    let sentence = "Recording_002_s0001";
+    let render = |dae: &[&Path]| {
+        Command::new(BIN)
+            .arg("features2bvh")
+            .arg(b.join("dae_codes/dae_codes/Recording_002.parquet"))
+            .args(dae.iter().flat_map(|d| [Path::new("--dae"), d]))
+            .arg("--skeleton")
+            .arg(&skeleton)
+            .args(["--sentence", sentence, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    assert_ok(&render(&[&b.join("dae_model/dae")]));
+    let decoded = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let frames = |t: &arrow::record_batch::RecordBatch| {
+        let ids = t
+            .column_by_name("sentence_id")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<arrow::array::StringArray>()
+            .unwrap()
+            .clone();
+        ids.iter().filter(|s| *s == Some(sentence)).count()
+    };
+    let m =
+        gesture_pipeline::parquet_io::read(&b.join("motion/motion/Recording_002.parquet")).unwrap();
+    // 20 fps codes rendered at the skeleton's 60 fps.
+    let want = frames(&m) * 3;
+    assert!(
+        decoded.num_frames().abs_diff(want) <= 3,
+        "{} vs {want}",
+        decoded.num_frames()
+    );
+    // Codes without --dae are not a motion table: a clear error.
+    let o = render(&[]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("expmap"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -580,11 +669,13 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 9] = [
+const OUTPUTS: [(&str, &str); 11] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
     ("motion_stats", "motion_stats/motion_stats"),
+    ("dae_model", "dae_model"),
+    ("dae_codes", "dae_codes/dae_codes"),
     ("audio_features", "audio_features/audio_features"),
     ("audio_stats", "audio_stats/audio_stats"),
     ("lexicon", "lexicon/lexicon"),
@@ -666,6 +757,11 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             // Mid-training: after a round's log, before its checkpoint; after a checkpoint.
             "fit-checkpoint@align_model:7",
             "fit-checkpoint@align_model:12",
+            // The DAE: killed at an epoch boundary (its 4th checkpoint,
+            // into pretraining's 2nd phase) and mid-epoch (step 40 of 7 x ~25).
+            "fit-checkpoint@dae_model:4",
+            "fit-step@dae_model:40",
+            "tmp-written@dae_codes:2",
             "tmp-written@align:2",
             "manifest-written@align:3",
         ]
@@ -687,6 +783,20 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
         assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
+        if point.contains("@dae_model") {
+            // The fit went on from its last epoch's checkpoint, and is then done.
+            assert!(
+                stderr(&o).contains("[dae_model] resuming from the checkpoint after"),
+                "{point}: {}",
+                stderr(&o)
+            );
+            let again = c.gesture_in(&b, &["run"], &[]);
+            assert!(
+                stderr(&again).contains("Nothing to do"),
+                "{}",
+                stderr(&again)
+            );
+        }
     }
 }
 

@@ -555,6 +555,8 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "segment",
             "motion",
             "motion_stats",
+            "dae_model",
+            "dae_codes",
             "audio_features",
             "audio_stats",
             "lexicon",
@@ -591,6 +593,17 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
     assert_eq!(
         sel("align"),
         ["ingest", "segment", "lexicon", "align_model", "align"]
+    );
+    assert_eq!(
+        sel("dae_codes"),
+        [
+            "ingest",
+            "segment",
+            "motion",
+            "motion_stats",
+            "dae_model",
+            "dae_codes"
+        ]
     );
     let e = g
         .select(&Selection {

@@ -105,6 +105,26 @@ pub enum Command {
         /// Take the mean pose over the reference's frames instead of its first frame.
         #[arg(long)]
         mean_pose: bool,
+        /// The input holds DAE codes (a dae_codes or predictions file): decode them with
+        /// this DAE artifact folder (e.g. build/dae_model/dae).
+        #[arg(long, value_name = "MODEL_DIR")]
+        dae: Option<PathBuf>,
+    },
+    /// Reconstruction quality of a DAE on a split of the built motion table:
+    /// R^2 of the exp-map values and geodesic angle error per joint.
+    DaeEval {
+        /// Build folder holding motion and dae_model.
+        #[arg(long, default_value = "build")]
+        build: PathBuf,
+        /// DAE artifact folder (default: <build>/dae_model/dae).
+        #[arg(long, value_name = "MODEL_DIR")]
+        dae: Option<PathBuf>,
+        /// Split to evaluate: train | dev | test.
+        #[arg(long, default_value = "dev")]
+        split: String,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// One WAV file to an audio feature table (MFCC, F0, energy, deltas; one row per frame, with time).
     AudioFeatures {

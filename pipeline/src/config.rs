@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use gesture_stages::align::AlignParams;
+use gesture_stages::dae::DaeParams;
 use gesture_stages::motion::MotionParams;
 use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
@@ -42,6 +43,7 @@ pub struct Config {
     pub audio_features: AudioParams,
     pub lexicon: LexiconParams,
     pub align: AlignParams,
+    pub dae: DaeParams,
 }
 
 impl Config {

@@ -7,7 +7,8 @@
 //! renamed: shards, artifacts, manifests, failure tables, checkpoints),
 //! `shard-renamed` (a shard or artifact is in place, the manifest does not
 //! list it yet), `manifest-written` (after a manifest checkpoint),
-//! `fit-checkpoint` (a fit has saved a checkpoint). Unset, it costs one
+//! `fit-checkpoint` (a fit has saved a checkpoint), `fit-step` (a training
+//! step is done: mid-epoch, between checkpoints). Unset, it costs one
 //! `OnceLock` read per call.
 
 use std::sync::atomic::{AtomicU64, Ordering};

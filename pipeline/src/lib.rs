@@ -3,6 +3,7 @@
 
 pub mod align_tools;
 pub mod config;
+pub mod dae_eval;
 pub mod error;
 pub mod failures;
 pub mod faults;

@@ -27,6 +27,7 @@ const EXIT_ERROR: u8 = 2;
 const EXIT_BUSY: u8 = 75;
 
 fn main() -> ExitCode {
+    gesture_stages::models::keep_freed_memory();
     let cli = Cli::parse();
     match dispatch(cli.command) {
         Ok(code) => ExitCode::from(code),
@@ -136,6 +137,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             sentence,
             reference_pose,
             mean_pose,
+            dae,
         } => {
             let smooth = smooth
                 .map(|s| {
@@ -158,8 +160,27 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 sentence: sentence.as_deref(),
                 reference_pose,
                 mean_pose,
+                dae: dae.as_deref(),
             };
             eprintln!("{}", tools::features_to_bvh(&job)?);
+            Ok(0)
+        }
+        Command::DaeEval {
+            build,
+            dae,
+            split,
+            json,
+        } => {
+            let dir = dae.unwrap_or_else(|| gesture_pipeline::stages::dae_model::model_dir(&build));
+            let report = gesture_pipeline::dae_eval::evaluate(&build, &dir, &split)?;
+            println!(
+                "{}",
+                if json {
+                    report.to_json()
+                } else {
+                    report.to_text()
+                }
+            );
             Ok(0)
         }
         Command::AudioFeatures {

@@ -88,3 +88,45 @@ impl StageProgress {
         }
     }
 }
+
+/// One training epoch: a bar over its batches with the running loss on a
+/// terminal; plain mode prints only the epoch's summary line.
+pub struct EpochProgress {
+    bar: Option<ProgressBar>,
+}
+
+impl Progress {
+    pub fn epoch(&self, label: &str, batches: usize) -> EpochProgress {
+        let bar = self.bars.then(|| {
+            let b = ProgressBar::new(batches as u64);
+            b.set_style(
+                ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} batches {msg}")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            b.set_prefix(label.to_string());
+            b
+        });
+        EpochProgress { bar }
+    }
+}
+
+impl EpochProgress {
+    pub fn batch(&self, loss: f64) {
+        if let Some(b) = &self.bar {
+            b.set_message(format!("loss {loss:.5}"));
+            b.inc(1);
+        }
+    }
+
+    /// End the epoch with its summary (printed above the bars, or as a line).
+    pub fn finish(&self, line: &str) {
+        match &self.bar {
+            Some(b) => {
+                b.finish_and_clear();
+                b.println(line);
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+}

@@ -73,6 +73,8 @@ pub struct Features2Bvh<'a> {
     pub reference_pose: Option<PathBuf>,
     /// Use the mean pose of the reference's frames instead of its first frame.
     pub mean_pose: bool,
+    /// A DAE artifact folder: the input holds codes (`code`), decoded with it.
+    pub dae: Option<&'a Path>,
 }
 
 /// Motion table -> BVH on the skeleton of `skeleton`, unselected channels
@@ -80,12 +82,19 @@ pub struct Features2Bvh<'a> {
 pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
     let batch = parquet_io::read(a.input)?;
     let info = parquet_io::file_info(a.input)?;
-    let joints: Vec<String> = info
-        .key_values
-        .iter()
-        .find(|(k, _)| k == JOINTS_KEY)
-        .map(|(_, v)| v.split(',').map(str::to_string).collect())
-        .unwrap_or_else(|| motion::PAPER_JOINTS.map(String::from).to_vec());
+    let dae = a
+        .dae
+        .map(|d| crate::stages::dae_model::load_model(d).map_err(|e| input_error(d, e)))
+        .transpose()?;
+    let joints: Vec<String> = match &dae {
+        Some(m) => m.joints.clone(),
+        None => info
+            .key_values
+            .iter()
+            .find(|(k, _)| k == JOINTS_KEY)
+            .map(|(_, v)| v.split(',').map(str::to_string).collect())
+            .unwrap_or_else(|| motion::PAPER_JOINTS.map(String::from).to_vec()),
+    };
     let other = |m: String| PipelineError::Other(format!("{}: {m}", a.input.display()));
     let sentences = batch
         .column_by_name("sentence_id")
@@ -116,7 +125,17 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
         .collect();
     let rows =
         arrow::compute::filter_record_batch(&batch, &mask).map_err(|e| other(e.to_string()))?;
-    let (expmap, width) = motion_table::expmap_rows(&rows).map_err(|e| input_error(a.input, e))?;
+    let (expmap, width) = match &dae {
+        Some(m) => {
+            let (codes, width) = gesture_stages::columns::float_list(&rows, "code", "code")
+                .map_err(|e| input_error(a.input, e))?;
+            let decoded = m
+                .decode(&codes, width)
+                .map_err(|e| input_error(a.input, e))?;
+            (decoded.into_iter().map(f64::from).collect(), m.config.input)
+        }
+        None => motion_table::expmap_rows(&rows).map_err(|e| input_error(a.input, e))?,
+    };
     if width != joints.len() * 3 {
         return Err(other(format!(
             "expmap rows have {width} values; joints {} need {}",

@@ -741,7 +741,7 @@ pub const MOTION_STATS: TableDef = TableDef {
 
 pub const DAE_CODES: TableDef = TableDef {
     name: "dae_codes",
-    version: 2,
+    version: 3,
     status: TableStatus::Draft,
     stage: "dae_codes",
     grain: "one row per (sentence, frame)",
@@ -758,7 +758,14 @@ pub const DAE_CODES: TableDef = TableDef {
             list_f32,
             false,
             "",
-            "DAE bottleneck activation; `gesture.code_width` values",
+            "DAE bottleneck activation (tanh, in [-1, 1]); `gesture.code_width` values",
+        ),
+        col(
+            "recon_error",
+            f32_,
+            false,
+            "rad",
+            "Geodesic angle between the frame's rotations and their reconstruction (encode then decode), mean over joints",
         ),
     ],
 };
@@ -805,7 +812,13 @@ pub const TRAINING_LOG: TableDef = TableDef {
           byte-identical; wall time goes to the console and the stage's `_timings.json`",
     columns: &[
         col("model", utf8, false, "", "dae | blstm"),
-        col("phase", utf8, false, "", "pretrain | finetune | train"),
+        col(
+            "phase",
+            utf8,
+            false,
+            "",
+            "dae: pretrain1 (outer layers) | pretrain2 (inner layers) | finetune; blstm: train",
+        ),
         col("epoch", i32_, false, "", "Epoch, 1-based"),
         col("train_loss", f64_, false, "MSE", "Mean training loss"),
         col("val_loss", f64_, true, "MSE", "Validation loss"),

@@ -88,6 +88,35 @@ impl MeanStd {
     }
 }
 
+/// Row-major `values`, `width` per row, as the `List<Float32>` column
+/// `column` of `schema` (its item field, so the batch matches the schema).
+pub fn float_list_column(
+    schema: &arrow::datatypes::Schema,
+    column: &str,
+    values: Vec<f32>,
+    width: usize,
+) -> ListArray {
+    let item = match schema
+        .field_with_name(column)
+        .map(|f| f.data_type().clone())
+    {
+        Ok(arrow::datatypes::DataType::List(f)) => f,
+        _ => std::sync::Arc::new(arrow::datatypes::Field::new(
+            "item",
+            arrow::datatypes::DataType::Float32,
+            true,
+        )),
+    };
+    let rows = values.len() / width.max(1);
+    let offsets = arrow::buffer::OffsetBuffer::from_lengths(std::iter::repeat_n(width, rows));
+    ListArray::new(
+        item,
+        offsets,
+        std::sync::Arc::new(Float32Array::from(values)),
+        None,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,24 +12,29 @@
 //! | [`motion`] | joint selection, BVH <-> exponential maps on the frame grid |
 //! | [`lexicon`] | phone set, normalisation, CMUdict, letter-to-sound |
 //! | [`align`] | the GMM-HMM forced aligner and its `align` stage |
+//! | [`models`] | burn models (config, module, forward), their weights format and the training loop |
+//! | [`dae`] | the motion representation: scaling, the DAE's training task, encode/decode, `dae_codes`, reconstruction metrics |
 //! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features` and their stats |
 //! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model |
 //!
 //! Dependencies point one way: `formats`, `signal` and `geometry` are leaves
 //! (they use only the root vocabulary, and `geometry` the BVH skeleton
 //! types); `motion`, `lexicon` and `demo_motion` build on them; `tables` and
-//! `align` use all of these, and no building block uses a stage. Nothing in
+//! `align` use all of these, `models` only the root, `dae` builds on
+//! `models` and `geometry`, and no building block uses a stage. Nothing in
 //! this crate reads files or caches results, and shards are scheduled by the
 //! pipeline (inside a stage, only the aligner's training splits its own work
 //! with rayon, bit-identical at any thread count).
 
 pub mod align;
 pub mod columns;
+pub mod dae;
 pub mod demo_motion;
 pub mod error;
 pub mod formats;
 pub mod geometry;
 pub mod lexicon;
+pub mod models;
 pub mod motion;
 pub mod output;
 pub mod rng;

@@ -26,6 +26,36 @@ impl Rng {
         let (u1, u2) = (1.0 - self.uniform(), self.uniform());
         (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     }
+    /// Fill `out` with standard normals, using both values of each
+    /// Box-Muller pair (half the draws of calling [`Self::normal`]).
+    pub fn fill_normal(&mut self, out: &mut [f32]) {
+        for pair in out.chunks_mut(2) {
+            let (u1, u2) = (1.0 - self.uniform(), self.uniform());
+            let r = (-2.0 * u1.ln()).sqrt();
+            let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
+            pair[0] = (r * c) as f32;
+            if let Some(second) = pair.get_mut(1) {
+                *second = (r * s) as f32;
+            }
+        }
+    }
+
+    /// Fill `out` with `keep` where a draw is at least `p` and 0 elsewhere:
+    /// a dropout mask, four 16-bit draws per generator step (`p` is thus
+    /// rounded to a multiple of 1/65536).
+    pub fn fill_mask(&mut self, out: &mut [f32], p: f64, keep: f32) {
+        let threshold = (p * 65536.0).round() as u64;
+        for quad in out.chunks_mut(4) {
+            let bits = self.next_u64();
+            for (k, v) in quad.iter_mut().enumerate() {
+                *v = if (bits >> (16 * k)) & 0xFFFF < threshold {
+                    0.0
+                } else {
+                    keep
+                };
+            }
+        }
+    }
 }
 
 /// A stable 64-bit hash of a name (FNV-1a, offset basis xor `seed`).

@@ -43,13 +43,15 @@ pub(super) fn fit(
     stage: &dyn Stage,
     shard: &PlannedShard,
     key: &str,
-    log: &(dyn Fn(&str) + Sync),
+    progress: crate::progress::Progress,
 ) -> Result<ShardEntry, PipelineError> {
     let at = stage.as_ref();
+    let log = &|l: &str| progress.log(l);
     let work = FitWork {
         dir: at.work_root(ctx).join(key),
         key,
         log,
+        progress,
     };
     fs::create_dir_all(&work.dir).map_err(PipelineError::io(&work.dir))?;
     let result = catch_unwind(AssertUnwindSafe(|| stage.fit(ctx, shard, &work)))

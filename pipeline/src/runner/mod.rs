@@ -234,7 +234,7 @@ fn run_stage(
             record(&shard.id, entry)
         }),
         Output::Artifact(_) => todo.iter().try_for_each(|(shard, key)| {
-            let entry = artifact::fit(ctx, stage, shard, key, &|l| progress.log(l))?;
+            let entry = artifact::fit(ctx, stage, shard, key, progress)?;
             record(&shard.id, entry)?;
             // The artifact is listed: its checkpoints have served.
             let _ = std::fs::remove_dir_all(at.work_root(ctx).join(key));

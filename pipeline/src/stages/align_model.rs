@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use super::ingest::Ingest;
 use super::inputs::read_shard;
 use super::lexicon::LexiconStage;
-use super::plan::{add_shard, per_recording, recording_audio, upstream_manifest};
+use super::plan::{add_corpus_shard, per_recording, recording_audio};
 use super::segment::Segment;
 use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
@@ -175,13 +175,7 @@ pub fn textgrid_file(ctx: &Ctx<'_>, params: &AlignParams, id: &str) -> Option<St
 
 /// Add the lexicon's one shard as input `lexicon`, or say that it failed.
 pub fn add_lexicon(ctx: &Ctx<'_>, me: &str, inputs: &mut Inputs) -> Result<(), PipelineError> {
-    let m = upstream_manifest(ctx, me, LEXICON)?;
-    match m.shards.get("all") {
-        Some(e) if add_shard(inputs, ctx, "lexicon", LEXICON, e) => Ok(()),
-        _ => Err(PipelineError::Other(format!(
-            "{me} needs the lexicon, whose build failed; see `gesture status`"
-        ))),
-    }
+    add_corpus_shard(ctx, me, LEXICON, "lexicon", inputs)
 }
 
 /// The aligner's input for one recording: its sentences, pronounced, and its audio's features.

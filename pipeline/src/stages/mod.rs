@@ -18,6 +18,8 @@ pub mod align;
 pub mod align_model;
 pub mod audio_features;
 pub mod audio_stats;
+pub mod dae_codes;
+pub mod dae_model;
 pub mod ingest;
 pub mod inputs;
 pub mod lexicon;
@@ -28,7 +30,7 @@ pub mod registry;
 pub mod segment;
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use gesture_schemas::TableDef;
 use gesture_stages::{InputError, Issue, ShardOutput};
@@ -124,9 +126,15 @@ impl StageRef {
     /// Tables keep their manifest inside the table folder; an artifact,
     /// which is replaced as a whole, beside its folder.
     pub fn manifest_path(&self, ctx: &Ctx<'_>) -> PathBuf {
+        self.manifest_in(&ctx.build_dir)
+    }
+
+    /// [`Self::manifest_path`] in build folder `build`.
+    pub fn manifest_in(&self, build: &Path) -> PathBuf {
+        let dir = build.join(self.name);
         match self.output {
-            Output::Table(_) => self.output_dir(ctx).join("_manifest.json"),
-            Output::Artifact(_) => self.dir(ctx).join("_manifest.json"),
+            Output::Table(_) => dir.join(self.output.name()).join("_manifest.json"),
+            Output::Artifact(_) => dir.join("_manifest.json"),
         }
     }
 
@@ -191,6 +199,8 @@ pub struct FitWork<'a> {
     /// The shard's key (recorded in artifacts that name their provenance).
     pub key: &'a str,
     pub log: &'a (dyn Fn(&str) + Sync),
+    /// Bars or plain lines, as the run chose (for training epochs).
+    pub progress: crate::progress::Progress,
 }
 
 impl FitWork<'_> {

@@ -53,6 +53,25 @@ pub fn add_shard(
     true
 }
 
+/// Add the one shard (`all`) of a corpus-wide `upstream` as input `name`,
+/// or say that its build failed.
+pub fn add_corpus_shard(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    name: &str,
+    inputs: &mut Inputs,
+) -> Result<(), PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    match m.shards.get("all") {
+        Some(e) if add_shard(inputs, ctx, name, upstream, e) => Ok(()),
+        _ => Err(PipelineError::Other(format!(
+            "{me} needs {}, whose build failed; see `gesture status`",
+            upstream.name
+        ))),
+    }
+}
+
 /// One shard per successful shard of `upstream`, reading it as input `name`.
 pub fn per_upstream_shard(
     ctx: &Ctx<'_>,
@@ -103,42 +122,68 @@ pub fn per_recording(
     Ok(Plan::new(shards))
 }
 
-/// Whether a recordings shard is in the train split: from the manifest's
-/// label, or (builds made before labels) from the shard itself.
-fn is_train(ctx: &Ctx<'_>, recordings: StageRef, e: &ShardEntry) -> Result<bool, PipelineError> {
+/// The split of a recordings shard: from the manifest's label, or (builds
+/// made before labels) from the shard itself.
+fn split_of(ctx: &Ctx<'_>, recordings: StageRef, e: &ShardEntry) -> Result<String, PipelineError> {
     if let Some(split) = e.labels.get(SPLIT_LABEL) {
-        return Ok(split == "train");
+        return Ok(split.clone());
     }
     let Some(f) = &e.file else {
-        return Ok(false);
+        return Ok(String::new());
     };
     let b = parquet_io::read(&recordings.output_dir(ctx).join(f))?;
     let split = b
         .column_by_name("split")
         .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned());
-    Ok(split.is_some_and(|s| s.len() == 1 && s.value(0) == "train"))
+    Ok(split
+        .filter(|s| s.len() == 1)
+        .map(|s| s.value(0).to_string())
+        .unwrap_or_default())
+}
+
+/// Add the shards of `upstream` whose recording is in `split` as inputs
+/// `<prefix>/<recording id>`; returns how many. The split comes from the
+/// recordings manifest's labels, so planning opens no shard.
+pub fn add_split(
+    ctx: &Ctx<'_>,
+    me: &str,
+    (upstream, recordings): (StageRef, StageRef),
+    split: &str,
+    prefix: &str,
+    inputs: &mut Inputs,
+) -> Result<usize, PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    let rec = upstream_manifest(ctx, me, recordings)?;
+    let mut n = 0;
+    for (id, r) in &rec.shards {
+        if split_of(ctx, recordings, r)? == split
+            && let Some(e) = m.shards.get(id)
+            && add_shard(inputs, ctx, format!("{prefix}/{id}"), upstream, e)
+        {
+            n += 1;
+        }
+    }
+    Ok(n)
 }
 
 /// One shard, `all`, over the train recordings' shards of `upstream`
-/// (inputs `<table>/<recording id>`). The split comes from the recordings
-/// manifest's labels, so planning opens no shard.
+/// (inputs `<table>/<recording id>`).
 pub fn train_split(
     ctx: &Ctx<'_>,
     me: &str,
     upstream: StageRef,
     recordings: StageRef,
 ) -> Result<Plan, PipelineError> {
-    let m = upstream_manifest(ctx, me, upstream)?;
-    let rec = upstream_manifest(ctx, me, recordings)?;
     let mut inputs = Inputs::default();
-    for (id, r) in &rec.shards {
-        if is_train(ctx, recordings, r)?
-            && let Some(e) = m.shards.get(id)
-        {
-            let name = format!("{}/{id}", upstream.output.name());
-            add_shard(&mut inputs, ctx, name, upstream, e);
-        }
-    }
+    let prefix = upstream.output.name();
+    add_split(
+        ctx,
+        me,
+        (upstream, recordings),
+        "train",
+        prefix,
+        &mut inputs,
+    )?;
     Ok(Plan::one(inputs))
 }
 

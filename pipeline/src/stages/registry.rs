@@ -7,6 +7,8 @@ use super::align_model::AlignModel;
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
 use super::bind;
+use super::dae_codes::DaeCodes;
+use super::dae_model::DaeModelStage;
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::motion::Motion;
@@ -22,6 +24,8 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(Segment, config),
         bind(Motion, config),
         bind(MotionStats, config),
+        bind(DaeModelStage, config),
+        bind(DaeCodes, config),
         bind(AudioFeatures, config),
         bind(AudioStats, config),
         bind(LexiconStage, config),

@@ -16,15 +16,13 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use arrow::array::{
-    ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array, ListArray,
-    StringArray,
+    ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array, StringArray,
 };
-use arrow::buffer::OffsetBuffer;
 use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::{FrameGrid, MOTION, MOTION_STATS};
 
-use crate::columns::{MeanStd, float_list};
+use crate::columns::{MeanStd, float_list, float_list_column};
 use crate::error::{InputError, Issue};
 use crate::formats::bvh::Bvh;
 use crate::motion::forward::{GridMotion, grid_frames, sample_on_grid};
@@ -183,20 +181,13 @@ impl Rows {
     }
 
     fn finish(self, dims: usize) -> Result<RecordBatch, InputError> {
-        let n = self.frame.len();
         let schema = MOTION.schema();
         let list_field =
             |name: &str| match schema.field_with_name(name).map(|f| f.data_type().clone()) {
                 Ok(DataType::List(f)) | Ok(DataType::FixedSizeList(f, _)) => f,
                 _ => Arc::new(Field::new("item", DataType::Float32, true)),
             };
-        let offsets = OffsetBuffer::from_lengths(std::iter::repeat_n(dims, n));
-        let expmap = ListArray::new(
-            list_field("expmap"),
-            offsets,
-            Arc::new(Float32Array::from(self.expmap)),
-            None,
-        );
+        let expmap = float_list_column(&schema, "expmap", self.expmap, dims);
         let fixed3 = |v: Vec<f32>, name: &str| {
             FixedSizeListArray::new(list_field(name), 3, Arc::new(Float32Array::from(v)), None)
         };

@@ -1,0 +1,74 @@
+//! Stage `dae_codes`: every recording's motion (all splits) through the
+//! fitted DAE -> `dae_codes` (the BiLSTM's target), with each frame's
+//! reconstruction error.
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::DAE_CODES;
+use gesture_stages::dae::{self, codes};
+use gesture_stages::{InputError, ShardOutput};
+
+use super::dae_model::{DaeModelStage, load_model};
+use super::motion::Motion;
+use super::plan::{per_upstream_shard, upstream_manifest};
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct DaeCodes;
+
+const MOTION: StageRef = StageRef::of::<Motion>();
+const MODEL: StageRef = StageRef::of::<DaeModelStage>();
+const MODEL_INPUT: &str = "dae";
+
+impl StageDef for DaeCodes {
+    /// The joints the motion table holds (checked against the model's).
+    type Params = Vec<String>;
+    const NAME: &'static str = "dae_codes";
+    const VERSION: u32 = dae::VERSION;
+    const OUTPUT: Output = Output::Table(&DAE_CODES);
+    const UPSTREAM: &'static [StageRef] = &[MOTION, MODEL];
+
+    fn params(config: &Config) -> Vec<String> {
+        config.motion.joints.clone()
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, _: &Vec<String>) -> Result<Plan, PipelineError> {
+        let mut plan = per_upstream_shard(ctx, Self::NAME, MOTION, "motion")?;
+        let model = upstream_manifest(ctx, Self::NAME, MODEL)?;
+        if let Some(e) = model.shards.get("all").filter(|e| !e.failed()) {
+            let fp = e.blake3.clone().unwrap_or_default();
+            for s in &mut plan.shards {
+                s.inputs
+                    .artifact(MODEL_INPUT, MODEL.name, MODEL.output_dir(ctx), fp.clone());
+            }
+        }
+        Ok(plan)
+    }
+
+    fn run(
+        &self,
+        _ctx: &Ctx<'_>,
+        joints: &Vec<String>,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        if !shard.inputs.contains(MODEL_INPUT) {
+            return Err(InputError::new(
+                "no DAE model: dae_model failed; see `gesture status`",
+            ));
+        }
+        let model = load_model(shard.inputs.artifact_dir(MODEL_INPUT)?)?;
+        model.check_joints(joints, "motion")?;
+        let file = format!("motion/{}.parquet", shard.id);
+        codes::codes_table(&shard.inputs.read("motion")?, &model).map_err(|e| e.in_file(&file))
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+        format!(
+            "{} frames encoded, mean reconstruction error {:.4} rad",
+            get("frames"),
+            get("error_rad_sum") / get("frames").max(1.0)
+        )
+    }
+}

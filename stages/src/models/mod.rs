@@ -1,0 +1,32 @@
+//! Neural models on burn: each a config, a module and its forward passes
+//! (no file I/O), plus [`weights`], the one way their parameters are stored,
+//! and [`train`], the training loop every model uses.
+
+pub mod activation;
+pub mod dae;
+pub mod log_table;
+pub mod train;
+pub mod weights;
+
+/// The burn device models run on: burn-ndarray on the CPU (the default
+/// build has no other backend, so nothing downloads at build time).
+pub fn cpu() -> burn::tensor::Device {
+    burn::tensor::Device::default()
+}
+
+/// Keep freed memory in the process instead of returning it to the OS.
+///
+/// A training step allocates and frees the same few hundred-kilobyte
+/// tensors over and over; glibc serves blocks that large with mmap and
+/// gives them back on free, so every step paid for fresh page faults
+/// (14% of a DAE step in the kernel). Raising the mmap and trim thresholds
+/// keeps them in the heap: the DAE step ran about 15% faster (`make bench`).
+/// Call once at process start; a no-op off glibc.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before threads start.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
+}
