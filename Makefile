@@ -20,15 +20,20 @@ lint:
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
-# Python readers (pyarrow, DuckDB, polars) for the test that reads every table
-# as a data engineer would. Optional on a developer's machine (that test then
-# prints SKIPPED); under CI=true a failed install fails the build.
-# Pinned, so that a reader's API change cannot break CI unannounced.
-venv: $(VENV)/.installed
-$(VENV)/.installed:
-	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 \
-	  && touch $@ || { if [ "$$CI" = true ]; then echo "error: could not set up $(VENV) (pyarrow, duckdb, polars, bvh)"; exit 1; fi; \
-	  echo "note: could not set up $(VENV) (pyarrow, duckdb, polars); the table-reader test will be SKIPPED"; }
+# Python for the optional cross-checks: readers (pyarrow, DuckDB, polars,
+# bvh) for the test that reads every table as a data engineer would, and
+# numpy / scipy / scikit-learn for the test that recomputes the GENEA
+# measures as the 2020 scripts do. Optional on a developer's machine (those
+# tests then print SKIPPED); under CI=true a failed install fails the build.
+# Pinned, so that an API change cannot break CI unannounced; the marker
+# names the list, so a changed list reinstalls.
+VENV_PACKAGES := pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1
+VENV_MARKER   := $(VENV)/.installed-$(shell echo '$(VENV_PACKAGES)' | md5sum | cut -c1-8)
+venv: $(VENV_MARKER)
+$(VENV_MARKER):
+	@python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet --disable-pip-version-check $(VENV_PACKAGES) \
+	  && touch $@ || { if [ "$$CI" = true ]; then echo "error: could not set up $(VENV) ($(VENV_PACKAGES))"; exit 1; fi; \
+	  echo "note: could not set up $(VENV); the Python cross-check tests will be SKIPPED"; }
 
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.
 test: venv lint

@@ -1535,7 +1535,7 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
 #[test]
 fn demo_motion_reads_in_an_independent_bvh_parser() {
     let test = "demo_motion_reads_in_an_independent_bvh_parser";
-    let Some(py) = python_with_pyarrow(test) else {
+    let Some(py) = support::python_with(test, &["pyarrow"]) else {
         return;
     };
     if !Command::new(&py)
@@ -1665,34 +1665,11 @@ fn schemas_readme_is_current() {
 
 /// Python with pyarrow (and maybe duckdb and polars): the venv `make test`
 /// prepares, `GESTURE_PYTHON`, or the system python3.
-fn python_with_pyarrow(test: &str) -> Option<PathBuf> {
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
-    let candidates = [
-        std::env::var_os("GESTURE_PYTHON").map(PathBuf::from),
-        Some(venv),
-        Some(PathBuf::from("python3")),
-    ];
-    for p in candidates.into_iter().flatten() {
-        let ok = Command::new(&p)
-            .args(["-c", "import pyarrow"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if ok {
-            return Some(p);
-        }
-    }
-    support::skipped(
-        test,
-        "no python with pyarrow (make test installs one in .venv)",
-    );
-    None
-}
-
 #[test]
 fn every_table_reads_in_pyarrow_duckdb_and_polars() {
     let test = "every_table_reads_in_pyarrow_duckdb_and_polars";
     let ci = std::env::var("CI").is_ok_and(|v| v == "true");
-    let Some(py) = python_with_pyarrow(test) else {
+    let Some(py) = support::python_with(test, &["pyarrow"]) else {
         assert!(
             !ci,
             "CI=true: the reader venv must be installed (make venv)"

@@ -110,6 +110,38 @@ pub enum Command {
         #[arg(long, value_name = "MODEL_DIR")]
         dae: Option<PathBuf>,
     },
+    /// The GENEA 2020 objective measures (average jerk and acceleration, speed-histogram
+    /// Hellinger distance, CCA) of systems' BVH against natural motion, by file stem.
+    Evaluate {
+        /// Folder of natural-motion BVH files (the reference).
+        #[arg(long)]
+        reference: PathBuf,
+        /// A system to score: NAME=FOLDER of BVH files named as the reference's (repeatable).
+        #[arg(long = "system", value_name = "NAME=DIR")]
+        systems: Vec<String>,
+        /// Report folder: metrics.parquet and report.md.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate the positions are resampled to (the 2020 scripts: 20).
+        #[arg(long, default_value_t = 20.0)]
+        fps: f64,
+        /// Joints, comma-separated (default: the GENEA 2020 set of 14).
+        #[arg(long, value_delimiter = ',')]
+        joints: Option<Vec<String>>,
+        /// Joints whose speeds make the histogram.
+        #[arg(long, value_delimiter = ',', default_value = "RightHand,LeftHand")]
+        speed_joints: Vec<String>,
+        /// Upper end of the speed histogram, cm/s (1 cm/s bins).
+        #[arg(long, default_value_t = 59.0)]
+        max_speed: f64,
+        /// `genea2020`: the Hellinger distance on the 2020 script's own histogram
+        /// ((LeftHand + RightHand) / all joints, per bin).
+        #[arg(long, value_parser = ["genea2020"])]
+        compat: Option<String>,
+        /// Also write the positions as OUTPUT/positions/SYSTEM/STEM.npy (the 2020 scripts' input).
+        #[arg(long)]
+        save_positions: bool,
+    },
     /// Reconstruction quality of a DAE on a split of the built motion table:
     /// R^2 of the exp-map values and geodesic angle error per joint.
     DaeEval {

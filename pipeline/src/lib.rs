@@ -5,6 +5,7 @@ pub mod align_tools;
 pub mod config;
 pub mod dae_eval;
 pub mod error;
+pub mod evaluate;
 pub mod failures;
 pub mod faults;
 pub mod fsutil;

@@ -165,6 +165,50 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             eprintln!("{}", tools::features_to_bvh(&job)?);
             Ok(0)
         }
+        Command::Evaluate {
+            reference,
+            systems,
+            output,
+            fps,
+            joints,
+            speed_joints,
+            max_speed,
+            compat,
+            save_positions,
+        } => {
+            let systems = systems
+                .iter()
+                .map(|s| match s.split_once('=') {
+                    Some((name, dir)) if !name.is_empty() && name != "natural" => {
+                        Ok((name.to_string(), PathBuf::from(dir)))
+                    }
+                    _ => Err(anyhow::anyhow!(
+                        "--system takes NAME=DIR (NAME not 'natural'), got '{s}'"
+                    )),
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            if !fps.is_finite() || fps <= 0.0 {
+                anyhow::bail!("--fps must be positive, got {fps}");
+            }
+            let joints = joints.unwrap_or_else(|| {
+                gesture_stages::eval::positions::GENEA2020_JOINTS
+                    .map(String::from)
+                    .to_vec()
+            });
+            let job = gesture_pipeline::evaluate::Evaluation {
+                reference,
+                systems,
+                out: output,
+                fps,
+                joints,
+                speed_joints,
+                max_speed,
+                genea2020: compat.is_some(),
+                save_positions,
+            };
+            print!("{}", gesture_pipeline::evaluate::evaluate(&job)?);
+            Ok(0)
+        }
         Command::DaeEval {
             build,
             dae,

@@ -16,13 +16,13 @@ use crate::error::PipelineError;
 use crate::fsutil::write_atomic;
 use crate::parquet_io;
 
-fn read_bvh(path: &Path) -> Result<Bvh, PipelineError> {
+pub(crate) fn read_bvh(path: &Path) -> Result<Bvh, PipelineError> {
     let text = std::fs::read(path).map_err(PipelineError::io(path))?;
     bvh::parse(&String::from_utf8_lossy(&text))
         .map_err(|e| PipelineError::Other(e.in_file(&path.display().to_string()).to_string()))
 }
 
-fn input_error(path: &Path, e: gesture_stages::InputError) -> PipelineError {
+pub(crate) fn input_error(path: &Path, e: gesture_stages::InputError) -> PipelineError {
     PipelineError::Other(e.in_file(&path.display().to_string()).to_string())
 }
 

@@ -835,18 +835,51 @@ pub const TRAINING_LOG: TableDef = TableDef {
 
 pub const METRICS: TableDef = TableDef {
     name: "metrics",
-    version: 1,
+    version: 2,
     status: TableStatus::Draft,
     stage: "evaluate",
-    grain: "one row per (system, split, metric)",
+    grain: "one row per (system, sequence, metric), plus one per (system, metric) over all sequences",
     sharding: "one shard for the corpus",
-    doc: "Objective metrics of generated motion against the reference",
+    doc: "Objective measures of generated motion against natural motion (the GENEA 2020 \
+          numerical evaluation): average jerk and acceleration, Hellinger distance of speed \
+          histograms, canonical correlation",
     columns: &[
-        col("system", utf8, false, "", "What was evaluated"),
-        col("split", utf8, false, "", "dev | test"),
-        col("metric", utf8, false, "", "Metric name"),
-        col("value", f64_, false, "(metric unit)", "Value"),
-        col("unit", utf8, false, "", "Unit of value"),
+        col(
+            "system",
+            utf8,
+            false,
+            "",
+            "What was scored: natural, a system's name, mean_pose, mismatched, ...",
+        ),
+        col(
+            "split",
+            utf8,
+            true,
+            "",
+            "dev | test in the pipeline; null for folders scored by `gesture evaluate`",
+        ),
+        col(
+            "sequence",
+            utf8,
+            true,
+            "",
+            "Sequence (BVH file stem or recording id); null for a value over all sequences",
+        ),
+        col(
+            "metric",
+            utf8,
+            false,
+            "",
+            "aj | aa (mean over joints) | hellinger_speed (wrists) | cca",
+        ),
+        col("value", f64_, false, "(see unit)", "Value"),
+        col(
+            "unit",
+            utf8,
+            false,
+            "",
+            "Unit of value: cm/s^3, cm/s^2, or empty for unitless measures",
+        ),
     ],
 };
 

@@ -47,6 +47,36 @@ pub fn fixture(test: &str, rel: &str) -> Option<PathBuf> {
     }
 }
 
+/// A Python that imports every one of `modules` (`$GESTURE_PYTHON`, the
+/// repository's `.venv` that `make test` installs, or `python3`), or `None`
+/// after a SKIPPED line.
+pub fn python_with(test: &str, modules: &[&str]) -> Option<PathBuf> {
+    let venv = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../.venv/bin/python");
+    let candidates = [
+        std::env::var_os("GESTURE_PYTHON").map(PathBuf::from),
+        Some(venv),
+        Some(PathBuf::from("python3")),
+    ];
+    let import = format!("import {}", modules.join(", "));
+    for p in candidates.into_iter().flatten() {
+        let ok = std::process::Command::new(&p)
+            .args(["-c", &import])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return Some(p);
+        }
+    }
+    skipped(
+        test,
+        &format!(
+            "no python with {} (make test installs one in .venv)",
+            modules.join(", ")
+        ),
+    );
+    None
+}
+
 /// A 16-bit mono WAV of `seconds` of a voiced-like tone with pauses.
 pub fn wav_bytes(seconds: f64, sample_rate: u32, seed: u32) -> Vec<u8> {
     let mut buf = Cursor::new(Vec::new());

@@ -1,0 +1,353 @@
+//! `gesture evaluate`: the GENEA 2020 measures on folders of BVH files, and
+//! their sanity properties (natural vs itself, a still pose, mismatched motion).
+
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use arrow::array::Array;
+use gesture_test_support as support;
+
+const BIN: &str = env!("CARGO_BIN_EXE_gesture");
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .arg("evaluate")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `bvh`'s hierarchy and frame time with `frames` as its motion lines.
+fn with_frames(bvh: &str, frames: &[&str]) -> String {
+    let (head, motion) = bvh.split_once("MOTION").unwrap();
+    let time = motion
+        .lines()
+        .find(|l| l.starts_with("Frame Time:"))
+        .unwrap();
+    format!(
+        "{head}MOTION\nFrames: {}\n{time}\n{}\n",
+        frames.len(),
+        frames.join("\n")
+    )
+}
+
+/// The motion lines of `bvh`.
+fn frame_lines(bvh: &str) -> Vec<&str> {
+    let motion = bvh.split_once("MOTION").unwrap().1;
+    motion
+        .lines()
+        .skip_while(|l| !l.starts_with("Frame Time:"))
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .collect()
+}
+
+/// `bvh` with its first pose held still.
+fn still(bvh: &str) -> String {
+    let lines = frame_lines(bvh);
+    with_frames(bvh, &vec![lines[0]; lines.len()])
+}
+
+/// Write natural, copy, pose (held still) and mismatched (each sequence gets
+/// `mismatch(i)`'s motion) folders for `texts`; score them; the metrics.
+fn score(
+    dir: &Path,
+    texts: &[String],
+    mismatch: impl Fn(usize) -> String,
+) -> (
+    std::collections::BTreeMap<(String, String, String), f64>,
+    String,
+) {
+    let folders = ["natural", "copy", "pose", "mismatched"].map(|n| {
+        let p = dir.join(n);
+        fs::create_dir_all(&p).unwrap();
+        p
+    });
+    for (i, t) in texts.iter().enumerate() {
+        let name = format!("seq{i}.bvh");
+        fs::write(folders[0].join(&name), t).unwrap();
+        fs::write(folders[1].join(&name), t).unwrap();
+        fs::write(folders[2].join(&name), still(t)).unwrap();
+        fs::write(folders[3].join(&name), mismatch(i)).unwrap();
+    }
+    let out = dir.join("report");
+    let sys: Vec<String> = ["copy", "pose", "mismatched"]
+        .iter()
+        .zip(&folders[1..])
+        .map(|(n, p)| format!("{n}={}", p.display()))
+        .collect();
+    let mut args = vec![
+        "--reference",
+        folders[0].to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    for s in &sys {
+        args.extend(["--system", s.as_str()]);
+    }
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (
+        metrics(&out),
+        fs::read_to_string(out.join("report.md")).unwrap(),
+    )
+}
+
+/// The sanity checks of the GENEA measures on scored folders.
+fn assert_sane(m: &std::collections::BTreeMap<(String, String, String), f64>, report: &str) {
+    let get = |s: &str, k: &str| m[&(s.to_string(), "*".to_string(), k.to_string())];
+    assert_eq!(get("copy", "hellinger_speed"), 0.0);
+    // 1 to within the scripts' own iteration: scikit-learn's power iteration
+    // stops at its tolerance a little short of the exact value 1.
+    assert!(
+        (get("copy", "cca") - 1.0).abs() < 1e-5,
+        "{}",
+        get("copy", "cca")
+    );
+    assert_eq!(get("copy", "aj"), get("natural", "aj"));
+    assert!(get("natural", "aj") > 0.0 && get("natural", "aa") > 0.0);
+    assert_eq!(get("pose", "aj"), 0.0);
+    assert_eq!(get("pose", "aa"), 0.0);
+    assert!(
+        get("mismatched", "cca") < get("copy", "cca") - 0.01,
+        "{m:?}"
+    );
+    // A still pose has no CCA (constant): said, not NaN.
+    assert!(
+        report.contains("CCA undefined") && !report.contains("NaN"),
+        "{report}"
+    );
+}
+
+/// Rows of metrics.parquet as (system, sequence, metric) -> value.
+fn metrics(dir: &Path) -> std::collections::BTreeMap<(String, String, String), f64> {
+    let b = gesture_pipeline::parquet_io::read(&dir.join("metrics.parquet")).unwrap();
+    let s = |name: &str| {
+        b.column_by_name(name)
+            .unwrap()
+            .as_any()
+            .downcast_ref::<arrow::array::StringArray>()
+            .unwrap()
+            .clone()
+    };
+    let (system, sequence, metric) = (s("system"), s("sequence"), s("metric"));
+    let value = b
+        .column_by_name("value")
+        .unwrap()
+        .as_any()
+        .downcast_ref::<arrow::array::Float64Array>()
+        .unwrap()
+        .clone();
+    (0..b.num_rows())
+        .map(|i| {
+            let seq = if sequence.is_null(i) {
+                "*"
+            } else {
+                sequence.value(i)
+            };
+            (
+                (
+                    system.value(i).to_string(),
+                    seq.to_string(),
+                    metric.value(i).to_string(),
+                ),
+                value.value(i),
+            )
+        })
+        .collect()
+}
+
+/// The demo corpus's procedural motion (`gesture demo-motion`), four recordings.
+fn demo_motion(dir: &Path) -> Vec<String> {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo");
+    let corpus = dir.join("demo");
+    fs::create_dir_all(&corpus).unwrap();
+    for sub in ["Audio", "Transcripts", "Alignments"] {
+        std::os::unix::fs::symlink(demo.join(sub), corpus.join(sub)).unwrap();
+    }
+    let o = Command::new(BIN)
+        .arg("demo-motion")
+        .arg(&corpus)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    (1..=4)
+        .map(|i| fs::read_to_string(corpus.join(format!("Motion/Recording_{i:03}.bvh"))).unwrap())
+        .collect()
+}
+
+#[test]
+fn natural_scores_itself_perfectly_a_still_pose_has_no_jerk_and_mismatched_motion_correlates_less()
+{
+    let dir = tempfile::tempdir().unwrap();
+    // The mismatched control plays the next recording's motion (the challenge's M).
+    let texts = demo_motion(dir.path());
+    let (m, report) = score(dir.path(), &texts, |i| texts[(i + 1) % texts.len()].clone());
+    eprintln!("{report}");
+    assert_sane(&m, &report);
+    assert!(
+        report.contains("| copy | 4 |") && report.contains("| pose | 4 |"),
+        "{report}"
+    );
+}
+
+#[test]
+fn the_measures_are_sane_on_real_mocap() {
+    let t = "the_measures_are_sane_on_real_mocap";
+    let Some(path) = support::fixture(t, "zeggs-067/067_Speech_2_x_1_0.bvh") else {
+        return;
+    };
+    let text = fs::read_to_string(path).unwrap();
+    let lines = frame_lines(&text);
+    let half = lines.len() / 2;
+    // The two halves as two sequences; mismatched swaps them.
+    let texts = [
+        with_frames(&text, &lines[..half]),
+        with_frames(&text, &lines[half..]),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let (m, report) = score(dir.path(), &texts, |i| texts[1 - i].clone());
+    eprintln!("{report}");
+    assert_sane(&m, &report);
+}
+
+#[test]
+fn bad_arguments_and_files_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let (natural, broken) = (dir.path().join("natural"), dir.path().join("broken"));
+    fs::create_dir_all(&natural).unwrap();
+    fs::create_dir_all(&broken).unwrap();
+    let t = support::bvh_text(600, 60.0);
+    fs::write(natural.join("a.bvh"), &t).unwrap();
+    fs::write(natural.join("b.bvh"), &t).unwrap();
+    fs::write(broken.join("a.bvh"), &t[..t.len() / 2]).unwrap();
+    let out = dir.path().join("report");
+    let o = run(&[
+        "--reference",
+        natural.to_str().unwrap(),
+        "--system",
+        &format!("broken={}", broken.display()),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = fs::read_to_string(out.join("report.md")).unwrap();
+    // The cut-off file names its line; the missing one its name; the rest is scored.
+    assert!(
+        report.contains("a.bvh") && report.contains("line "),
+        "{report}"
+    );
+    assert!(report.contains("no b.bvh"), "{report}");
+    assert!(report.contains("| natural | 2 |"), "{report}");
+    // A joint the reference skeleton lacks: an error listing its joints.
+    let o = run(&[
+        "--reference",
+        natural.to_str().unwrap(),
+        "--joints",
+        "Hips,Tail",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("joint 'Tail' is not in the skeleton; its joints are: Hips, Spine"),
+        "{e}"
+    );
+    let o = run(&[
+        "--reference",
+        natural.to_str().unwrap(),
+        "--system",
+        "x",
+        "-o",
+        "r",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("NAME=DIR"), "{}", stderr(&o));
+}
+
+/// `bvh` with every motion value moved by a smooth, deterministic offset (degrees / cm).
+fn perturbed(bvh: &str) -> String {
+    let lines = frame_lines(bvh);
+    let moved: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            l.split_whitespace()
+                .enumerate()
+                .map(|(k, v)| {
+                    let x: f64 = v.parse().unwrap();
+                    format!("{:.4}", x + 10.0 * (0.07 * i as f64 + 1.7 * k as f64).sin())
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect();
+    with_frames(bvh, &moved.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
+#[test]
+fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
+    let t = "the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn";
+    let Some(path) = support::fixture(t, "zeggs-067/067_Speech_2_x_1_0.bvh") else {
+        return;
+    };
+    let Some(py) = support::python_with(t, &["numpy", "scipy", "sklearn", "pyarrow"]) else {
+        return;
+    };
+    let text = fs::read_to_string(path).unwrap();
+    let lines = frame_lines(&text);
+    let third = lines.len() / 3;
+    let dir = tempfile::tempdir().unwrap();
+    let (natural, system) = (dir.path().join("natural"), dir.path().join("perturbed"));
+    fs::create_dir_all(&natural).unwrap();
+    fs::create_dir_all(&system).unwrap();
+    for (i, part) in [
+        &lines[..third],
+        &lines[third..2 * third],
+        &lines[2 * third..],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let seq = with_frames(&text, part);
+        fs::write(natural.join(format!("part{i}.bvh")), &seq).unwrap();
+        fs::write(system.join(format!("part{i}.bvh")), perturbed(&seq)).unwrap();
+    }
+    // The default histogram and the 2020 script's own (--compat genea2020).
+    for (k, extra) in [[].as_slice(), &["--compat", "genea2020"]]
+        .iter()
+        .enumerate()
+    {
+        let out = dir.path().join(format!("report{k}"));
+        let system = format!("perturbed={}", system.display());
+        let mut args = vec![
+            "--reference",
+            natural.to_str().unwrap(),
+            "--system",
+            &system,
+            "--save-positions",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        // RightHand and LeftHand in the GENEA 2020 joint order.
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/genea_metrics.py");
+        let o = Command::new(&py)
+            .arg(script)
+            .arg(&out)
+            .args(["20", "10,13", "1e-6"])
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&o.stdout);
+        eprintln!("{said}{}", stderr(&o));
+        assert!(o.status.success(), "{said}{}", stderr(&o));
+    }
+}
