@@ -68,6 +68,7 @@ bench: build
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 	pipeline/benches/align.sh
 	pipeline/benches/dae.sh
+	pipeline/benches/evaluate.sh "$(FIXTURES)"
 
 clean:
 	rm -rf $(BUILD) target/test.log
