@@ -351,3 +351,56 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
         assert!(o.status.success(), "{said}{}", stderr(&o));
     }
 }
+
+#[test]
+fn the_frechet_distance_matches_scipys_sqrtm_formula() {
+    let t = "the_frechet_distance_matches_scipys_sqrtm_formula";
+    let Some(py) = support::python_with(t, &["numpy", "scipy"]) else {
+        return;
+    };
+    use gesture_pipeline::evaluate::npy;
+    use gesture_stages::eval::frechet::frechet_distance;
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = gesture_stages::rng::Rng::new(11);
+    // 32-D features (the FGD's width): a correlated set, and one shifted and rescaled.
+    let (rows, dim) = (300, 32);
+    let mix: Vec<f64> = (0..dim * dim).map(|_| 0.3 * rng.normal()).collect();
+    let mut set = |shift: f64, scale: f64| -> Vec<f64> {
+        (0..rows)
+            .flat_map(|_| {
+                let z: Vec<f64> = (0..dim).map(|_| rng.normal()).collect();
+                (0..dim)
+                    .map(|i| {
+                        let v: f64 = (0..dim).map(|k| mix[i * dim + k] * z[k]).sum();
+                        shift + scale * (v + 0.2 * z[i])
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let cases = [
+        (set(0.0, 1.0), set(0.0, 1.0)),
+        (set(0.0, 1.0), set(0.3, 1.5)),
+    ];
+    for (k, (a, b)) in cases.iter().enumerate() {
+        let (pa, pb) = (
+            dir.path().join(format!("a{k}.npy")),
+            dir.path().join(format!("b{k}.npy")),
+        );
+        fs::write(&pa, npy(&[rows, dim], a)).unwrap();
+        fs::write(&pb, npy(&[rows, dim], b)).unwrap();
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/frechet.py");
+        let o = Command::new(&py)
+            .arg(script)
+            .arg(&pa)
+            .arg(&pb)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let theirs: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+        let ours = frechet_distance(a, b, dim).unwrap();
+        let rel = (ours - theirs).abs() / theirs.abs();
+        eprintln!("Frechet distance: ours {ours}, scipy {theirs}, relative {rel:.1e}");
+        assert!(rel < 1e-6, "ours {ours}, scipy {theirs}");
+    }
+}

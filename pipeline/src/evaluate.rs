@@ -36,12 +36,13 @@ pub struct Evaluation {
     pub save_positions: bool,
 }
 
-/// A frames x joints x 3 float64 array in NumPy's .npy format (version 1.0).
-pub fn npy(p: &Positions) -> Vec<u8> {
+/// A float64 array of `shape` (C order) in NumPy's .npy format (version 1.0).
+pub fn npy(shape: &[usize], values: &[f64]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let trailing = if shape.len() == 1 { "," } else { "" };
     let mut header = format!(
-        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}, 3), }}",
-        p.frames(),
-        p.joints.len()
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}{trailing}), }}",
+        dims.join(", ")
     );
     // Magic (6) + version (2) + length (2) + header + newline, padded to 64 bytes.
     while (10 + header.len() + 1) % 64 != 0 {
@@ -51,7 +52,7 @@ pub fn npy(p: &Positions) -> Vec<u8> {
     let mut out = b"\x93NUMPY\x01\x00".to_vec();
     out.extend((header.len() as u16).to_le_bytes());
     out.extend(header.as_bytes());
-    for v in &p.values {
+    for v in values {
         out.extend(v.to_le_bytes());
     }
     out
@@ -213,7 +214,8 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
             let dir = e.out.join("positions").join(name);
             std::fs::create_dir_all(&dir).map_err(PipelineError::io(&dir))?;
             for (stem, p) in &l.sequences {
-                write_atomic(&dir.join(format!("{stem}.npy")), &npy(p))?;
+                let shape = [p.frames(), p.joints.len(), 3];
+                write_atomic(&dir.join(format!("{stem}.npy")), &npy(&shape, &p.values))?;
             }
         }
         let row = |sequence: Option<&str>, metric: &str, value: f64, unit: &str| MetricRow {

@@ -3,6 +3,7 @@
 //! speed histograms and their Hellinger distance, canonical correlation.
 
 pub mod cca;
+pub mod frechet;
 pub mod kinematics;
 pub mod positions;
 
