@@ -201,15 +201,15 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     ));
     let mut problems = natural.problems.clone();
     for (name, dir) in &systems {
+        // The reference is scored as it was loaded, not read again.
+        let loaded;
         let l = if name == "natural" {
-            Loaded {
-                sequences: natural.sequences.clone(),
-                problems: Vec::new(),
-            }
+            &natural
         } else {
-            load(dir, &stems, e)?
+            loaded = load(dir, &stems, e)?;
+            problems.extend(loaded.problems.iter().cloned());
+            &loaded
         };
-        problems.extend(l.problems.iter().cloned());
         if e.save_positions {
             let dir = e.out.join("positions").join(name);
             std::fs::create_dir_all(&dir).map_err(PipelineError::io(&dir))?;
@@ -251,7 +251,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
                 }
             }
         }
-        let hell = match (&natural_hist, speed_histogram(&l, e)) {
+        let hell = match (&natural_hist, speed_histogram(l, e)) {
             (Ok(a), Ok(b)) => hellinger(a, &b).ok_or_else(|| "undefined (no speeds)".to_string()),
             (Err(why), _) => Err(format!("{why} (natural)")),
             (_, Err(why)) => Err(why),

@@ -17,21 +17,28 @@ fn diff(values: &[f64], width: usize, n: usize) -> Vec<f64> {
     v
 }
 
-/// Mean over frames, per joint, of the norm of the `order`-th difference
-/// times fps^order: the 2020 scripts' average acceleration (order 2) and
-/// jerk (order 3) of each joint.
-pub fn mean_derivative_norm(p: &Positions, order: usize) -> Vec<f64> {
+/// Per joint, per frame, the norm of the `order`-th difference of its
+/// position times fps^order: speeds (1), accelerations (2), jerks (3).
+fn derivative_norms(p: &Positions, order: usize) -> Vec<Vec<f64>> {
     let w = p.width();
     let d = diff(&p.values, w, order);
     let rows = d.len() / w.max(1);
     let scale = p.fps.powi(order as i32);
     (0..p.joints.len())
         .map(|j| {
-            let sum: f64 = (0..rows)
-                .map(|r| norm(&d[r * w + 3 * j..r * w + 3 * j + 3]))
-                .sum();
-            sum / rows as f64 * scale
+            (0..rows)
+                .map(|r| norm(&d[r * w + 3 * j..r * w + 3 * j + 3]) * scale)
+                .collect()
         })
+        .collect()
+}
+
+/// Mean over frames, per joint, of [`derivative_norms`]: the 2020 scripts'
+/// average acceleration (order 2) and jerk (order 3) of each joint.
+pub fn mean_derivative_norm(p: &Positions, order: usize) -> Vec<f64> {
+    derivative_norms(p, order)
+        .iter()
+        .map(|v| v.iter().sum::<f64>() / v.len() as f64)
         .collect()
 }
 
@@ -41,16 +48,7 @@ fn norm(v: &[f64]) -> f64 {
 
 /// Speed of each joint between consecutive frames (cm/s): `speeds[j][frame]`.
 pub fn speeds(p: &Positions) -> Vec<Vec<f64>> {
-    let w = p.width();
-    let d = diff(&p.values, w, 1);
-    let rows = d.len() / w.max(1);
-    (0..p.joints.len())
-        .map(|j| {
-            (0..rows)
-                .map(|r| norm(&d[r * w + 3 * j..r * w + 3 * j + 3]) * p.fps)
-                .collect()
-        })
-        .collect()
+    derivative_norms(p, 1)
 }
 
 /// numpy's `histogram(x, bins=edges)`: bin i counts edges[i] <= x < edges[i+1],
