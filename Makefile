@@ -8,15 +8,27 @@ FIXTURES ?= $(or $(GESTURE_FIXTURES),../shared/fixtures)
 VENV     := .venv
 BUILD    ?= build
 
-.PHONY: all build test lint venv demo dataset status bench clean
+.PHONY: all build test lint venv demo dataset status bench clean sysdeps
 
 all: build
 
-build:
+# plotters (the evaluation's PNG plots) links fontconfig through pkg-config:
+# Debian's libfontconfig1-dev, and a font to draw with (fonts-dejavu-core).
+# Installed here when missing (apt-get, as root or through sudo).
+SYSDEPS := libfontconfig1-dev fonts-dejavu-core pkg-config
+sysdeps:
+	@if ! pkg-config --exists fontconfig 2>/dev/null || ! fc-list 2>/dev/null | grep -q .; then \
+	  echo "== installing $(SYSDEPS) (needed by plotters)"; \
+	  sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \
+	  $$sudo apt-get install -y --no-install-recommends $(SYSDEPS) >/dev/null 2>&1 || \
+	  { $$sudo apt-get update -qq && $$sudo apt-get install -y --no-install-recommends $(SYSDEPS) >/dev/null; } || \
+	  { echo "error: install $(SYSDEPS) (Debian/Ubuntu package names)"; exit 1; }; fi
+
+build: sysdeps
 	$(CARGO) build --release --workspace
 
 # Formatting and clippy, warnings as errors.
-lint:
+lint: sysdeps
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
@@ -53,7 +65,10 @@ demo: build
 	  $(GESTURE) run --data $$corpus --build $(BUILD)/demo; rc=$$?; \
 	  $(GESTURE) status --data $$corpus --build $(BUILD)/demo; \
 	  $(GESTURE) inspect sentences --build $(BUILD)/demo --head 5; \
-	  $(GESTURE) dae-eval --build $(BUILD)/demo --split dev; exit $$rc
+	  $(GESTURE) dae-eval --build $(BUILD)/demo --split dev; \
+	  report=$(BUILD)/demo/evaluate/evaluation/report.md; \
+	  if [ -f $$report ]; then echo "== objective evaluation, dev split ($$report, plots beside it)"; \
+	    sed -n '/^## dev/,/^## test/p' $$report | grep '^|'; fi; exit $$rc
 
 # Dataset tables (stages up to the features) for DATA=... (default: paths.data).
 dataset: build
@@ -68,6 +83,7 @@ bench: build
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 	pipeline/benches/align.sh
 	pipeline/benches/dae.sh
+	pipeline/benches/fgd.sh
 	pipeline/benches/evaluate.sh "$(FIXTURES)"
 
 clean:

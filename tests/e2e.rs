@@ -55,7 +55,8 @@ impl Corpus {
         // the tests check the machinery; `make demo` trains the paper's.
         fs::write(
             data.join("corpus.toml"),
-            "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n",
+            "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
+             [evaluate.fgd]\nwindow = 30\nepochs = 3\n",
         )
         .unwrap();
         let mut from_fixtures = Vec::new();
@@ -669,7 +670,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 11] = [
+const OUTPUTS: [(&str, &str); 13] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -681,6 +682,8 @@ const OUTPUTS: [(&str, &str); 11] = [
     ("lexicon", "lexicon/lexicon"),
     ("align_model", "align_model"),
     ("align", "align/alignments"),
+    ("fgd_model", "fgd_model"),
+    ("evaluate", "evaluate"),
 ];
 
 /// Shards (or the artifact) the manifest of a stage's output lists as complete.
@@ -764,6 +767,8 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             "tmp-written@dae_codes:2",
             "tmp-written@align:2",
             "manifest-written@align:3",
+            // The FGD encoder: mid-epoch, in its 2nd epoch.
+            "fit-step@fgd_model:4",
         ]
         .map(String::from),
     );
@@ -783,10 +788,11 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
         assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
-        if point.contains("@dae_model") {
+        if point.contains("@dae_model") || point.contains("fit-step@fgd_model") {
             // The fit went on from its last epoch's checkpoint, and is then done.
+            let stage = point.split(['@', ':']).nth(1).unwrap();
             assert!(
-                stderr(&o).contains("[dae_model] resuming from the checkpoint after"),
+                stderr(&o).contains(&format!("[{stage}] resuming from the checkpoint after")),
                 "{point}: {}",
                 stderr(&o)
             );

@@ -319,11 +319,28 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
         fs::write(natural.join(format!("part{i}.bvh")), &seq).unwrap();
         fs::write(system.join(format!("part{i}.bvh")), perturbed(&seq)).unwrap();
     }
-    // The default histogram and the 2020 script's own (--compat genea2020).
-    for (k, extra) in [[].as_slice(), &["--compat", "genea2020"]]
-        .iter()
-        .enumerate()
-    {
+    // The demo's procedural motion, three recordings, against the next
+    // recording's (the mismatched control; the fourth joins, so the pooled
+    // histograms differ): its positions are nearly collinear (kept singular
+    // values down to 4e-8 of the largest), where CCA depends on
+    // scikit-learn's own pseudo-inverse cut-off and on the order of its
+    // products.
+    let (demo_natural, demo_mismatched) = (dir.path().join("demo_n"), dir.path().join("demo_m"));
+    fs::create_dir_all(&demo_natural).unwrap();
+    fs::create_dir_all(&demo_mismatched).unwrap();
+    let texts = demo_motion(dir.path());
+    for i in 0..3 {
+        fs::write(demo_natural.join(format!("r{i}.bvh")), &texts[i]).unwrap();
+        fs::write(demo_mismatched.join(format!("r{i}.bvh")), &texts[i + 1]).unwrap();
+    }
+    // The default histogram and the 2020 script's own (--compat genea2020),
+    // then the demo pair.
+    let cases = [
+        (&natural, &system, [].as_slice()),
+        (&natural, &system, &["--compat", "genea2020"]),
+        (&demo_natural, &demo_mismatched, [].as_slice()),
+    ];
+    for (k, (natural, system, extra)) in cases.iter().enumerate() {
         let out = dir.path().join(format!("report{k}"));
         let system = format!("perturbed={}", system.display());
         let mut args = vec![
@@ -403,4 +420,143 @@ fn the_frechet_distance_matches_scipys_sqrtm_formula() {
         eprintln!("Frechet distance: ours {ours}, scipy {theirs}, relative {rel:.1e}");
         assert!(rel < 1e-6, "ours {ours}, scipy {theirs}");
     }
+}
+
+/// Rows of a pipeline metrics.parquet as (split, system, sequence, metric) -> value.
+fn split_metrics(file: &Path) -> std::collections::BTreeMap<(String, String, String, String), f64> {
+    let b = gesture_pipeline::parquet_io::read(file).unwrap();
+    let s = |name: &str| {
+        b.column_by_name(name)
+            .unwrap()
+            .as_any()
+            .downcast_ref::<arrow::array::StringArray>()
+            .unwrap()
+            .clone()
+    };
+    let (split, system, sequence, metric) = (s("split"), s("system"), s("sequence"), s("metric"));
+    let value = b
+        .column_by_name("value")
+        .unwrap()
+        .as_any()
+        .downcast_ref::<arrow::array::Float64Array>()
+        .unwrap()
+        .clone();
+    let text = |a: &arrow::array::StringArray, i: usize| {
+        if a.is_null(i) {
+            "*".to_string()
+        } else {
+            a.value(i).to_string()
+        }
+    };
+    (0..b.num_rows())
+        .map(|i| {
+            let key = (
+                text(&split, i),
+                text(&system, i),
+                text(&sequence, i),
+                text(&metric, i),
+            );
+            (key, value.value(i))
+        })
+        .collect()
+}
+
+#[test]
+fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
+    let dir = tempfile::tempdir().unwrap();
+    demo_motion(dir.path());
+    let corpus = dir.path().join("demo");
+    fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo/corpus.toml"),
+        corpus.join("corpus.toml"),
+    )
+    .unwrap();
+    let build = dir.path().join("build");
+    let o = Command::new(BIN)
+        .args(["run", "--until", "evaluate", "--data"])
+        .arg(&corpus)
+        .arg("--build")
+        .arg(&build)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("[fgd_model] FGD encoder trained on 178 windows"),
+        "{err}"
+    );
+    let out = build.join("evaluate/evaluation");
+    let m = split_metrics(&out.join("metrics.parquet"));
+    let get = |split: &str, system: &str, metric: &str| {
+        let k = (split.into(), system.into(), "*".into(), metric.into());
+        *m.get(&k).unwrap_or_else(|| panic!("no {k:?} in {m:?}"))
+    };
+    for split in ["dev", "test"] {
+        let fgd = |s: &str| get(split, s, "fgd");
+        eprintln!(
+            "{split}: FGD natural {}, dae {}, mismatched {}, mean pose {}",
+            fgd("natural"),
+            fgd("dae_reconstruction"),
+            fgd("mismatched"),
+            fgd("mean_pose")
+        );
+        // 0 up to the eigendecomposition's round-off.
+        assert!(fgd("natural") < 1e-6);
+        assert!(fgd("natural") < fgd("dae_reconstruction"));
+        assert!(fgd("dae_reconstruction") < fgd("mismatched"));
+        assert!(fgd("natural") < fgd("mean_pose"));
+        assert_eq!(get(split, "natural", "hellinger_speed"), 0.0);
+        assert!((get(split, "natural", "cca") - 1.0).abs() < 1e-5);
+        assert!(get(split, "mismatched", "cca") < get(split, "natural", "cca") - 0.01);
+        assert_eq!(get(split, "mean_pose", "aj"), 0.0);
+        assert_eq!(get(split, "mean_pose", "aa"), 0.0);
+        for plot in ["speed_histograms", "joint_jerk", "fgd"] {
+            let png = fs::read(out.join(format!("{plot}_{split}.png"))).unwrap();
+            assert!(
+                png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
+                "{plot}"
+            );
+        }
+    }
+    let report = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("not comparable")
+            && report.contains("![FGD per system (dev)](fgd_dev.png)"),
+        "{report}"
+    );
+    // The build's encoder scores BVH folders too: a copy is at distance 0.
+    let motion = corpus.join("Motion");
+    let scored = dir.path().join("cli");
+    let encoder = build.join("fgd_model/fgd");
+    let o = run(&[
+        "--reference",
+        motion.to_str().unwrap(),
+        "--system",
+        &format!("copy={}", motion.display()),
+        "--fgd-encoder",
+        encoder.to_str().unwrap(),
+        "-o",
+        scored.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = metrics(&scored);
+    assert!(m[&("copy".into(), "*".into(), "fgd".into())] < 1e-6);
+    assert!(scored.join("fgd.png").is_file());
+    // An encoder of another frame rate is refused, naming the sequence.
+    let o = run(&[
+        "--reference",
+        motion.to_str().unwrap(),
+        "--fps",
+        "30",
+        "--fgd-encoder",
+        encoder.to_str().unwrap(),
+        "-o",
+        scored.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("the FGD encoder was trained on"),
+        "{}",
+        stderr(&o)
+    );
 }

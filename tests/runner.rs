@@ -561,7 +561,9 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "audio_stats",
             "lexicon",
             "align_model",
-            "align"
+            "align",
+            "fgd_model",
+            "evaluate"
         ]
     );
     for s in g.stages() {

@@ -110,8 +110,9 @@ pub enum Command {
         #[arg(long, value_name = "MODEL_DIR")]
         dae: Option<PathBuf>,
     },
-    /// The GENEA 2020 objective measures (average jerk and acceleration, speed-histogram
-    /// Hellinger distance, CCA) of systems' BVH against natural motion, by file stem.
+    /// The GENEA objective measures (average jerk and acceleration, speed-histogram
+    /// Hellinger distance, CCA, and with an encoder the FGD) of systems' BVH against
+    /// natural motion, by file stem.
     Evaluate {
         /// Folder of natural-motion BVH files (the reference).
         #[arg(long)]
@@ -119,7 +120,7 @@ pub enum Command {
         /// A system to score: NAME=FOLDER of BVH files named as the reference's (repeatable).
         #[arg(long = "system", value_name = "NAME=DIR")]
         systems: Vec<String>,
-        /// Report folder: metrics.parquet and report.md.
+        /// Report folder: metrics.parquet, report.md and the PNG plots.
         #[arg(short, long)]
         output: PathBuf,
         /// Frame rate the positions are resampled to (the 2020 scripts: 20).
@@ -141,6 +142,13 @@ pub enum Command {
         /// Also write the positions as OUTPUT/positions/SYSTEM/STEM.npy (the 2020 scripts' input).
         #[arg(long)]
         save_positions: bool,
+        /// An FGD encoder artifact folder (a build's fgd_model/fgd, trained by `gesture run`):
+        /// adds the Frechet Gesture Distance. Its joints and frame rate must be the evaluation's.
+        #[arg(long, value_name = "MODEL_DIR")]
+        fgd_encoder: Option<PathBuf>,
+        /// Skip the PNG plots.
+        #[arg(long)]
+        no_plots: bool,
     },
     /// Reconstruction quality of a DAE on a split of the built motion table:
     /// R^2 of the exp-map values and geodesic angle error per joint.

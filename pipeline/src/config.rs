@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use gesture_stages::align::AlignParams;
 use gesture_stages::dae::DaeParams;
+use gesture_stages::eval::EvaluateParams;
 use gesture_stages::motion::MotionParams;
 use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
@@ -44,6 +45,7 @@ pub struct Config {
     pub lexicon: LexiconParams,
     pub align: AlignParams,
     pub dae: DaeParams,
+    pub evaluate: EvaluateParams,
 }
 
 impl Config {

@@ -1,16 +1,16 @@
 //! `gesture evaluate`: the GENEA 2020 objective measures on folders of BVH
 //! files (natural motion and any number of systems, matched by file stem),
-//! written as a `metrics` table and a `report.md`.
+//! written as a `metrics` table, a `report.md` and PNG plots.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gesture_stages::eval::cca::genea_cca;
-use gesture_stages::eval::kinematics::{
-    edges, hellinger, histogram, mean_derivative_norm, speeds, wrist_share,
-};
+use gesture_stages::eval::fgd::FgdModel;
+use gesture_stages::eval::metrics_table;
+use gesture_stages::eval::plots as plot;
 use gesture_stages::eval::positions::{Positions, positions};
-use gesture_stages::eval::{MetricRow, metrics_table};
+use gesture_stages::eval::score::{ScoreParams, Scored, Sequences, report_table, score};
+use rayon::prelude::*;
 
 use crate::error::PipelineError;
 use crate::fsutil::write_atomic;
@@ -31,6 +31,10 @@ pub struct Evaluation {
     pub max_speed: f64,
     /// The Hellinger distance on the 2020 script's histogram (per-bin wrist share).
     pub genea2020: bool,
+    /// An FGD encoder artifact folder (`<build>/fgd_model/fgd`): adds the FGD.
+    pub fgd_encoder: Option<PathBuf>,
+    /// Write the PNG plots.
+    pub plots: bool,
     /// Also write each sequence's positions as `<out>/positions/<system>/<stem>.npy`
     /// (frames x joints x 3, float64, cm): the 2020 scripts' input format.
     pub save_positions: bool,
@@ -80,7 +84,7 @@ fn bvh_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> {
 
 /// One system's positions by sequence, and the files that could not be read.
 struct Loaded {
-    sequences: BTreeMap<String, Positions>,
+    sequences: Sequences,
     problems: Vec<String>,
 }
 
@@ -90,79 +94,127 @@ fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, Pipeline
         sequences: BTreeMap::new(),
         problems: Vec::new(),
     };
-    for stem in stems {
-        let Some(path) = files.get(stem) else {
-            out.problems
-                .push(format!("{}: no {stem}.bvh", dir.display()));
-            continue;
-        };
-        let p = read_bvh(path)
-            .and_then(|b| positions(&b, &e.joints, e.fps).map_err(|x| input_error(path, x)));
+    // Parsing and forward kinematics dominate the command's time: one file
+    // per task; the results go in in stem order whatever the thread count.
+    let read: Vec<(&String, Result<Positions, String>)> = stems
+        .par_iter()
+        .map(|stem| {
+            let Some(path) = files.get(stem) else {
+                return (stem, Err(format!("{}: no {stem}.bvh", dir.display())));
+            };
+            let p = read_bvh(path)
+                .and_then(|b| positions(&b, &e.joints, e.fps).map_err(|x| input_error(path, x)))
+                .map_err(|x| x.to_string())
+                .and_then(|p| {
+                    if p.frames() >= 4 {
+                        Ok(p)
+                    } else {
+                        Err(format!("{}: fewer than 4 frames", path.display()))
+                    }
+                });
+            (stem, p)
+        })
+        .collect();
+    for (stem, p) in read {
         match p {
-            Ok(p) if p.frames() >= 4 => {
+            Ok(p) => {
                 out.sequences.insert(stem.clone(), p);
             }
-            Ok(_) => out
-                .problems
-                .push(format!("{}: fewer than 4 frames", path.display())),
-            Err(x) => out.problems.push(x.to_string()),
+            Err(x) => out.problems.push(x),
         }
     }
     Ok(out)
 }
 
-/// Population mean and std.
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    (
-        m,
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt(),
-    )
-}
-
-/// Each joint's speed histogram (1 cm/s bins) summed over every sequence.
-fn joint_histograms(l: &Loaded, e: &Evaluation) -> Vec<Vec<f64>> {
-    let edges = edges(e.max_speed, 1.0);
-    let mut h = vec![vec![0.0; edges.len() - 1]; e.joints.len()];
-    for p in l.sequences.values() {
-        for (acc, s) in h.iter_mut().zip(speeds(p)) {
-            for (b, c) in acc.iter_mut().zip(histogram(&s, &edges)) {
-                *b += c as f64;
-            }
+/// The report's text: the table, the notes on the measures, what was left out.
+pub fn report(title: &str, header: &str, scored: &Scored, encoder: Option<&FgdModel>) -> String {
+    let mut r = format!(
+        "# {title}\n\nGENEA numerical measures (positions in cm, hip-centred). AJ, AA, CCA: \
+         mean +- population std over sequences; Hellinger: distance of the wrists' speed \
+         histogram (1 cm/s bins) to natural motion's.\n\n{header}\n\n"
+    );
+    r.push_str(&report_table(&scored.systems));
+    if let Some(m) = encoder {
+        r.push_str(&format!(
+            "\nFGD: Frechet distance of the embeddings of {}-frame windows (every {} frames) \
+             by this build's FGD encoder, trained on the training split's natural motion; \
+             FGD (raw): the same distance between the flattened normalised windows. These \
+             values compare systems scored with the same encoder only: the published GENEA \
+             FGD tables came from an encoder whose weights were never released, so they are \
+             not comparable with these.\n",
+            m.config.window,
+            (m.config.window / 2).max(1)
+        ));
+    }
+    if !scored.problems.is_empty() {
+        r.push_str("\nLeft out:\n\n");
+        for p in &scored.problems {
+            r.push_str(&format!("- {p}\n"));
         }
     }
-    h
+    r
 }
 
-/// The histogram the Hellinger distance compares: the speed joints' counts
-/// summed, or (`genea2020`) the 2020 script's per-bin wrist share over every
-/// joint but the first two; Err names the bins where that share is undefined.
-fn speed_histogram(l: &Loaded, e: &Evaluation) -> Result<Vec<f64>, String> {
-    let h = joint_histograms(l, e);
-    let wrists: Vec<usize> = e
-        .speed_joints
-        .iter()
-        .filter_map(|n| e.joints.iter().position(|j| j == n))
-        .collect();
-    if !e.genea2020 {
-        let mut sum = vec![0.0; h.first().map_or(0, Vec::len)];
-        for &j in &wrists {
-            for (s, c) in sum.iter_mut().zip(&h[j]) {
-                *s += c;
-            }
+/// The plots of a scoring: files, the report lines that show them, and the
+/// plots that could not be drawn.
+pub struct Plots {
+    /// (file name, PNG bytes).
+    pub files: Vec<(String, Vec<u8>)>,
+    pub markdown: String,
+    pub problems: Vec<String>,
+}
+
+/// Draw the plots of a scoring; `suffix` (a split) tags titles and file names.
+pub fn plots(scored: &Scored, joints: &[String], suffix: &str) -> Plots {
+    let mut files = Vec::new();
+    let mut md = String::new();
+    let mut problems = Vec::new();
+    let split = if suffix.is_empty() {
+        String::new()
+    } else {
+        format!(" ({suffix})")
+    };
+    let tag = if suffix.is_empty() {
+        String::new()
+    } else {
+        format!("_{suffix}")
+    };
+    let mut add = |name: String, what: &str, png: Result<Vec<u8>, String>| match png {
+        Ok(bytes) => {
+            md.push_str(&format!("\n![{what}]({name})\n"));
+            files.push((name, bytes));
         }
-        return Ok(sum);
+        Err(e) => problems.push(format!("plot {name}: {e}")),
+    };
+    let title = format!("Wrist speed histograms{split}");
+    add(
+        format!("speed_histograms{tag}.png"),
+        &title,
+        plot::speed_histograms(&scored.systems, &title),
+    );
+    let title = format!("Mean jerk per joint{split}");
+    add(
+        format!("joint_jerk{tag}.png"),
+        &title,
+        plot::joint_jerk(&scored.systems, joints, &title),
+    );
+    if scored.systems.iter().any(|s| matches!(s.fgd, Some(Ok(_)))) {
+        let title = format!("FGD per system{split}");
+        add(
+            format!("fgd{tag}.png"),
+            &title,
+            plot::fgd_bars(&scored.systems, &title),
+        );
     }
-    let all: Vec<usize> = (2.min(h.len())..h.len()).collect();
-    wrist_share(&h, &wrists, &all).map_err(|bins| {
-        let shown: Vec<String> = bins.iter().map(|b| format!("{b}-{} cm/s", b + 1)).collect();
-        format!("undefined: no speeds in bins {}", shown.join(", "))
-    })
+    Plots {
+        files,
+        markdown: md,
+        problems,
+    }
 }
 
-/// Score every system against the reference; write `metrics.parquet` and
-/// `report.md` into `e.out`; returns the report.
+/// Score every system against the reference; write `metrics.parquet`,
+/// `report.md` and the plots into `e.out`; returns the report.
 pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     let stems: Vec<String> = bvh_files(&e.reference)?.into_keys().collect();
     let natural = load(&e.reference, &stems, e)?;
@@ -172,120 +224,63 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
             natural.problems.join("\n  ")
         )));
     }
-    for j in &e.speed_joints {
-        if !e.joints.contains(j) {
-            return Err(PipelineError::Other(format!(
-                "speed joint '{j}' is not among the evaluated joints ({})",
-                e.joints.join(", ")
-            )));
-        }
-    }
-    let natural_hist = speed_histogram(&natural, e);
-    let hist_name = if e.genea2020 {
-        "hellinger_speed_genea2020"
-    } else {
-        "hellinger_speed"
-    };
-    let mut systems = vec![("natural".to_string(), e.reference.clone())];
-    systems.extend(e.systems.iter().cloned());
-    let mut rows = Vec::new();
-    let mut report = String::from(
-        "# Objective evaluation\n\nGENEA 2020 numerical measures (positions in cm, hip-centred, \
-         at the frame rate below). AJ, AA, CCA: mean +- population std over sequences; \
-         Hellinger: distance of the wrists' speed histogram (1 cm/s bins) to natural motion's.\n\n",
-    );
-    report.push_str(&format!(
-        "fps {}, joints {}\n\n| system | sequences | AJ (cm/s^3) | AA (cm/s^2) | Hellinger (speed) | CCA |\n|---|---|---|---|---|---|\n",
-        e.fps,
-        e.joints.join(", ")
-    ));
+    let encoder = e
+        .fgd_encoder
+        .as_deref()
+        .map(|d| crate::stages::fgd_model::load_model(d).map_err(|x| input_error(d, x)))
+        .transpose()?;
+    let mut loaded = Vec::new();
     let mut problems = natural.problems.clone();
-    for (name, dir) in &systems {
-        // The reference is scored as it was loaded, not read again.
-        let loaded;
-        let l = if name == "natural" {
-            &natural
-        } else {
-            loaded = load(dir, &stems, e)?;
-            problems.extend(loaded.problems.iter().cloned());
-            &loaded
-        };
-        if e.save_positions {
+    for (name, dir) in &e.systems {
+        let l = load(dir, &stems, e)?;
+        problems.extend(l.problems.iter().cloned());
+        loaded.push((name.clone(), l.sequences));
+    }
+    let mut systems: Vec<(String, &Sequences)> = vec![("natural".to_string(), &natural.sequences)];
+    systems.extend(loaded.iter().map(|(n, s)| (n.clone(), s)));
+    if e.save_positions {
+        for (name, seqs) in &systems {
             let dir = e.out.join("positions").join(name);
             std::fs::create_dir_all(&dir).map_err(PipelineError::io(&dir))?;
-            for (stem, p) in &l.sequences {
+            for (stem, p) in seqs.iter() {
                 let shape = [p.frames(), p.joints.len(), 3];
                 write_atomic(&dir.join(format!("{stem}.npy")), &npy(&shape, &p.values))?;
             }
         }
-        let row = |sequence: Option<&str>, metric: &str, value: f64, unit: &str| MetricRow {
-            system: name.clone(),
-            split: None,
-            sequence: sequence.map(str::to_string),
-            metric: metric.to_string(),
-            value,
-            unit: unit.to_string(),
-        };
-        let (mut aj, mut aa, mut cca) = (Vec::new(), Vec::new(), Vec::new());
-        for (stem, p) in &l.sequences {
-            let j = mean_derivative_norm(p, 3);
-            let a = mean_derivative_norm(p, 2);
-            aj.push(j.iter().sum::<f64>() / j.len() as f64);
-            aa.push(a.iter().sum::<f64>() / a.len() as f64);
-            rows.push(row(Some(stem), "aj", *aj.last().expect("pushed"), "cm/s^3"));
-            rows.push(row(Some(stem), "aa", *aa.last().expect("pushed"), "cm/s^2"));
-            if let Some(n) = natural.sequences.get(stem) {
-                let frames = n.frames().min(p.frames());
-                let w = p.width();
-                // The 2020 scripts' CCA(n_components=1, max_iter=1500), tol 1e-6.
-                let (a, b) = (&n.values[..frames * w], &p.values[..frames * w]);
-                let r = genea_cca(a, w, b, w, 1500, 1e-6);
-                match r {
-                    Some(r) => {
-                        cca.push(r);
-                        rows.push(row(Some(stem), "cca", r, ""));
-                    }
-                    None => {
-                        problems.push(format!("{name}/{stem}: CCA undefined (constant motion)"))
-                    }
-                }
-            }
-        }
-        let hell = match (&natural_hist, speed_histogram(l, e)) {
-            (Ok(a), Ok(b)) => hellinger(a, &b).ok_or_else(|| "undefined (no speeds)".to_string()),
-            (Err(why), _) => Err(format!("{why} (natural)")),
-            (_, Err(why)) => Err(why),
-        };
-        if let Ok(h) = hell {
-            rows.push(row(None, hist_name, h, ""));
-        }
-        let (ajm, ajs) = mean_std(&aj);
-        let (aam, aas) = mean_std(&aa);
-        rows.push(row(None, "aj", ajm, "cm/s^3"));
-        rows.push(row(None, "aa", aam, "cm/s^2"));
-        let cca_cell = if cca.is_empty() {
-            "undefined".to_string()
-        } else {
-            let (m, s) = mean_std(&cca);
-            rows.push(row(None, "cca", m, ""));
-            format!("{m:.3} +- {s:.3}")
-        };
-        report.push_str(&format!(
-            "| {name} | {} | {ajm:.1} +- {ajs:.1} | {aam:.1} +- {aas:.1} | {} | {cca_cell} |\n",
-            l.sequences.len(),
-            hell.map_or_else(|why| why, |h| format!("{h:.4}")),
-        ));
     }
-    if !problems.is_empty() {
-        report.push_str("\nLeft out:\n\n");
-        for p in &problems {
-            report.push_str(&format!("- {p}\n"));
-        }
-    }
+    let params = ScoreParams {
+        speed_joints: e.speed_joints.clone(),
+        max_speed: e.max_speed,
+        genea2020: e.genea2020,
+    };
+    let no_groups = BTreeMap::new();
+    let mut scored = score(
+        &natural.sequences,
+        &systems,
+        &no_groups,
+        &params,
+        encoder.as_ref(),
+        None,
+    )
+    .map_err(|x| PipelineError::Other(x.to_string()))?;
+    problems.append(&mut scored.problems);
+    scored.problems = problems;
+    let header = format!("fps {}, joints {}", e.fps, e.joints.join(", "));
+    let mut text = report("Objective evaluation", &header, &scored, encoder.as_ref());
     std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
-    let bytes = parquet_io::encode(&metrics_table(&rows), &[])
+    if e.plots {
+        let p = plots(&scored, &e.joints, "");
+        text.push_str(&p.markdown);
+        for t in p.problems {
+            text.push_str(&format!("\n- {t}\n"));
+        }
+        for (name, bytes) in p.files {
+            write_atomic(&e.out.join(name), &bytes)?;
+        }
+    }
+    let bytes = parquet_io::encode(&metrics_table(&scored.rows), &[])
         .map_err(|x| PipelineError::Other(format!("writing metrics: {x}")))?;
     write_atomic(&e.out.join("metrics.parquet"), &bytes)?;
-    write_atomic(&e.out.join("report.md"), report.as_bytes())?;
-    Ok(report)
+    write_atomic(&e.out.join("report.md"), text.as_bytes())?;
+    Ok(text)
 }

@@ -175,6 +175,8 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             max_speed,
             compat,
             save_positions,
+            fgd_encoder,
+            no_plots,
         } => {
             let systems = systems
                 .iter()
@@ -205,6 +207,8 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 max_speed,
                 genea2020: compat.is_some(),
                 save_positions,
+                fgd_encoder,
+                plots: !no_plots,
             };
             print!("{}", gesture_pipeline::evaluate::evaluate(&job)?);
             Ok(0)

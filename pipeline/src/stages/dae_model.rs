@@ -44,7 +44,7 @@ pub const DAE_ARTIFACT: ArtifactDef = ArtifactDef {
 pub const CONFIG_FILE: &str = "config.json";
 pub const WEIGHTS_FILE: &str = "weights.json";
 pub const LOG_FILE: &str = "training_log.parquet";
-const CHECKPOINT: &str = "checkpoint.bin";
+pub(crate) const CHECKPOINT: &str = "checkpoint.bin";
 
 const MOTION: StageRef = StageRef::of::<Motion>();
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();
@@ -86,7 +86,10 @@ fn frames(inputs: &Inputs, prefix: &str) -> Result<Vec<f32>, InputError> {
     Ok(out)
 }
 
-fn f64_column(b: &arrow::array::RecordBatch, name: &str) -> Result<Vec<f64>, InputError> {
+pub(crate) fn f64_column(
+    b: &arrow::array::RecordBatch,
+    name: &str,
+) -> Result<Vec<f64>, InputError> {
     let c = b
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
@@ -94,16 +97,32 @@ fn f64_column(b: &arrow::array::RecordBatch, name: &str) -> Result<Vec<f64>, Inp
     Ok((0..c.len()).map(|i| c.value(i)).collect())
 }
 
-/// The loop's hooks: a bar per epoch, the log line, checkpoints in the work folder.
-struct FitHooks<'a, 'w> {
-    work: &'a FitWork<'w>,
-    bar: Option<EpochProgress>,
+/// The loop's hooks: a bar per epoch, the log line, checkpoints in the work
+/// folder (`checkpoint.bin`). Shared by every stage that trains a model.
+pub(crate) struct FitHooks<'a, 'w> {
+    pub work: &'a FitWork<'w>,
+    /// The stage's name, for log lines.
+    pub stage: &'static str,
+    /// The model's short name, for the bars.
+    pub model: &'static str,
+    pub bar: Option<EpochProgress>,
+}
+
+impl<'a, 'w> FitHooks<'a, 'w> {
+    pub fn new(work: &'a FitWork<'w>, stage: &'static str, model: &'static str) -> Self {
+        Self {
+            work,
+            stage,
+            model,
+            bar: None,
+        }
+    }
 }
 
 impl Hooks for FitHooks<'_, '_> {
     fn batch(&mut self, phase: &PhaseSpec, epoch: usize, batch: usize, of: usize, loss: f64) {
         if batch == 0 {
-            let label = format!("dae {} {epoch}/{}", phase.name, phase.epochs);
+            let label = format!("{} {} {epoch}/{}", self.model, phase.name, phase.epochs);
             self.bar = Some(self.work.progress.epoch(&label, of));
         }
         if let Some(b) = &self.bar {
@@ -115,7 +134,7 @@ impl Hooks for FitHooks<'_, '_> {
         let dev = row.val_loss.map_or("-".into(), |v| format!("{v:.6}"));
         let line = format!(
             "[{}] {} epoch {}: train {:.6}, dev {dev}{}",
-            DaeModelStage::NAME,
+            self.stage,
             row.phase,
             row.epoch,
             row.train_loss,
@@ -198,7 +217,7 @@ impl StageDef for DaeModelStage {
             train.len() / width.max(1),
             dev.len() / width.max(1)
         ));
-        let mut hooks = FitHooks { work, bar: None };
+        let mut hooks = FitHooks::new(work, Self::NAME, "dae");
         let fitted = match dae::fit(&data, &params.dae, resume, &mut hooks) {
             Err(FitError::Train(e @ TrainError::Checkpoint(_))) => {
                 (work.log)(&format!("[{}] {e}; training from the start", Self::NAME));

@@ -9,6 +9,8 @@ use super::audio_stats::AudioStats;
 use super::bind;
 use super::dae_codes::DaeCodes;
 use super::dae_model::DaeModelStage;
+use super::evaluate::Evaluate;
+use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::motion::Motion;
@@ -31,6 +33,8 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(LexiconStage, config),
         bind(AlignModel, config),
         bind(Align, config),
+        bind(FgdModelStage, config),
+        bind(Evaluate, config),
     ])
     .expect("the built-in stage graph is a DAG")
 }

@@ -99,6 +99,7 @@ impl DaeParams {
                 phase(PHASES[1], self.pretrain_epochs, self.pretrain_learning_rate),
                 phase(PHASES[2], self.finetune_epochs, self.finetune_learning_rate),
             ],
+            beta1: 0.9,
         }
     }
 }

@@ -100,22 +100,13 @@ impl DaeModel {
 
     /// config.json: everything but the weights.
     pub fn config_json(&self) -> Vec<u8> {
-        let mut out = serde_json::to_vec_pretty(self).expect("model config serialises");
-        out.push(b'\n');
-        out
+        crate::models::weights::config_json(self)
     }
 
-    /// The model from its config.json and weights.json bytes.
+    /// The model from an artifact's config.json and weights.json bytes.
     pub fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError> {
-        let bad = |e: serde_json::Error| InputError::new(e.to_string()).in_file("config.json");
-        let mut value: serde_json::Value = serde_json::from_slice(config).map_err(bad)?;
-        // The artifact's config.json wraps the model in provenance fields.
-        if let Some(inner) = value.get_mut("model") {
-            value = inner.take();
-        }
-        let mut m: DaeModel = serde_json::from_value(value).map_err(bad)?;
-        m.weights = Weights::from_json(weights)
-            .map_err(|e| InputError::new(e.to_string()).in_file("weights.json"))?;
+        let (mut m, w): (DaeModel, _) = crate::models::weights::model_from_files(config, weights)?;
+        m.weights = w;
         m.network().map_err(|e| e.in_file("weights.json"))?;
         Ok(m)
     }

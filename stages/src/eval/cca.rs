@@ -71,15 +71,24 @@ fn scaled(mut m: DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
-/// numpy's `pinv(m, rcond)` (SVD; singular values below rcond x the largest dropped).
+/// The pseudo-inverse through the SVD, singular values below rcond x the largest
+/// dropped. The thin SVD is faer's: on these tall matrices (frames x 42)
+/// several times faster than nalgebra's.
 fn pinv(m: &DMatrix<f64>, rcond: f64) -> DMatrix<f64> {
-    let svd = m.clone().svd(true, true);
-    let (u, vt) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
-    let top = svd.singular_values.iter().cloned().fold(0.0, f64::max);
-    let inv = svd
-        .singular_values
-        .map(|s| if s > rcond * top { 1.0 / s } else { 0.0 });
-    vt.transpose() * DMatrix::from_diagonal(&inv) * u.transpose()
+    let f = faer::Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)]);
+    let Ok(svd) = f.thin_svd() else {
+        return DMatrix::from_element(m.ncols(), m.nrows(), f64::NAN);
+    };
+    let (u, v, s) = (svd.U(), svd.V(), svd.S().column_vector());
+    let top = s.iter().fold(0.0_f64, |t, &x| t.max(x));
+    let inv: Vec<f64> = s
+        .iter()
+        .map(|&x| if x > rcond * top { 1.0 / x } else { 0.0 })
+        .collect();
+    // V diag(inv) U^T, p x n.
+    let scaled = faer::Mat::from_fn(v.nrows(), v.ncols(), |i, j| v[(i, j)] * inv[j]);
+    let p = &scaled * u.transpose();
+    DMatrix::from_fn(p.nrows(), p.ncols(), |i, j| p[(i, j)])
 }
 
 fn pearson(a: &nalgebra::DVector<f64>, b: &nalgebra::DVector<f64>) -> f64 {
@@ -111,8 +120,15 @@ pub fn genea_cca(
     }
     let (a, b) = (scaled(a), scaled(b));
     let eps = f64::EPSILON;
-    let (a_pinv, b_pinv) = (pinv(&a, 10.0 * eps), pinv(&b, 10.0 * eps));
+    // scikit-learn's `_pinv2_old`: singular values below 1e6 eps x the largest
+    // are dropped (the old scipy pinv2 cut-off for float64).
+    let (a_pinv, b_pinv) = (pinv(&a, 1e6 * eps), pinv(&b, 1e6 * eps));
     // The first column of y with a value above eps starts the iteration.
+    // The steps run on the n-long scores as scikit-learn's do, not on the
+    // weights through pinv(X) Y: the kept singular values reach 1e-8 of the
+    // largest on motion, pinv's norm 1e7, and the other order of the same
+    // products then wanders off (0.875 against scikit-learn's 0.921 on a
+    // demo pair).
     let mut y_score = b
         .column_iter()
         .find(|c| c.iter().any(|v| v.abs() > eps))?

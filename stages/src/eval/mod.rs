@@ -1,11 +1,15 @@
 //! Objective evaluation of generated motion (the GENEA 2020 numerical
 //! measures): joint positions from BVH, average jerk and acceleration,
-//! speed histograms and their Hellinger distance, canonical correlation.
+//! speed histograms and their Hellinger distance, canonical correlation,
+//! the Frechet Gesture Distance; the scoring of systems and its pictures.
 
 pub mod cca;
+pub mod fgd;
 pub mod frechet;
 pub mod kinematics;
+pub mod plots;
 pub mod positions;
+pub mod score;
 
 use std::sync::Arc;
 
@@ -39,4 +43,48 @@ pub fn metrics_table(rows: &[MetricRow]) -> RecordBatch {
         s(|r| Some(r.unit.as_str())),
     ];
     RecordBatch::try_new(METRICS.schema(), columns).expect("columns match the schema")
+}
+
+/// The `[evaluate]` params: what the pipeline's `evaluate` stage scores and how.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvaluateParams {
+    /// Joints whose positions are scored (default: the GENEA 2020 set).
+    pub joints: Vec<String>,
+    /// Joints whose speeds make the histogram.
+    pub speed_joints: Vec<String>,
+    /// Speed histogram range, cm/s (1 cm/s bins).
+    pub max_speed: f64,
+    /// The Hellinger distance on the 2020 script's per-bin wrist share.
+    pub genea2020: bool,
+    /// Splits scored.
+    pub splits: Vec<String>,
+    /// Seed of the mismatched control's pairing of sentences.
+    pub seed: u64,
+    /// The FGD encoder.
+    pub fgd: fgd::FgdParams,
+}
+
+impl Default for EvaluateParams {
+    fn default() -> Self {
+        Self {
+            joints: positions::GENEA2020_JOINTS.map(String::from).to_vec(),
+            speed_joints: vec!["RightHand".into(), "LeftHand".into()],
+            max_speed: 59.0,
+            genea2020: false,
+            splits: vec!["dev".into(), "test".into()],
+            seed: 1,
+            fgd: fgd::FgdParams::default(),
+        }
+    }
+}
+
+impl EvaluateParams {
+    pub fn score_params(&self) -> score::ScoreParams {
+        score::ScoreParams {
+            speed_joints: self.speed_joints.clone(),
+            max_speed: self.max_speed,
+            genea2020: self.genea2020,
+        }
+    }
 }

@@ -3,7 +3,7 @@
 
 use crate::error::InputError;
 use crate::formats::bvh::Bvh;
-use crate::geometry::fk::global_positions;
+use crate::geometry::fk::{chain_mask, masked_positions};
 use crate::motion::forward::grid_frames;
 use crate::motion::select_joints;
 
@@ -59,8 +59,9 @@ pub fn positions(b: &Bvh, joints: &[String], fps: f64) -> Result<Positions, Inpu
         return Err(InputError::new("the BVH has no frames"));
     }
     let src_fps = b.fps();
+    let mask = chain_mask(b, &ids);
     let hip_centred = |i: usize| {
-        let all = global_positions(b, i);
+        let all = masked_positions(b, i, &mask);
         let root = all[0];
         ids.iter()
             .map(|&j| [0, 1, 2].map(|a| all[j][a] - root[a]))
@@ -87,4 +88,29 @@ pub fn positions(b: &Bvh, joints: &[String], fps: f64) -> Result<Positions, Inpu
         fps,
         values,
     })
+}
+
+/// Positions of `joints` for exp maps of `model_joints` (row-major, 3 per
+/// joint, at `fps`) on `skeleton`, every other channel from `reference` (one
+/// frame of channel values, e.g. the recording's mean pose): the exp maps
+/// rendered as a BVH at their own rate, then [`positions`]. How the
+/// pipeline scores motion held as tables (natural, reconstructed, predicted)
+/// the same way as BVH files.
+pub fn expmap_positions(
+    skeleton: &Bvh,
+    model_joints: &[String],
+    expmap: &[f64],
+    reference: &[f32],
+    fps: f64,
+    joints: &[String],
+) -> Result<Positions, InputError> {
+    use crate::motion::inverse::{InverseParams, expmaps_to_bvh};
+    let ids = select_joints(skeleton, model_joints)?;
+    let p = InverseParams {
+        fps_in: fps,
+        fps_out: fps,
+        smooth: None,
+    };
+    let b = expmaps_to_bvh(skeleton, &ids, expmap, reference, &p)?;
+    positions(&b, joints, fps)
 }

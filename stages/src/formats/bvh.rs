@@ -234,7 +234,9 @@ pub fn parse(text: &str) -> Result<Bvh, InputError> {
             ));
         }
         let before = motion.len();
-        for tok in l.split_whitespace() {
+        // Frame lines hold ASCII numbers: the ASCII split is the faster, and a
+        // stray non-ASCII space stays in a token that the number parse names.
+        for tok in l.split_ascii_whitespace() {
             let v: f32 = match tok.parse() {
                 Ok(v) => v,
                 // A number cut in half at the very end of the file.

@@ -57,8 +57,23 @@ pub fn local_translation(joint: &Joint, frame: &[f32]) -> [f64; 3] {
 
 /// Global rotation and position of every joint in one frame.
 pub fn global_transforms(b: &Bvh, frame: &[f32]) -> Vec<(Quat, [f64; 3])> {
+    transforms_where(b, frame, |_| true)
+}
+
+/// Global transforms of the joints `wanted` accepts, which must include the
+/// ancestors of each (see [`chain_mask`]); the others are left at the
+/// identity at the origin. Parents precede children in `b.joints`.
+fn transforms_where(
+    b: &Bvh,
+    frame: &[f32],
+    wanted: impl Fn(usize) -> bool,
+) -> Vec<(Quat, [f64; 3])> {
     let mut out: Vec<(Quat, [f64; 3])> = Vec::with_capacity(b.joints.len());
-    for j in &b.joints {
+    for (i, j) in b.joints.iter().enumerate() {
+        if !wanted(i) {
+            out.push((IDENTITY, [0.0; 3]));
+            continue;
+        }
         let (pr, pp) = j.parent.map_or((IDENTITY, [0.0; 3]), |p| out[p]);
         let t = rotation::rotate(pr, local_translation(j, frame));
         let pos = [pp[0] + t[0], pp[1] + t[1], pp[2] + t[2]];
@@ -70,6 +85,34 @@ pub fn global_transforms(b: &Bvh, frame: &[f32]) -> Vec<(Quat, [f64; 3])> {
 /// Global position of every joint in frame `i`.
 pub fn global_positions(b: &Bvh, i: usize) -> Vec<[f64; 3]> {
     global_transforms(b, b.frame(i))
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// The joints forward kinematics must visit to place `targets` (joint
+/// indices): the targets, their ancestors and the root.
+pub fn chain_mask(b: &Bvh, targets: &[usize]) -> Vec<bool> {
+    let mut mask = vec![false; b.joints.len()];
+    if let Some(root) = mask.first_mut() {
+        *root = true;
+    }
+    for &t in targets {
+        let mut j = Some(t);
+        while let Some(i) = j.filter(|&i| !mask[i] || i == t) {
+            mask[i] = true;
+            j = b.joints[i].parent;
+        }
+    }
+    mask
+}
+
+/// Global positions in frame `i` of the joints `mask` marks (from
+/// [`chain_mask`]; the others at the origin): the same values as
+/// [`global_positions`] at the cost of the few joints an evaluation uses
+/// rather than the whole skeleton (ZEGGS: 14 of 75 joints).
+pub fn masked_positions(b: &Bvh, i: usize, mask: &[bool]) -> Vec<[f64; 3]> {
+    transforms_where(b, b.frame(i), |j| mask[j])
         .into_iter()
         .map(|(_, p)| p)
         .collect()
@@ -100,5 +143,16 @@ mod tests {
         for (a, w) in p.iter().zip(want) {
             assert!((0..3).all(|k| (a[k] - w[k]).abs() < 1e-9), "{p:?}");
         }
+    }
+
+    #[test]
+    fn masked_positions_place_the_chain_of_the_targets_as_full_fk_does() {
+        let b = parse(ARM).unwrap();
+        let mask = chain_mask(&b, &[1]);
+        assert_eq!(mask, vec![true, true, false]);
+        assert_eq!(chain_mask(&b, &[2, 1]), vec![true; 3]);
+        let (full, part) = (global_positions(&b, 1), masked_positions(&b, 1, &mask));
+        assert_eq!(full[..2], part[..2]);
+        assert_eq!(part[2], [0.0; 3]);
     }
 }

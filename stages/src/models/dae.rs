@@ -124,7 +124,13 @@ impl DaeConfig {
     }
 }
 
-fn param<const D: usize>(id: u64, data: TensorData, device: &Device) -> Param<Tensor<D>> {
+/// A parameter with a fixed id (so that Adam's state survives a restart),
+/// tracked for gradients on an autodiff device. Shared by the models here.
+pub(crate) fn param<const D: usize>(
+    id: u64,
+    data: TensorData,
+    device: &Device,
+) -> Param<Tensor<D>> {
     let t = Tensor::<D>::from_data(data, device);
     let t = if device.is_autodiff() {
         t.require_grad()

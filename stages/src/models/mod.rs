@@ -4,6 +4,7 @@
 
 pub mod activation;
 pub mod dae;
+pub mod fgd;
 pub mod log_table;
 pub mod train;
 pub mod weights;

@@ -69,6 +69,8 @@ pub struct TrainParams {
     pub batch_size: usize,
     pub seed: u64,
     pub phases: Vec<PhaseSpec>,
+    /// Adam's first-moment decay (0.9; the FGD autoencoder's reference uses 0.5).
+    pub beta1: f64,
 }
 
 /// The best weights of the current phase.
@@ -174,11 +176,14 @@ pub fn step<T: Task>(
     (optim.step(spec.learning_rate, model, grads), value)
 }
 
-/// A fresh Adam: betas 0.9, 0.999 and epsilon 1e-8, as in the Adam paper,
-/// TensorFlow's AdamOptimizer (the reference code) and PyTorch (burn's
-/// default epsilon is 1e-5).
-pub fn adam() -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(1e-8).init()
+/// A fresh Adam: betas `beta1`, 0.999 and epsilon 1e-8, as in the Adam
+/// paper, TensorFlow's AdamOptimizer (the reference code) and PyTorch
+/// (burn's default epsilon is 1e-5).
+pub fn adam(beta1: f64) -> ModuleOptimizer {
+    AdamConfig::new()
+        .with_beta_1(beta1 as f32)
+        .with_epsilon(1e-8)
+        .init()
 }
 
 /// Run (or continue, from `resume`) every phase of `params` on `task`,
@@ -216,7 +221,7 @@ pub fn train<T: Task>(
             .map_err(|e| TrainError::Checkpoint(e.to_string()))
     };
     let mut model = load(&ck.model)?;
-    let mut optim = adam();
+    let mut optim = adam(params.beta1);
     if !ck.optimizer.is_empty() {
         optim = optim
             .from_bytes(burn::tensor::Bytes::from_bytes_vec(ck.optimizer.clone()))
@@ -233,7 +238,7 @@ pub fn train<T: Task>(
             ck.phase += 1;
             ck.epochs_done = 0;
             ck.stale = 0;
-            optim = adam();
+            optim = adam(params.beta1);
             continue;
         }
         let epoch = ck.epochs_done + 1;

@@ -87,3 +87,29 @@ impl Weights {
         serde_json::from_slice(bytes).map_err(|e| WeightsError::Parse(e.to_string()))
     }
 }
+
+/// A fitted model's config.json: everything but the weights, pretty JSON.
+pub fn config_json<M: Serialize>(model: &M) -> Vec<u8> {
+    let mut out = serde_json::to_vec_pretty(model).expect("model config serialises");
+    out.push(b'\n');
+    out
+}
+
+/// A fitted model and its weights from config.json (the model itself, or
+/// wrapped with provenance fields under "model", as artifacts write it) and
+/// weights.json; errors name the file.
+pub fn model_from_files<M: serde::de::DeserializeOwned>(
+    config: &[u8],
+    weights: &[u8],
+) -> Result<(M, Weights), crate::error::InputError> {
+    use crate::error::InputError;
+    let bad = |e: serde_json::Error| InputError::new(e.to_string()).in_file("config.json");
+    let mut value: serde_json::Value = serde_json::from_slice(config).map_err(bad)?;
+    if let Some(inner) = value.get_mut("model") {
+        value = inner.take();
+    }
+    let model: M = serde_json::from_value(value).map_err(bad)?;
+    let weights = Weights::from_json(weights)
+        .map_err(|e| InputError::new(e.to_string()).in_file("weights.json"))?;
+    Ok((model, weights))
+}

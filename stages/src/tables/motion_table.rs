@@ -16,7 +16,8 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use arrow::array::{
-    ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array, StringArray,
+    Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array,
+    StringArray,
 };
 use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
@@ -137,6 +138,24 @@ pub fn grid_table(id: &str, g: &GridMotion) -> Result<RecordBatch, InputError> {
 pub fn expmap_rows(batch: &RecordBatch) -> Result<(Vec<f64>, usize), InputError> {
     let (values, width) = float_list(batch, "expmap", "expmap")?;
     Ok((values.into_iter().map(f64::from).collect(), width))
+}
+
+/// Each sentence's exp maps (frames x width values, rad), in table order.
+pub fn sentences(batch: &RecordBatch) -> Result<Vec<(String, Vec<f64>)>, InputError> {
+    let (values, width) = expmap_rows(batch)?;
+    let ids = batch
+        .column_by_name("sentence_id")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+        .ok_or_else(|| InputError::at("sentence_id", "missing or not a string column"))?;
+    let mut out: Vec<(String, Vec<f64>)> = Vec::new();
+    for r in 0..ids.len() {
+        let row = &values[r * width..(r + 1) * width];
+        match out.last_mut() {
+            Some((s, v)) if s == ids.value(r) => v.extend_from_slice(row),
+            _ => out.push((ids.value(r).to_string(), row.to_vec())),
+        }
+    }
+    Ok(out)
 }
 
 pub fn summary(stats: &BTreeMap<String, f64>) -> String {

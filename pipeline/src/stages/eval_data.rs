@@ -1,0 +1,84 @@
+//! What the evaluation stages read: each recording's sentences of motion
+//! (exp maps at the frame grid's rate) with the recording's skeleton and
+//! mean pose, so that any exp maps of its sentences (natural, reconstructed,
+//! predicted) become positions the same way.
+
+use gesture_stages::InputError;
+use gesture_stages::eval::positions::{Positions, expmap_positions};
+use gesture_stages::formats::bvh::{self, Bvh};
+use gesture_stages::motion::inverse::mean_pose;
+use gesture_stages::tables::motion_table;
+
+use super::plan::corpus_file;
+use super::{Ctx, Inputs};
+
+/// One recording's motion, by sentence.
+pub struct RecordingMotion {
+    pub id: String,
+    /// The recording's BVH file (corpus-relative), for errors.
+    pub file: String,
+    pub skeleton: Bvh,
+    /// The recording's mean pose: every channel the exp maps do not drive.
+    pub reference: Vec<f32>,
+    /// (sentence id, exp maps: frames x 3 per joint, rad), in table order.
+    pub sentences: Vec<(String, Vec<f64>)>,
+}
+
+/// Settings shared by the loaders.
+pub struct Render<'a> {
+    /// The motion table's joints (the exp maps' order).
+    pub model_joints: &'a [String],
+    /// The evaluated joints.
+    pub joints: &'a [String],
+    pub fps: f64,
+}
+
+impl RecordingMotion {
+    /// Read `motion_prefix/<id>` and the recording's BVH (via `rec_prefix/<id>`);
+    /// None for a recording without motion (speech only).
+    pub fn load(
+        ctx: &Ctx<'_>,
+        inputs: &Inputs,
+        id: &str,
+        (motion_prefix, rec_prefix): (&str, &str),
+    ) -> Result<Option<Self>, InputError> {
+        let table = format!("motion/{id}.parquet");
+        let motion = inputs.read(&format!("{motion_prefix}/{id}"))?;
+        let recordings = inputs.read(&format!("{rec_prefix}/{id}"))?;
+        let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
+            return Ok(None);
+        };
+        let skeleton =
+            bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
+        let sentences = motion_table::sentences(&motion).map_err(|e| e.in_file(&table))?;
+        Ok(Some(Self {
+            id: id.to_string(),
+            file: file.clone(),
+            reference: mean_pose(&skeleton),
+            skeleton,
+            sentences,
+        }))
+    }
+
+    /// Positions of exp maps of one of this recording's sentences.
+    pub fn positions(&self, expmap: &[f64], r: &Render<'_>) -> Result<Positions, InputError> {
+        expmap_positions(
+            &self.skeleton,
+            r.model_joints,
+            expmap,
+            &self.reference,
+            r.fps,
+            r.joints,
+        )
+        .map_err(|e| e.in_file(&self.file))
+    }
+}
+
+/// The recording ids of inputs `<prefix>/<id>`.
+pub fn ids(inputs: &Inputs, prefix: &str) -> Vec<String> {
+    inputs
+        .tables(prefix)
+        .into_iter()
+        .map(|(id, _)| id.to_string())
+        .collect()
+}

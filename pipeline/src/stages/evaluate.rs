@@ -1,0 +1,333 @@
+//! Stage `evaluate`: the GENEA objective measures on the dev and test
+//! splits -> artifact `evaluation` (`<build>/evaluate/evaluation/`:
+//! metrics.parquet, report.md and the PNG plots of each split).
+//!
+//! Systems, each drawn on the sentence's recording's skeleton with that
+//! recording's mean pose for the channels the exp maps do not drive:
+//! - `natural`: the motion table's exp maps (the reference);
+//! - `mean_pose`: the training split's mean exp maps (motion_stats), held still;
+//! - `mismatched`: each sentence gets the natural motion of a sentence of
+//!   another recording (the challenge's control M), drawn by seed;
+//! - `dae_reconstruction`: natural motion through the DAE (the
+//!   representation's upper bound).
+
+use std::collections::BTreeMap;
+
+use gesture_stages::InputError;
+use gesture_stages::eval::score::{Sequences, score};
+use gesture_stages::eval::{EvaluateParams, metrics_table};
+use gesture_stages::rng::seed_of;
+use gesture_stages::tables::motion_table;
+use serde::Serialize;
+
+use super::dae_model::{DaeModelStage, f64_column};
+use super::eval_data::{RecordingMotion, Render, ids};
+use super::fgd_model::FgdModelStage;
+use super::ingest::Ingest;
+use super::motion::Motion;
+use super::motion_stats::MotionStats;
+use super::plan::{add_corpus_shard, add_split, upstream_manifest};
+use super::{
+    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
+    StageRef,
+};
+use crate::config::Config;
+use crate::error::PipelineError;
+use crate::parquet_io;
+
+pub struct Evaluate;
+
+pub const EVALUATION_ARTIFACT: ArtifactDef = ArtifactDef {
+    name: "evaluation",
+    version: 1,
+    doc: "The objective evaluation: metrics.parquet (the metrics table: one row per system x \
+          split x sequence x metric), report.md (system x metric tables per split) and PNG \
+          plots per split (speed histograms, jerk per joint, FGD per system)",
+};
+
+const MOTION: StageRef = StageRef::of::<Motion>();
+const RECORDINGS: StageRef = StageRef::of::<Ingest>();
+const STATS: StageRef = StageRef::of::<MotionStats>();
+const DAE: StageRef = StageRef::of::<DaeModelStage>();
+const FGD: StageRef = StageRef::of::<FgdModelStage>();
+
+/// The stage's params.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvaluateStageParams {
+    pub evaluate: EvaluateParams,
+    pub motion_joints: Vec<String>,
+    pub fps: f64,
+}
+
+/// Add artifact `upstream` as input `name` when it was built.
+fn add_artifact(ctx: &Ctx<'_>, me: &str, upstream: StageRef, name: &str, inputs: &mut Inputs) {
+    if let Ok(m) = upstream_manifest(ctx, me, upstream)
+        && let Some(e) = m.shards.get("all").filter(|e| !e.failed())
+    {
+        let fp = e.blake3.clone().unwrap_or_default();
+        inputs.artifact(name, upstream.name, upstream.output_dir(ctx), fp);
+    }
+}
+
+/// Every sentence's exp maps of inputs `<prefix>/<id>`: (recording, sentence, exp maps).
+fn pool(inputs: &Inputs, prefix: &str) -> Result<Vec<(String, String, Vec<f64>)>, InputError> {
+    let mut out = Vec::new();
+    for id in ids(inputs, prefix) {
+        let b = inputs.read(&format!("{prefix}/{id}"))?;
+        for (s, v) in
+            motion_table::sentences(&b).map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?
+        {
+            out.push((id.clone(), s, v));
+        }
+    }
+    Ok(out)
+}
+
+/// The mismatched control's motion for `sentence` of `recording`
+/// (`frames` x `width`): a sentence of another recording, at least as long
+/// when one is, drawn by seed; else the longest, repeated. None without
+/// another recording.
+fn mismatched(
+    pool: &[(String, String, Vec<f64>)],
+    (recording, sentence): (&str, &str),
+    frames: usize,
+    width: usize,
+    seed: u64,
+) -> Option<Vec<f64>> {
+    let others: Vec<&(String, String, Vec<f64>)> =
+        pool.iter().filter(|(r, _, _)| r != recording).collect();
+    let long: Vec<_> = others
+        .iter()
+        .filter(|(_, _, v)| v.len() >= frames * width)
+        .collect();
+    let pick = seed_of(sentence, seed) as usize;
+    let source = match long.len() {
+        0 => &others.iter().max_by_key(|(_, _, v)| v.len())?.2,
+        n => &long[pick % n].2,
+    };
+    if source.is_empty() {
+        return None;
+    }
+    Some(
+        source
+            .iter()
+            .copied()
+            .cycle()
+            .take(frames * width)
+            .collect(),
+    )
+}
+
+impl StageDef for Evaluate {
+    type Params = EvaluateStageParams;
+    const NAME: &'static str = "evaluate";
+    const VERSION: u32 = 1;
+    const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
+    const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD];
+
+    fn params(config: &Config) -> EvaluateStageParams {
+        EvaluateStageParams {
+            evaluate: config.evaluate.clone(),
+            motion_joints: config.motion.joints.clone(),
+            fps: config.segment.fps,
+        }
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, p: &EvaluateStageParams) -> Result<Plan, PipelineError> {
+        let mut inputs = Inputs::default();
+        add_corpus_shard(ctx, Self::NAME, STATS, "motion_stats", &mut inputs)?;
+        let mut splits = vec!["train".to_string()];
+        splits.extend(p.evaluate.splits.iter().filter(|s| *s != "train").cloned());
+        for split in &splits {
+            let (m, r) = (format!("{split}_motion"), format!("{split}_recordings"));
+            add_split(
+                ctx,
+                Self::NAME,
+                (MOTION, RECORDINGS),
+                split,
+                &m,
+                &mut inputs,
+            )?;
+            add_split(
+                ctx,
+                Self::NAME,
+                (RECORDINGS, RECORDINGS),
+                split,
+                &r,
+                &mut inputs,
+            )?;
+        }
+        add_artifact(ctx, Self::NAME, DAE, "dae", &mut inputs);
+        add_artifact(ctx, Self::NAME, FGD, "fgd", &mut inputs);
+        Ok(Plan::one(inputs))
+    }
+
+    fn fit(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &EvaluateStageParams,
+        shard: &PlannedShard,
+        work: &FitWork<'_>,
+    ) -> Result<ArtifactOutput, InputError> {
+        let started = std::time::Instant::now();
+        let e = &params.evaluate;
+        let inputs = &shard.inputs;
+        let render = Render {
+            model_joints: &params.motion_joints,
+            joints: &e.joints,
+            fps: params.fps,
+        };
+        let width = params.motion_joints.len() * 3;
+        let mean = f64_column(&inputs.read("motion_stats")?, "mean")?;
+        if mean.len() != width {
+            return Err(InputError::at(
+                "motion_stats.mean",
+                format!("{} values, the motion's joints have {width}", mean.len()),
+            ));
+        }
+        let mut problems = Vec::new();
+        let dae = match inputs.artifact_dir("dae") {
+            Ok(d) => Some(super::dae_model::load_model(d)?),
+            Err(_) => {
+                problems.push("dae_reconstruction: no DAE model (dae_model not built)".to_string());
+                None
+            }
+        };
+        let encoder = match inputs.artifact_dir("fgd") {
+            Ok(d) => Some(super::fgd_model::load_model(d)?),
+            Err(_) => {
+                problems.push("FGD: no encoder (fgd_model not built or failed)".to_string());
+                None
+            }
+        };
+        let mut everything = Vec::new();
+        for split in ["train".to_string()].iter().chain(&e.splits) {
+            everything.extend(pool(inputs, &format!("{split}_motion"))?);
+        }
+        let mut rows = Vec::new();
+        let mut report = String::from("# Objective evaluation\n");
+        let mut files = BTreeMap::new();
+        let mut stats = BTreeMap::new();
+        for split in &e.splits {
+            let mut groups = BTreeMap::new();
+            let (mut natural, mut still, mut other, mut recon) = (
+                Sequences::new(),
+                Sequences::new(),
+                Sequences::new(),
+                Sequences::new(),
+            );
+            let prefixes = (format!("{split}_motion"), format!("{split}_recordings"));
+            for id in ids(inputs, &prefixes.0) {
+                let Some(rec) =
+                    RecordingMotion::load(ctx, inputs, &id, (&prefixes.0, &prefixes.1))?
+                else {
+                    continue;
+                };
+                for (sentence, expmap) in &rec.sentences {
+                    let frames = expmap.len() / width;
+                    if frames < 4 {
+                        continue;
+                    }
+                    natural.insert(sentence.clone(), rec.positions(expmap, &render)?);
+                    groups.insert(sentence.clone(), id.clone());
+                    let held: Vec<f64> = mean.iter().copied().cycle().take(expmap.len()).collect();
+                    still.insert(sentence.clone(), rec.positions(&held, &render)?);
+                    match mismatched(&everything, (&id, sentence), frames, width, e.seed) {
+                        Some(m) => {
+                            other.insert(sentence.clone(), rec.positions(&m, &render)?);
+                        }
+                        None => problems.push(format!(
+                            "mismatched/{sentence}: no other recording to take motion from"
+                        )),
+                    }
+                    if let Some(model) = &dae {
+                        let x: Vec<f32> = expmap.iter().map(|&v| v as f32).collect();
+                        let y: Vec<f64> =
+                            model.reconstruct(&x)?.into_iter().map(f64::from).collect();
+                        recon.insert(sentence.clone(), rec.positions(&y, &render)?);
+                    }
+                }
+            }
+            if natural.is_empty() {
+                problems.push(format!("{split}: no sentences with motion"));
+                continue;
+            }
+            let mut systems = vec![
+                ("natural".to_string(), &natural),
+                ("mean_pose".to_string(), &still),
+            ];
+            if !other.is_empty() {
+                systems.push(("mismatched".to_string(), &other));
+            }
+            if dae.is_some() {
+                systems.push(("dae_reconstruction".to_string(), &recon));
+            }
+            let mut scored = score(
+                &natural,
+                &systems,
+                &groups,
+                &e.score_params(),
+                encoder.as_ref(),
+                Some(split),
+            )?;
+            for s in &scored.systems {
+                if let Some(Ok((f, _))) = s.fgd {
+                    stats.insert(format!("fgd_{split}_{}", s.name), f);
+                }
+            }
+            stats.insert(format!("sentences_{split}"), natural.len() as f64);
+            rows.append(&mut scored.rows);
+            let header = format!(
+                "Split {split}: {} sentences (AJ, AA, histograms per sentence; CCA per recording, \
+                 over its sentences concatenated); fps {}, joints {}",
+                natural.len(),
+                params.fps,
+                e.joints.join(", ")
+            );
+            let text = crate::evaluate::report(split, &header, &scored, encoder.as_ref());
+            report.push_str(&format!("\n#{text}"));
+            let p = crate::evaluate::plots(&scored, &e.joints, split);
+            report.push_str(&p.markdown);
+            problems.extend(p.problems);
+            files.extend(p.files);
+            (work.log)(&format!(
+                "[{}] {split}: {} sentences scored",
+                Self::NAME,
+                natural.len()
+            ));
+        }
+        if !problems.is_empty() {
+            report.push_str("\n## Not scored\n\n");
+            for p in &problems {
+                report.push_str(&format!("- {p}\n"));
+            }
+        }
+        let metrics = parquet_io::encode(&metrics_table(&rows), &[])
+            .map_err(|e| InputError::new(format!("writing metrics: {e}")))?;
+        files.insert("metrics.parquet".to_string(), metrics);
+        files.insert("report.md".to_string(), report.into_bytes());
+        let timings = BTreeMap::from([("evaluate_s".to_string(), started.elapsed().as_secs_f64())]);
+        Ok(ArtifactOutput {
+            files,
+            issues: Vec::new(),
+            stats,
+            timings,
+        })
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let mut parts: Vec<String> = stats
+            .iter()
+            .filter(|(k, _)| k.starts_with("fgd_"))
+            .map(|(k, v)| format!("{} {v:.3}", &k[4..]))
+            .collect();
+        if parts.is_empty() {
+            parts.push("no FGD".to_string());
+        }
+        let sentences: f64 = stats
+            .iter()
+            .filter(|(k, _)| k.starts_with("sentences_"))
+            .fold(0.0, |a, (_, v)| a + v);
+        format!("{sentences} sentences scored; FGD {}", parts.join(", "))
+    }
+}

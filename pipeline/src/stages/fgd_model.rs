@@ -1,0 +1,215 @@
+//! Stage `fgd_model`: train the FGD's autoencoder on the train split's
+//! natural motion (positions of the evaluated joints, drawn from the motion
+//! table's exp maps on each recording's skeleton) -> artifact `fgd`
+//! (`<build>/fgd_model/fgd/`: config.json, weights.json, training_log.parquet).
+//!
+//! One shard over the train recordings: inputs `motion/<id>` and
+//! `recordings/<id>`. Checkpointed each epoch like `dae_model`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use gesture_stages::InputError;
+use gesture_stages::eval::fgd::{self, FgdFitError, FgdModel, FgdParams};
+use gesture_stages::models::log_table::log_table;
+use gesture_stages::models::train::{Checkpoint, TrainError};
+use serde::Serialize;
+
+use super::dae_model::{CHECKPOINT, FitHooks};
+use super::eval_data::{RecordingMotion, Render, ids};
+use super::ingest::Ingest;
+use super::motion::Motion;
+use super::plan::add_split;
+use super::{
+    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
+    StageRef,
+};
+use crate::config::Config;
+use crate::error::PipelineError;
+use crate::parquet_io;
+
+pub struct FgdModelStage;
+
+pub const FGD_ARTIFACT: ArtifactDef = ArtifactDef {
+    name: "fgd",
+    version: 1,
+    doc: "The FGD encoder: config.json (layer sizes, joints, fps, normalising mean/std in cm, \
+          BatchNorm statistics, params), weights.json (named tensors) and \
+          training_log.parquet (the training_log table)",
+};
+
+const CONFIG_FILE: &str = "config.json";
+const WEIGHTS_FILE: &str = "weights.json";
+const LOG_FILE: &str = "training_log.parquet";
+
+const MOTION: StageRef = StageRef::of::<Motion>();
+const RECORDINGS: StageRef = StageRef::of::<Ingest>();
+
+/// The stage's params.
+#[derive(Debug, Clone, Serialize)]
+pub struct FgdStageParams {
+    pub fgd: FgdParams,
+    /// The evaluated joints.
+    pub joints: Vec<String>,
+    /// The motion table's joints.
+    pub motion_joints: Vec<String>,
+    /// The frame grid's rate, Hz.
+    pub fps: f64,
+}
+
+/// Where `gesture run` puts the FGD encoder of build folder `build`.
+pub fn model_dir(build: &Path) -> PathBuf {
+    build.join(FgdModelStage::NAME).join(FGD_ARTIFACT.name)
+}
+
+/// Load an FGD encoder artifact folder.
+pub fn load_model(dir: &Path) -> Result<FgdModel, InputError> {
+    let read = |name: &str| {
+        let p = dir.join(name);
+        std::fs::read(&p).map_err(|e| {
+            InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string())
+        })
+    };
+    FgdModel::from_files(&read(CONFIG_FILE)?, &read(WEIGHTS_FILE)?)
+        .map_err(|e| e.in_file(&dir.display().to_string()))
+}
+
+impl StageDef for FgdModelStage {
+    type Params = FgdStageParams;
+    const NAME: &'static str = "fgd_model";
+    const VERSION: u32 = fgd::VERSION;
+    const OUTPUT: Output = Output::Artifact(&FGD_ARTIFACT);
+    const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS];
+
+    fn params(config: &Config) -> FgdStageParams {
+        FgdStageParams {
+            fgd: config.evaluate.fgd.clone(),
+            joints: config.evaluate.joints.clone(),
+            motion_joints: config.motion.joints.clone(),
+            fps: config.segment.fps,
+        }
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, _: &FgdStageParams) -> Result<Plan, PipelineError> {
+        let mut inputs = Inputs::default();
+        add_split(
+            ctx,
+            Self::NAME,
+            (MOTION, RECORDINGS),
+            "train",
+            "motion",
+            &mut inputs,
+        )?;
+        add_split(
+            ctx,
+            Self::NAME,
+            (RECORDINGS, RECORDINGS),
+            "train",
+            "recordings",
+            &mut inputs,
+        )?;
+        Ok(Plan::one(inputs))
+    }
+
+    fn fit(
+        &self,
+        ctx: &Ctx<'_>,
+        params: &FgdStageParams,
+        shard: &PlannedShard,
+        work: &FitWork<'_>,
+    ) -> Result<ArtifactOutput, InputError> {
+        let started = std::time::Instant::now();
+        let render = Render {
+            model_joints: &params.motion_joints,
+            joints: &params.joints,
+            fps: params.fps,
+        };
+        let mut train = Vec::new();
+        for id in ids(&shard.inputs, "motion") {
+            let Some(rec) =
+                RecordingMotion::load(ctx, &shard.inputs, &id, ("motion", "recordings"))?
+            else {
+                continue;
+            };
+            for (_, expmap) in &rec.sentences {
+                train.push(rec.positions(expmap, &render)?);
+            }
+        }
+        let frames: usize = train.iter().map(|p| p.frames()).sum();
+        let (n, stride) = (params.fgd.window, params.fgd.stride());
+        let windows: usize = train
+            .iter()
+            .map(|p| fgd::window_count(p.frames(), n, stride))
+            .sum();
+        (work.log)(&format!(
+            "[{}] training on {windows} windows of {n} frames from {} sentences ({frames} frames)",
+            Self::NAME,
+            train.len()
+        ));
+        let list: Vec<_> = train.iter().collect();
+        let resume = work
+            .load(CHECKPOINT)
+            .and_then(|b| Checkpoint::from_bytes(&b).ok());
+        if let Some(ck) = &resume {
+            (work.log)(&format!(
+                "[{}] resuming from the checkpoint after epoch {}",
+                Self::NAME,
+                ck.epochs_done
+            ));
+        }
+        let mut hooks = FitHooks::new(work, Self::NAME, "fgd");
+        let fitted = match fgd::fit(&list, &params.fgd, resume, &mut hooks) {
+            Err(FgdFitError::Train(e @ TrainError::Checkpoint(_))) => {
+                (work.log)(&format!("[{}] {e}; training from the start", Self::NAME));
+                fgd::fit(&list, &params.fgd, None, &mut hooks)
+            }
+            other => other,
+        };
+        let (model, log) = fitted.map_err(|e| match e {
+            FgdFitError::Input(e) => e,
+            FgdFitError::Train(e) => InputError::new(format!("training the FGD encoder: {e}")),
+        })?;
+        let config = serde_json::json!({
+            "model": model,
+            "params": params.fgd,
+            "train_sentences": train.len(),
+            "train_frames": frames,
+            "train_windows": windows,
+        });
+        let mut config = serde_json::to_vec_pretty(&config).expect("config serialises");
+        config.push(b'\n');
+        let log_bytes = parquet_io::encode(&log_table("fgd", &log), &[])
+            .map_err(|e| InputError::new(format!("writing the training log: {e}")))?;
+        let files = BTreeMap::from([
+            (CONFIG_FILE.to_string(), config),
+            (WEIGHTS_FILE.to_string(), model.weights.to_json()),
+            (LOG_FILE.to_string(), log_bytes),
+        ]);
+        let mut stats = BTreeMap::from([
+            ("train_frames".to_string(), frames as f64),
+            ("train_windows".to_string(), windows as f64),
+            ("epochs".to_string(), log.len() as f64),
+        ]);
+        if let Some(last) = log.last() {
+            stats.insert("train_loss".to_string(), last.train_loss);
+        }
+        let timings = BTreeMap::from([("training_s".to_string(), started.elapsed().as_secs_f64())]);
+        Ok(ArtifactOutput {
+            files,
+            issues: Vec::new(),
+            stats,
+            timings,
+        })
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let get = |k: &str| stats.get(k).copied().unwrap_or(f64::NAN);
+        format!(
+            "FGD encoder trained on {} windows ({} frames) over {} epochs, last loss {:.4}",
+            get("train_windows"),
+            get("train_frames"),
+            get("epochs"),
+            get("train_loss")
+        )
+    }
+}
