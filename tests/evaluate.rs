@@ -124,41 +124,12 @@ fn assert_sane(m: &std::collections::BTreeMap<(String, String, String), f64>, re
     );
 }
 
-/// Rows of metrics.parquet as (system, sequence, metric) -> value.
+/// Rows of metrics.parquet as (system, sequence, metric) -> value (a
+/// `gesture evaluate` report: no split).
 fn metrics(dir: &Path) -> std::collections::BTreeMap<(String, String, String), f64> {
-    let b = gesture_pipeline::parquet_io::read(&dir.join("metrics.parquet")).unwrap();
-    let s = |name: &str| {
-        b.column_by_name(name)
-            .unwrap()
-            .as_any()
-            .downcast_ref::<arrow::array::StringArray>()
-            .unwrap()
-            .clone()
-    };
-    let (system, sequence, metric) = (s("system"), s("sequence"), s("metric"));
-    let value = b
-        .column_by_name("value")
-        .unwrap()
-        .as_any()
-        .downcast_ref::<arrow::array::Float64Array>()
-        .unwrap()
-        .clone();
-    (0..b.num_rows())
-        .map(|i| {
-            let seq = if sequence.is_null(i) {
-                "*"
-            } else {
-                sequence.value(i)
-            };
-            (
-                (
-                    system.value(i).to_string(),
-                    seq.to_string(),
-                    metric.value(i).to_string(),
-                ),
-                value.value(i),
-            )
-        })
+    split_metrics(&dir.join("metrics.parquet"))
+        .into_iter()
+        .map(|((_, system, sequence, metric), v)| ((system, sequence, metric), v))
         .collect()
 }
 
