@@ -7,11 +7,7 @@
 #   usage: pipeline/benches/dae.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-venv="${GESTURE_BENCH_CACHE:-$HOME/.cache/gesture-bench}/torch-venv"
-if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install --quiet --disable-pip-version-check torch==2.9.1 numpy
-fi
+source "$root/pipeline/benches/torch_venv.sh"
 cd "$root"
 ours=$(cargo bench --quiet -p gesture-stages --bench dae_step 2>/dev/null | tail -1)
 theirs=$("$venv/bin/python" pipeline/benches/dae_torch.py 1 "$(nproc)")

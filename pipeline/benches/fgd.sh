@@ -6,11 +6,7 @@
 #   usage: pipeline/benches/fgd.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-venv="${GESTURE_BENCH_CACHE:-$HOME/.cache/gesture-bench}/torch-venv"
-if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install --quiet --disable-pip-version-check torch==2.9.1 numpy
-fi
+source "$root/pipeline/benches/torch_venv.sh"
 cd "$root"
 ours=$(cargo bench --quiet -p gesture-stages --bench fgd_step 2>/dev/null | grep '^{')
 theirs=$("$venv/bin/python" pipeline/benches/fgd_torch.py 1 "$(nproc)")
