@@ -53,10 +53,28 @@ impl Corpus {
         }
         // A short DAE schedule (2 + 2 pretraining, 3 fine-tuning epochs):
         // the tests check the machinery; `make demo` trains the paper's.
+        // Without the spaCy model (`make models`), the word embeddings are
+        // zeros here; tests/embed.rs checks the model itself.
+        let model = gesture_pipeline::embeddings::spacy_model_dir(&Default::default());
+        let provider = if model.join("config.cfg").is_file() {
+            "spacy"
+        } else {
+            support::skipped(
+                test,
+                &format!(
+                    "no spaCy model at {} (`make models`): embeddings provider none",
+                    model.display()
+                ),
+            );
+            "none"
+        };
         fs::write(
             data.join("corpus.toml"),
-            "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
-             [evaluate.fgd]\nwindow = 30\nepochs = 3\n",
+            format!(
+                "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
+                 [evaluate.fgd]\nwindow = 30\nepochs = 3\n\
+                 [embeddings]\nprovider = \"{provider}\"\n"
+            ),
         )
         .unwrap();
         let mut from_fixtures = Vec::new();

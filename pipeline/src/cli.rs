@@ -220,6 +220,24 @@ pub enum Command {
         #[arg(long, value_name = "DIR")]
         reference: PathBuf,
     },
+    /// The spaCy tokens and 96-D tok2vec vectors of a text (the word embeddings' source).
+    Embed {
+        /// The text to embed.
+        #[arg(long, conflicts_with = "file", required_unless_present = "file")]
+        text: Option<String>,
+        /// Embed each line of FILE as a text of its own (prints the speed).
+        #[arg(long, value_name = "FILE")]
+        file: Option<PathBuf>,
+        /// Write the tokens and vectors as Parquet instead of printing them.
+        #[arg(short, long, value_name = "OUT.parquet")]
+        output: Option<PathBuf>,
+        /// spaCy model folder (default: [embeddings] spacy_model, else the one `make models` unpacks).
+        #[arg(long, value_name = "DIR")]
+        model: Option<PathBuf>,
+        /// Config whose [embeddings] section to use (default: the built-in one).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
         /// Table name; all tables when omitted.

@@ -10,6 +10,7 @@ use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
 use gesture_stages::tables::lexicon_table::LexiconParams;
 use gesture_stages::tables::segment::SegmentParams;
+use gesture_stages::tables::word_embeddings::EmbeddingsParams;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PipelineError;
@@ -43,6 +44,7 @@ pub struct Config {
     pub motion: MotionParams,
     pub audio_features: AudioParams,
     pub lexicon: LexiconParams,
+    pub embeddings: EmbeddingsParams,
     pub align: AlignParams,
     pub dae: DaeParams,
     pub evaluate: EvaluateParams,

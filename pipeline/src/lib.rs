@@ -4,6 +4,7 @@
 pub mod align_tools;
 pub mod config;
 pub mod dae_eval;
+pub mod embeddings;
 pub mod error;
 pub mod evaluate;
 pub mod failures;

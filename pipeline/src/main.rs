@@ -165,6 +165,36 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             eprintln!("{}", tools::features_to_bvh(&job)?);
             Ok(0)
         }
+        Command::Embed {
+            text,
+            file,
+            output,
+            model,
+            config,
+        } => {
+            let config = Config::load(config.as_deref())?;
+            let dir = model.unwrap_or_else(|| {
+                gesture_pipeline::embeddings::spacy_model_dir(&config.embeddings)
+            });
+            let texts = match (text, file) {
+                (Some(t), _) => vec![t],
+                (None, Some(f)) => std::fs::read_to_string(&f)
+                    .with_context(|| format!("reading {}", f.display()))?
+                    .lines()
+                    .filter(|l| !l.trim().is_empty())
+                    .map(String::from)
+                    .collect(),
+                (None, None) => anyhow::bail!("give --text or --file"),
+            };
+            let report =
+                gesture_pipeline::embeddings::embed_texts(&dir, &texts, output.as_deref())?;
+            if output.is_some() {
+                eprintln!("{report}");
+            } else {
+                println!("{report}");
+            }
+            Ok(0)
+        }
         Command::Evaluate {
             reference,
             systems,

@@ -659,6 +659,59 @@ pub const TEXT_FEATURES: TableDef = TableDef {
     ],
 };
 
+pub const WORD_EMBEDDINGS: TableDef = TableDef {
+    name: "word_embeddings",
+    version: 1,
+    status: TableStatus::Draft,
+    stage: "word_embeddings",
+    grain: "one row per (sentence, word)",
+    sharding: "one shard per recording",
+    doc: "A 96-D vector per transcript word (paper 2.2.1). Each sentence is embedded as one text, its \
+          words joined by single spaces; with the default provider (spacy) the vector is the mean of \
+          spaCy en_core_web_sm's tok2vec rows (doc.tensor) over the word's tokens, tokens without a \
+          letter or digit left out unless the word has only such tokens. The file metadata \
+          `gesture.embedding_provider` names the provider (spacy | static | none)",
+    columns: &[
+        RECORDING_ID,
+        SENTENCE_ID,
+        col(
+            "word_index",
+            i32_,
+            false,
+            "",
+            "Position of the word in sentences.words, 0-based",
+        ),
+        col(
+            "word",
+            utf8,
+            false,
+            "",
+            "The word as written (sentences.words.word)",
+        ),
+        col(
+            "tokens",
+            list_utf8,
+            false,
+            "",
+            "The provider's tokens of the word: spaCy's tokens (e.g. do, n't), the looked-up key for static, none for none",
+        ),
+        col(
+            "known",
+            bool_,
+            false,
+            "",
+            "False when the provider had no vector for the word (a static vectors file without it); the vector is then zeros",
+        ),
+        col(
+            "vector",
+            list_f32,
+            false,
+            "",
+            "The word's embedding: 96 values (unitless activations)",
+        ),
+    ],
+};
+
 pub const MOTION: TableDef = TableDef {
     name: "motion",
     version: 1,
@@ -890,6 +943,7 @@ pub fn all_tables() -> &'static [TableDef] {
         SENTENCES,
         LEXICON,
         ALIGNMENTS,
+        WORD_EMBEDDINGS,
         AUDIO_FEATURES,
         AUDIO_STATS,
         TEXT_FEATURES,

@@ -14,6 +14,7 @@
 //! | [`align`] | the GMM-HMM forced aligner and its `align` stage |
 //! | [`models`] | burn models (config, module, forward), their weights format and the training loop |
 //! | [`dae`] | the motion representation: scaling, the DAE's training task, encode/decode, `dae_codes`, reconstruction metrics |
+//! | [`embed`] | word embeddings: spaCy's tokenizer and tok2vec network in Rust, static vectors + PCA, the `none` provider |
 //! | [`eval`] | objective measures of motion (GENEA 2020): positions, jerk, acceleration, speed histograms, Hellinger, CCA |
 //! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features` and their stats |
 //! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model |
@@ -31,6 +32,7 @@ pub mod align;
 pub mod columns;
 pub mod dae;
 pub mod demo_motion;
+pub mod embed;
 pub mod error;
 pub mod eval;
 pub mod formats;

@@ -20,6 +20,7 @@ pub mod audio_features;
 pub mod audio_stats;
 pub mod dae_codes;
 pub mod dae_model;
+pub mod embedder;
 pub mod eval_data;
 pub mod evaluate;
 pub mod fgd_model;
@@ -31,6 +32,7 @@ pub mod motion_stats;
 pub mod plan;
 pub mod registry;
 pub mod segment;
+pub mod word_embeddings;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

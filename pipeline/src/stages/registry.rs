@@ -9,6 +9,7 @@ use super::audio_stats::AudioStats;
 use super::bind;
 use super::dae_codes::DaeCodes;
 use super::dae_model::DaeModelStage;
+use super::embedder::EmbedderStage;
 use super::evaluate::Evaluate;
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
@@ -16,6 +17,7 @@ use super::lexicon::LexiconStage;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
 use super::segment::Segment;
+use super::word_embeddings::WordEmbeddings;
 use crate::config::Config;
 use crate::graph::Graph;
 
@@ -33,6 +35,8 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(LexiconStage, config),
         bind(AlignModel, config),
         bind(Align, config),
+        bind(EmbedderStage, config),
+        bind(WordEmbeddings, config),
         bind(FgdModelStage, config),
         bind(Evaluate, config),
     ])

@@ -8,6 +8,7 @@
 //! | [`segment`] | `segment`: `recordings` -> `sentences` |
 //! | [`lexicon_table`] | `lexicon`: `sentences` -> `lexicon` |
 //! | [`motion_table`] | `motion`: `sentences` + BVH -> `motion`; `motion_stats`: `motion` (train) -> `motion_stats` |
+//! | [`word_embeddings`] | `word_embeddings`: `sentences` + a provider ([`crate::embed`]) -> `word_embeddings` |
 //! | [`audio_features`] | `audio_features`: `sentences` + audio -> `audio_features`; `audio_stats`: `audio_features` (train) -> `audio_stats` |
 //!
 //! (The `align` stage lives with its aligner in [`crate::align`].)
@@ -24,3 +25,4 @@ pub mod ingest;
 pub mod lexicon_table;
 pub mod motion_table;
 pub mod segment;
+pub mod word_embeddings;

@@ -1,0 +1,72 @@
+//! Stage `word_embeddings`: each recording's sentences through the
+//! `embedder` artifact's provider -> table `word_embeddings`.
+
+use std::collections::BTreeMap;
+
+use gesture_schemas::WORD_EMBEDDINGS;
+use gesture_stages::tables::word_embeddings::{self, Provider};
+use gesture_stages::{InputError, ShardOutput};
+
+use super::embedder::{EmbedderStage, load_embedder};
+use super::plan::{per_upstream_shard, upstream_manifest};
+use super::segment::Segment;
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct WordEmbeddings;
+
+const SENTENCES: StageRef = StageRef::of::<Segment>();
+const EMBEDDER: StageRef = StageRef::of::<EmbedderStage>();
+const EMBEDDER_INPUT: &str = "embedder";
+
+impl StageDef for WordEmbeddings {
+    /// The provider (its files are the embedder artifact's inputs).
+    type Params = Provider;
+    const NAME: &'static str = "word_embeddings";
+    const VERSION: u32 = word_embeddings::VERSION;
+    const OUTPUT: Output = Output::Table(&WORD_EMBEDDINGS);
+    const UPSTREAM: &'static [StageRef] = &[SENTENCES, EMBEDDER];
+
+    fn params(config: &Config) -> Provider {
+        config.embeddings.provider
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, _: &Provider) -> Result<Plan, PipelineError> {
+        let mut plan = per_upstream_shard(ctx, Self::NAME, SENTENCES, "sentences")?;
+        let model = upstream_manifest(ctx, Self::NAME, EMBEDDER)?;
+        if let Some(e) = model.shards.get("all").filter(|e| !e.failed()) {
+            let fp = e.blake3.clone().unwrap_or_default();
+            for s in &mut plan.shards {
+                s.inputs.artifact(
+                    EMBEDDER_INPUT,
+                    EMBEDDER.name,
+                    EMBEDDER.output_dir(ctx),
+                    fp.clone(),
+                );
+            }
+        }
+        Ok(plan)
+    }
+
+    fn run(
+        &self,
+        _ctx: &Ctx<'_>,
+        _: &Provider,
+        shard: &PlannedShard,
+    ) -> Result<ShardOutput, InputError> {
+        if !shard.inputs.contains(EMBEDDER_INPUT) {
+            return Err(InputError::new(
+                "no embedding provider: stage embedder failed; see `gesture status`",
+            ));
+        }
+        let embedder = load_embedder(shard.inputs.artifact_dir(EMBEDDER_INPUT)?)?;
+        let file = format!("sentences/{}.parquet", shard.id);
+        word_embeddings::word_embeddings(&shard.inputs.read("sentences")?, &embedder)
+            .map_err(|e| e.in_file(&file))
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        word_embeddings::summary(stats)
+    }
+}

@@ -1,0 +1,126 @@
+//! Stage `word_embeddings`: table `sentences` (one recording) + a provider
+//! ([`crate::embed::Embedder`]) -> table `word_embeddings`, one row per
+//! transcript word with its tokens and 96-D vector.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use arrow::array::{
+    ArrayRef, BooleanBuilder, Float32Builder, Int32Builder, ListBuilder, StringArray, StringBuilder,
+};
+use arrow::record_batch::RecordBatch;
+use gesture_schemas::WORD_EMBEDDINGS;
+use serde::{Deserialize, Serialize};
+
+use crate::embed::{self, Embedder};
+use crate::error::InputError;
+use crate::output::ShardOutput;
+use crate::tables::segment::sentence_words;
+
+/// Code version of the stage; bump when its output changes.
+pub const VERSION: u32 = embed::VERSION;
+
+/// Parquet metadata key naming the provider that made a shard.
+pub const PROVIDER_KEY: &str = "gesture.embedding_provider";
+
+/// Which provider gives the vectors (`[embeddings] provider`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Provider {
+    /// spaCy en_core_web_sm's tok2vec, computed natively (the paper's).
+    #[default]
+    Spacy,
+    /// A pretrained vectors file reduced to 96-D by PCA on the train split.
+    Static,
+    /// Zeros: the ablation without word embeddings.
+    None,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EmbeddingsParams {
+    pub provider: Provider,
+    /// spaCy model folder (config.cfg, tok2vec/, tokenizer, vocab/); "" for
+    /// the one `make models` unpacks.
+    pub spacy_model: String,
+    /// Vectors file for `static` (word2vec text, GloVe, fastText .vec),
+    /// relative to the working folder or absolute.
+    pub static_vectors: String,
+}
+
+/// The embeddings of every word of every sentence in `sentences`.
+pub fn word_embeddings(
+    sentences: &RecordBatch,
+    embedder: &Embedder,
+) -> Result<ShardOutput, InputError> {
+    let recordings = sentences
+        .column_by_name("recording_id")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+        .ok_or_else(|| InputError::at("sentences.recording_id", "missing column or wrong type"))?;
+    let mut rec = StringBuilder::new();
+    let mut sid = StringBuilder::new();
+    let mut index = Int32Builder::new();
+    let mut word = StringBuilder::new();
+    let mut tokens = ListBuilder::new(StringBuilder::new());
+    let mut known = BooleanBuilder::new();
+    let mut vector = ListBuilder::new(Float32Builder::new());
+    let (mut words, mut unknown, mut token_count) = (0.0, 0.0, 0.0);
+    let all = sentence_words(sentences)?;
+    let words_of: Vec<Vec<&str>> = all
+        .iter()
+        .map(|s| s.words.iter().map(String::as_str).collect())
+        .collect();
+    let refs: Vec<&[&str]> = words_of.iter().map(Vec::as_slice).collect();
+    let vectors = embedder.embed_sentences(&refs);
+    for (row, (s, vs)) in all.iter().zip(vectors).enumerate() {
+        for (i, (w, v)) in s.words.iter().zip(vs).enumerate() {
+            rec.append_value(recordings.value(row));
+            sid.append_value(&s.sentence_id);
+            index.append_value(i as i32);
+            word.append_value(w);
+            for t in &v.tokens {
+                tokens.values().append_value(t);
+            }
+            tokens.append(true);
+            known.append_value(v.known);
+            vector.values().append_slice(&v.vector);
+            vector.append(true);
+            words += 1.0;
+            token_count += v.tokens.len() as f64;
+            if !v.known {
+                unknown += 1.0;
+            }
+        }
+    }
+    let columns: Vec<ArrayRef> = vec![
+        Arc::new(rec.finish()),
+        Arc::new(sid.finish()),
+        Arc::new(index.finish()),
+        Arc::new(word.finish()),
+        Arc::new(tokens.finish()),
+        Arc::new(known.finish()),
+        Arc::new(vector.finish()),
+    ];
+    let batch = RecordBatch::try_new(WORD_EMBEDDINGS.schema(), columns)
+        .map_err(|e| InputError::new(format!("internal: word_embeddings table: {e}")))?;
+    let stats = BTreeMap::from([
+        ("words".to_string(), words),
+        ("unknown_words".to_string(), unknown),
+        ("tokens".to_string(), token_count),
+    ]);
+    let mut out = ShardOutput::new(batch, Vec::new(), stats);
+    out.metadata
+        .insert(PROVIDER_KEY.into(), embedder.provider().to_string());
+    Ok(out)
+}
+
+/// Human summary of the stage's stats, summed over shards.
+pub fn summary(stats: &BTreeMap<String, f64>) -> String {
+    let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+    format!(
+        "{} words embedded ({} tokens); {} without a vector (zeros)",
+        get("words"),
+        get("tokens"),
+        get("unknown_words")
+    )
+}
