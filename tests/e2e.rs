@@ -688,7 +688,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 13] = [
+const OUTPUTS: [(&str, &str); 15] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -700,6 +700,8 @@ const OUTPUTS: [(&str, &str); 13] = [
     ("lexicon", "lexicon/lexicon"),
     ("align_model", "align_model"),
     ("align", "align/alignments"),
+    ("embedder", "embedder"),
+    ("word_embeddings", "word_embeddings/word_embeddings"),
     ("fgd_model", "fgd_model"),
     ("evaluate", "evaluate"),
 ];
@@ -762,6 +764,13 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
     let reference = c.dir.path().join("reference");
     assert_ok(&c.gesture_in(&reference, &["run"], &[]));
     let want = snapshot(&reference);
+    let registry =
+        gesture_pipeline::stages::registry::pipeline(&gesture_pipeline::Config::default());
+    assert_eq!(
+        OUTPUTS.map(|(s, _)| s).to_vec(),
+        registry.stages().map(|s| s.name()).collect::<Vec<_>>(),
+        "OUTPUTS lists every stage of the registry, in order"
+    );
 
     // Crash injection in every stage, at each step of a write, and mid-fit.
     let mut points: Vec<String> = OUTPUTS
@@ -785,6 +794,7 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             "tmp-written@dae_codes:2",
             "tmp-written@align:2",
             "manifest-written@align:3",
+            "tmp-written@word_embeddings:2",
             // The FGD encoder: mid-epoch, in its 2nd epoch.
             "fit-step@fgd_model:4",
         ]
@@ -833,7 +843,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
 
     // SIGKILL once the k-th shard of a stage is listed, in every stage with
     // several shards, and while align_model fits; read from the manifests.
-    let moments: [(&str, usize); 7] = [
+    let moments: [(&str, usize); 8] = [
         ("ingest", 2),
         ("segment", 3),
         ("motion", 1),
@@ -841,6 +851,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         ("lexicon", 1),
         ("align_model", 0),
         ("align", 2),
+        ("word_embeddings", 2),
     ];
     for (stage, k) in moments {
         let out = OUTPUTS.iter().find(|(s, _)| *s == stage).unwrap().1;
@@ -882,9 +893,17 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         }
         child.kill().unwrap();
         child.wait().unwrap();
-        // The kill interrupted real work: the last stage is not complete.
+        // The kill interrupted real work: the aligner (the stages before it)
+        // or the evaluation (the stages after it) is not complete.
+        let before_align = OUTPUTS.iter().position(|(s, _)| *s == stage)
+            <= OUTPUTS.iter().position(|(s, _)| *s == "align");
+        let last = if before_align {
+            "align/alignments"
+        } else {
+            "evaluate"
+        };
         assert!(
-            listed(&b, "align/alignments") < listed(&reference, "align/alignments"),
+            listed(&b, last) < listed(&reference, last),
             "{stage}: killed after the run was done"
         );
         if stage == "align_model" {

@@ -562,6 +562,8 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "lexicon",
             "align_model",
             "align",
+            "embedder",
+            "word_embeddings",
             "fgd_model",
             "evaluate"
         ]

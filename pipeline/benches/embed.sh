@@ -2,12 +2,12 @@
 # Word embeddings: tokens per second of the native tok2vec (`gesture embed
 # --file`, rayon over the texts) against spaCy's nlp.pipe with only tok2vec
 # enabled, in the same run, on the demo corpus's sentences repeated REPEAT
-# times (default 40). Ours: best of three runs; spaCy: one run each. Needs `make build models venv` (spaCy in .venv).
+# times (default 160). Ours: best of three runs; spaCy: one run each. Needs `make build models venv` (spaCy in .venv).
 #   usage: pipeline/benches/embed.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
-repeat=${REPEAT:-40}
+repeat=${REPEAT:-160}
 model=${GESTURE_MODELS:-$HOME/.cache/gesture/models}/en_core_web_sm-3.8.0
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

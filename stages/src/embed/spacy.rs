@@ -435,3 +435,46 @@ fn decode_norms(bytes: &[u8]) -> Result<HashMap<u64, String>, EmbedError> {
     }
     Ok(table)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CONFIG: &str = "[components.tok2vec.model]\n@architectures = \"spacy.Tok2Vec.v2\"\n\
+        [components.tok2vec.model.embed]\n@architectures = \"spacy.MultiHashEmbed.v2\"\n\
+        width = ${components.tok2vec.model.encode:width}\n\
+        attrs = [\"NORM\",\"PREFIX\",\"SUFFIX\",\"SHAPE\",\"SPACY\",\"IS_SPACE\"]\n\
+        rows = [5000,1000,2500,2500,50,50]\ninclude_static_vectors = false\n\
+        [components.tok2vec.model.encode]\n@architectures = \"spacy.MaxoutWindowEncoder.v2\"\n\
+        width = 96\ndepth = 4\nwindow_size = 1\nmaxout_pieces = 3\n";
+
+    #[test]
+    fn a_model_of_another_architecture_is_refused_naming_the_setting() {
+        check_config(CONFIG).unwrap();
+        let e = check_config(&CONFIG.replace("width = 96", "width = 128"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("components.tok2vec.model.encode") && e.contains("128"),
+            "{e}"
+        );
+        let e = check_config(&CONFIG.replace(
+            "include_static_vectors = false",
+            "include_static_vectors = true",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("include_static_vectors"), "{e}");
+        let e = check_config(&CONFIG.replace(
+            "spacy.Tok2Vec.v2",
+            "spacy-transformers.TransformerListener.v1",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("TransformerListener"), "{e}");
+        assert!(
+            decode_tok2vec(b"\x80").is_err(),
+            "an empty msgpack map is no network"
+        );
+    }
+}

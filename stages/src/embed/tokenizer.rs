@@ -150,16 +150,32 @@ impl Tokenizer {
         tokens
     }
 
+    /// The length of the prefix to split off (spaCy takes the match's
+    /// length, wherever it starts); 0 when none, or when the length would
+    /// not cut the string between characters (a rule not anchored at ^).
     fn find_prefix(&self, s: &str) -> usize {
         match &self.prefix {
-            Some(r) => r.find(s).ok().flatten().map_or(0, |m| m.end() - m.start()),
+            Some(r) => r
+                .find(s)
+                .ok()
+                .flatten()
+                .map(|m| m.end() - m.start())
+                .filter(|&n| s.is_char_boundary(n))
+                .unwrap_or(0),
             None => 0,
         }
     }
 
+    /// The length of the suffix to split off, as [`Self::find_prefix`].
     fn find_suffix(&self, s: &str) -> usize {
         match &self.suffix {
-            Some(r) => r.find(s).ok().flatten().map_or(0, |m| m.end() - m.start()),
+            Some(r) => r
+                .find(s)
+                .ok()
+                .flatten()
+                .map(|m| m.end() - m.start())
+                .filter(|&n| s.is_char_boundary(s.len() - n))
+                .unwrap_or(0),
             None => 0,
         }
     }
