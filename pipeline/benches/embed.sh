@@ -2,7 +2,8 @@
 # Word embeddings: tokens per second of the native tok2vec (`gesture embed
 # --file`, rayon over the texts) against spaCy's nlp.pipe with only tok2vec
 # enabled, in the same run, on the demo corpus's sentences repeated REPEAT
-# times (default 160). Ours: best of three runs; spaCy: one run each. Needs `make build models venv` (spaCy in .venv).
+# times (default 160). Ours: best of three runs; spaCy: one run each.
+# Needs `make build models venv` (spaCy in .venv).
 #   usage: pipeline/benches/embed.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
