@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use gesture_stages::embed::{Embedder, SpacyFiles, SpacyModel, WIDTH};
+use gesture_stages::embed::{SpacyFiles, SpacyModel, WIDTH};
 use gesture_stages::tables::word_embeddings::EmbeddingsParams;
 
 use crate::error::PipelineError;
@@ -114,9 +114,7 @@ pub fn embed_texts(
                     ));
                 }
             }
-            if texts.len() > 1 || output.is_none() {
-                out.push_str(&timing);
-            }
+            out.push_str(&timing);
             Ok(out)
         }
     }
@@ -174,12 +172,4 @@ fn write_tokens(
     })?;
     crate::fsutil::write_atomic(path, &bytes)?;
     Ok(())
-}
-
-/// The provider the params choose, loaded (spaCy) or taken from a fitted
-/// artifact (static: [`gesture_stages::embed::StaticVectors`]).
-pub fn spacy_embedder(params: &EmbeddingsParams) -> Result<Embedder, PipelineError> {
-    Ok(Embedder::Spacy(Box::new(load_spacy(&spacy_model_dir(
-        params,
-    ))?)))
 }
