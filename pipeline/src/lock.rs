@@ -2,6 +2,8 @@
 
 use std::fs::{self, File, TryLockError};
 use std::path::Path;
+use std::thread;
+use std::time::{Duration, Instant};
 
 use crate::error::PipelineError;
 
@@ -23,7 +25,7 @@ impl BuildLock {
             .write(true)
             .open(&path)
             .map_err(PipelineError::io(&path))?;
-        match file.try_lock() {
+        match try_lock_briefly(&file) {
             Ok(()) => Ok(Self { _file: file }),
             Err(TryLockError::WouldBlock) if wait => {
                 eprintln!(
@@ -37,6 +39,26 @@ impl BuildLock {
                 build: build.to_path_buf(),
             }),
             Err(TryLockError::Error(e)) => Err(PipelineError::Io { path, source: e }),
+        }
+    }
+}
+
+/// How long a lock seen as held is retried before the folder counts as busy.
+const SETTLE: Duration = Duration::from_millis(500);
+
+/// `try_lock`, retried for [`SETTLE`]. An flock belongs to the open file, and
+/// a process that forks (any thread spawning a child) lends the child a copy
+/// of every descriptor until the child's exec closes it. A lock dropped in that
+/// window stays held for a moment, and an immediate rerun in the same process
+/// would be refused although no other run exists.
+fn try_lock_briefly(file: &File) -> Result<(), TryLockError> {
+    let start = Instant::now();
+    loop {
+        match file.try_lock() {
+            Err(TryLockError::WouldBlock) if start.elapsed() < SETTLE => {
+                thread::sleep(Duration::from_millis(5));
+            }
+            other => return other,
         }
     }
 }
