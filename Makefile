@@ -8,7 +8,7 @@ FIXTURES ?= $(or $(GESTURE_FIXTURES),../shared/fixtures)
 VENV     := .venv
 BUILD    ?= build
 
-.PHONY: all build test lint venv models demo dataset status bench clean sysdeps
+.PHONY: all build test lint venv models demo dataset status bench clean sysdeps testdeps
 
 all: build
 
@@ -72,8 +72,20 @@ $(SPACY_MODEL)/config.cfg:
 	  shutil.rmtree(dest, ignore_errors=True); os.rename(src, dest); shutil.rmtree(tmp); print("== spaCy model in", dest)' \
 	  "$(SPACY_MODEL)" "$(MODELS)/wheels"
 
+# Festival's radio phone set, which a test compares data/phone_questions.toml
+# with (Debian package festival). Optional on a developer's machine (the test
+# then prints SKIPPED); under CI=true a failed install fails the build.
+testdeps:
+	@if [ ! -f /usr/share/festival/radio_phones.scm ]; then \
+	  echo "== installing festival (its radio phone set checks data/phone_questions.toml)"; \
+	  sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \
+	  $$sudo apt-get install -y --no-install-recommends festival >/dev/null 2>&1 || \
+	  { $$sudo apt-get update -qq && $$sudo apt-get install -y --no-install-recommends festival >/dev/null 2>&1; } || \
+	  { if [ "$$CI" = true ]; then echo "error: could not install festival"; exit 1; fi; \
+	    echo "note: could not install festival; the phone-set check will be SKIPPED"; }; fi
+
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.
-test: venv models lint
+test: venv models testdeps lint
 	@mkdir -p target
 	@set -o pipefail; $(CARGO) test --release --workspace 2>&1 | tee target/test.log
 	@skipped=$$(grep -c '^SKIPPED' target/test.log || true); \
@@ -111,6 +123,7 @@ bench: build models venv
 	pipeline/benches/fgd.sh
 	pipeline/benches/evaluate.sh "$(FIXTURES)"
 	pipeline/benches/embed.sh
+	pipeline/benches/text_features.sh
 
 clean:
 	rm -rf $(BUILD) target/test.log

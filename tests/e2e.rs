@@ -688,7 +688,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 15] = [
+const OUTPUTS: [(&str, &str); 17] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -702,6 +702,8 @@ const OUTPUTS: [(&str, &str); 15] = [
     ("align", "align/alignments"),
     ("embedder", "embedder"),
     ("word_embeddings", "word_embeddings/word_embeddings"),
+    ("embedding_stats", "embedding_stats/embedding_stats"),
+    ("text_features", "text_features/text_features"),
     ("fgd_model", "fgd_model"),
     ("evaluate", "evaluate"),
 ];
@@ -795,6 +797,7 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             "tmp-written@align:2",
             "manifest-written@align:3",
             "tmp-written@word_embeddings:2",
+            "tmp-written@text_features:3",
             // The FGD encoder: mid-epoch, in its 2nd epoch.
             "fit-step@fgd_model:4",
         ]
@@ -1195,21 +1198,7 @@ fn inspect_and_schema_describe_the_tables() {
 /// The demo corpus as committed, in a temporary folder (links), with its
 /// procedural motion generated there by `gesture demo-motion`.
 fn demo_with_motion() -> (tempfile::TempDir, PathBuf) {
-    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo");
-    let dir = tempfile::tempdir().unwrap();
-    let corpus = dir.path().join("demo");
-    fs::create_dir_all(&corpus).unwrap();
-    for sub in ["Audio", "Transcripts", "Alignments"] {
-        std::os::unix::fs::symlink(demo.join(sub), corpus.join(sub)).unwrap();
-    }
-    fs::copy(demo.join("corpus.toml"), corpus.join("corpus.toml")).unwrap();
-    let o = Command::new(BIN)
-        .arg("demo-motion")
-        .arg(&corpus)
-        .output()
-        .unwrap();
-    assert_ok(&o);
-    (dir, corpus)
+    support::demo_with_motion(Path::new(BIN))
 }
 
 /// `gesture run` on `data` into `build`, with `extra` arguments.
@@ -1777,7 +1766,8 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
 }
 
 #[test]
-fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_only() {
+fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_and_its_readers_only()
+{
     let c = Corpus::new("until_runs_a_stage_and_its_ancestors");
     let o = c.gesture(&["run", "--until", "lexicon"]);
     assert_ok(&o);
@@ -1811,11 +1801,29 @@ fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_on
             "{stage}: {err}"
         );
     }
+    // What may change: the aligner's two stages and the stages that read
+    // them, directly or not (text_features reads the alignments).
+    let registry =
+        gesture_pipeline::stages::registry::pipeline(&gesture_pipeline::Config::default());
+    let mut downstream = vec!["align_model".to_string()];
+    for s in registry.stages() {
+        if s.upstream()
+            .iter()
+            .any(|u| downstream.iter().any(|d| d == u.name))
+        {
+            downstream.push(s.name().to_string());
+        }
+    }
+    assert!(
+        downstream.iter().any(|d| d == "text_features"),
+        "{downstream:?}"
+    );
     let after = snapshot(&c.build());
     for (k, v) in &before {
         let changed = after.get(k) != Some(v);
         let aligner = k.starts_with("align_model/") || k.starts_with("align/");
-        assert!(!changed || aligner, "{k} changed");
+        let reads_it = downstream.iter().any(|d| k.starts_with(&format!("{d}/")));
+        assert!(!changed || reads_it, "{k} changed");
         if k.ends_with("_manifest.json") && aligner {
             assert!(changed, "{k} did not change");
         }

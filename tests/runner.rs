@@ -564,6 +564,8 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "align",
             "embedder",
             "word_embeddings",
+            "embedding_stats",
+            "text_features",
             "fgd_model",
             "evaluate"
         ]

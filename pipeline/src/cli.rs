@@ -65,6 +65,13 @@ pub enum Command {
         /// Build folder to look table names up in.
         #[arg(long, value_name = "DIR", default_value = "build")]
         build: PathBuf,
+        /// For text_features: name every dimension of the model's input
+        /// vector, in order, with its group (`[model] inputs` of --config).
+        #[arg(long)]
+        layout: bool,
+        /// Config file for --layout (default: the built-in data/gesture.toml).
+        #[arg(long, value_name = "FILE", requires = "layout")]
+        config: Option<PathBuf>,
     },
     /// One BVH file to a motion table (exponential maps, one row per frame, with time).
     Bvh2features {

@@ -10,7 +10,9 @@ use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
 use gesture_stages::tables::lexicon_table::LexiconParams;
 use gesture_stages::tables::segment::SegmentParams;
+use gesture_stages::tables::text_features::TextFeaturesParams;
 use gesture_stages::tables::word_embeddings::EmbeddingsParams;
+use gesture_stages::text::vector::Group;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PipelineError;
@@ -46,8 +48,26 @@ pub struct Config {
     pub lexicon: LexiconParams,
     pub embeddings: EmbeddingsParams,
     pub align: AlignParams,
+    pub text_features: TextFeaturesParams,
     pub dae: DaeParams,
+    pub model: ModelParams,
     pub evaluate: EvaluateParams,
+}
+
+/// The gesture model's settings (`[model]`); so far its inputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelParams {
+    /// Feature groups of the input vector (ablations leave some out).
+    pub inputs: Vec<Group>,
+}
+
+impl Default for ModelParams {
+    fn default() -> Self {
+        Self {
+            inputs: Group::ALL.to_vec(),
+        }
+    }
 }
 
 impl Config {

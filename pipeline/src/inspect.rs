@@ -175,3 +175,36 @@ fn short_type(t: &arrow::datatypes::DataType) -> String {
         other => format!("{other}"),
     }
 }
+
+/// The model's input vector under `config`: one line per dimension (index,
+/// group, name), then the width of each group.
+pub fn layout(config: &crate::config::Config) -> String {
+    use gesture_stages::text::questions::QuestionSet;
+    use gesture_stages::text::vector::{Group, layout};
+    let dims = layout(
+        &config.model.inputs,
+        &QuestionSet::builtin(),
+        gesture_stages::embed::WIDTH,
+        config.audio_features.numcep,
+    );
+    let mut out = String::from("index\tgroup\tname\n");
+    for (i, d) in dims.iter().enumerate() {
+        out.push_str(&format!("{i}\t{}\t{}\n", d.group.name(), d.name));
+    }
+    let text = dims.iter().filter(|d| d.group != Group::Audio).count();
+    out.push_str(&format!(
+        "{} dimensions: {text} text + {} audio (",
+        dims.len(),
+        dims.len() - text
+    ));
+    let groups: Vec<String> = Group::ALL
+        .iter()
+        .filter_map(|g| {
+            let n = dims.iter().filter(|d| d.group == *g).count();
+            (n > 0).then(|| format!("{} {n}", g.name()))
+        })
+        .collect();
+    out.push_str(&groups.join(", "));
+    out.push_str(")\n");
+    out
+}

@@ -99,7 +99,17 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             target,
             head,
             build,
+            layout,
+            config,
         } => {
+            if layout {
+                if target != "text_features" {
+                    anyhow::bail!("--layout describes the vectorised text_features; got {target}");
+                }
+                let config = Config::layered(config.as_deref(), None)?;
+                print!("{}", inspect::layout(&config));
+                return Ok(0);
+            }
             let path = inspect::resolve(&target, &build)?;
             print!(
                 "{}",

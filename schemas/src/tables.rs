@@ -634,27 +634,152 @@ pub const AUDIO_STATS: TableDef = TableDef {
     ],
 };
 
+const fn bme(name: &'static str, doc: &'static str) -> ColumnDef {
+    col(name, utf8, true, "", doc)
+}
+const fn context(name: &'static str, doc: &'static str) -> ColumnDef {
+    col(name, utf8, false, "", doc)
+}
+fn list_bool() -> DataType {
+    list_of(DataType::Boolean)
+}
+
 pub const TEXT_FEATURES: TableDef = TableDef {
     name: "text_features",
-    version: 1,
-    status: TableStatus::Draft,
+    version: 2,
+    status: TableStatus::Stable,
     stage: "text_features",
     grain: "one row per (sentence, frame)",
     sharding: "one shard per recording",
-    doc: "Linguistic features per frame (paper Table 1): phone one-hot, frame position, 57 \
-          questions, quinphone context, 96-D word embedding, positions",
+    doc: "Linguistic features per frame (paper Table 1) from the alignments, syllables and word \
+          embeddings, as columns; the model's input vector (382 text + 30 audio dimensions, \
+          `gesture inspect text_features --layout`) is built from them by the vectoriser. Rows \
+          are the frames of every aligned sentence, the same as audio_features and motion. \
+          B/M/E: the first element of a unit is B, the last E, the others M, a lone one B. \
+          Silence frames (sil, sp) have no word, syllable or phrase: those columns are null",
     columns: &[
         RECORDING_ID,
         SENTENCE_ID,
         FRAME,
         FRAME_TIME,
-        col("phone", utf8, false, "", "Phone at the frame instant"),
         col(
-            "features",
+            "phone",
+            utf8,
+            false,
+            "",
+            "Phone whose aligned interval [start, end) holds the frame instant (41-symbol set; an instant on a boundary belongs to the phone starting there)",
+        ),
+        context(
+            "prev2",
+            "Phone two before in the sentence's phone tier; sil beyond its start",
+        ),
+        context("prev", "Phone before; sil beyond the start"),
+        context("next", "Phone after; sil beyond the end"),
+        context("next2", "Phone two after; sil beyond the end"),
+        col(
+            "frame_in_phone",
+            utf8,
+            false,
+            "",
+            "B | M | E: the frame among the frames of its phone (one frame: B; two: B, E)",
+        ),
+        col(
+            "word",
+            utf8,
+            true,
+            "",
+            "The aligned (normalised) word; null in silence",
+        ),
+        col(
+            "word_index",
+            i32_,
+            true,
+            "",
+            "Transcript word (sentences.words, word_embeddings.word_index) the aligned word came from; null in silence or when unknown",
+        ),
+        col(
+            "syllable",
+            i32_,
+            true,
+            "",
+            "Index of the syllable in the sentence, 0-based (maximal onset principle); null in silence",
+        ),
+        col(
+            "phrase",
+            i32_,
+            true,
+            "",
+            "Index of the phrase in the sentence, 0-based (split at , ; : dashes and pauses >= text_features.phrase_pause_s); null in silence",
+        ),
+        col(
+            "stress",
+            i32_,
+            true,
+            "",
+            "Lexical stress 0, 1, 2 of the syllable's vowel; null in silence or for a syllable without a vowel",
+        ),
+        bme(
+            "phone_in_syllable",
+            "B | M | E of the phone in its syllable; null in silence",
+        ),
+        bme("syllable_in_word", "B | M | E of the syllable in its word"),
+        bme(
+            "syllable_in_phrase",
+            "B | M | E of the syllable in its phrase",
+        ),
+        bme("word_in_phrase", "B | M | E of the word in its phrase"),
+        bme(
+            "syllable_in_sentence",
+            "B | M | E of the syllable in the sentence",
+        ),
+        bme("word_in_sentence", "B | M | E of the word in the sentence"),
+        bme(
+            "phrase_in_sentence",
+            "B | M | E of the phrase in the sentence",
+        ),
+        col(
+            "questions",
+            list_bool,
+            false,
+            "",
+            "The current phone's answers to the 57 questions of data/phone_questions.toml, in file order (false for silences)",
+        ),
+        col(
+            "embedding",
             list_f32,
             false,
             "",
-            "Feature vector, layout in the text_features docs",
+            "The word's embedding (word_embeddings.vector, 96 values, unitless); zeros in silence and where the word has none",
+        ),
+    ],
+};
+
+pub const EMBEDDING_STATS: TableDef = TableDef {
+    name: "embedding_stats",
+    version: 1,
+    status: TableStatus::Stable,
+    stage: "embedding_stats",
+    grain: "one row per embedding dimension",
+    sharding: "one shard for the corpus (all.parquet)",
+    doc: "Normalisation statistics of the word embeddings over the words of the training split \
+          (each transcript word once)",
+    columns: &[
+        col("feature", utf8, false, "", "Always embedding"),
+        col("dim", i32_, false, "", "Dimension, 0-based"),
+        col("mean", f64_, false, "", "Mean over train words"),
+        col(
+            "std",
+            f64_,
+            false,
+            "",
+            "Population standard deviation over train words",
+        ),
+        col(
+            "frames",
+            i64_,
+            false,
+            "words",
+            "Train words the statistics are computed over",
         ),
     ],
 };
@@ -944,6 +1069,7 @@ pub fn all_tables() -> &'static [TableDef] {
         LEXICON,
         ALIGNMENTS,
         WORD_EMBEDDINGS,
+        EMBEDDING_STATS,
         AUDIO_FEATURES,
         AUDIO_STATS,
         TEXT_FEATURES,

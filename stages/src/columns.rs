@@ -88,6 +88,29 @@ impl MeanStd {
     }
 }
 
+/// A stats table (`feature`, `dim`, `mean`, `std`, `frames`: the columns of
+/// audio_stats and embedding_stats) from an accumulator, `names[d]` naming
+/// dimension `d` as (feature, dim within it).
+pub fn stats_batch(
+    schema: arrow::datatypes::SchemaRef,
+    acc: &MeanStd,
+    names: impl Fn(usize) -> (String, i32),
+) -> Result<RecordBatch, InputError> {
+    use arrow::array::{ArrayRef, Float64Array, Int32Array, Int64Array, StringArray};
+    use std::sync::Arc;
+    let (mean, std, n) = acc.finish();
+    let (feature, dim): (Vec<String>, Vec<i32>) = (0..acc.dims()).map(names).unzip();
+    let columns: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(feature)),
+        Arc::new(Int32Array::from(dim)),
+        Arc::new(Float64Array::from(mean)),
+        Arc::new(Float64Array::from(std)),
+        Arc::new(Int64Array::from(vec![n; acc.dims()])),
+    ];
+    RecordBatch::try_new(schema, columns)
+        .map_err(|e| InputError::new(format!("internal: stats batch: {e}")))
+}
+
 /// Row-major `values`, `width` per row, as the `List<Float32>` column
 /// `column` of `schema` (its item field, so the batch matches the schema).
 pub fn float_list_column(

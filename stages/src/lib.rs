@@ -16,7 +16,8 @@
 //! | [`dae`] | the motion representation: scaling, the DAE's training task, encode/decode, `dae_codes`, reconstruction metrics |
 //! | [`embed`] | word embeddings: spaCy's tokenizer and tok2vec network in Rust, static vectors + PCA, the `none` provider |
 //! | [`eval`] | objective measures of motion (GENEA 2020): positions, jerk, acceleration, speed histograms, Hellinger, CCA |
-//! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features` and their stats |
+//! | [`text`] | linguistic features: phone questions, syllables, per-frame text features, the model's input layout and vectoriser |
+//! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features`, `word_embeddings`, `text_features` and their stats |
 //! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model |
 //!
 //! Dependencies point one way: `formats`, `signal` and `geometry` are leaves
@@ -44,6 +45,7 @@ pub mod output;
 pub mod rng;
 pub mod signal;
 pub mod tables;
+pub mod text;
 
 pub use error::{InputError, Issue, Severity};
 pub use output::ShardOutput;

@@ -10,7 +10,7 @@ use gesture_stages::{InputError, ShardOutput};
 
 use super::dae_model::{DaeModelStage, load_model};
 use super::motion::Motion;
-use super::plan::{per_upstream_shard, upstream_manifest};
+use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::config::Config;
 use crate::error::PipelineError;
@@ -35,14 +35,7 @@ impl StageDef for DaeCodes {
 
     fn plan(&self, ctx: &Ctx<'_>, _: &Vec<String>) -> Result<Plan, PipelineError> {
         let mut plan = per_upstream_shard(ctx, Self::NAME, MOTION, "motion")?;
-        let model = upstream_manifest(ctx, Self::NAME, MODEL)?;
-        if let Some(e) = model.shards.get("all").filter(|e| !e.failed()) {
-            let fp = e.blake3.clone().unwrap_or_default();
-            for s in &mut plan.shards {
-                s.inputs
-                    .artifact(MODEL_INPUT, MODEL.name, MODEL.output_dir(ctx), fp.clone());
-            }
-        }
+        add_artifact_to_all(ctx, Self::NAME, &mut plan, MODEL, MODEL_INPUT)?;
         Ok(plan)
     }
 

@@ -21,6 +21,7 @@ pub mod audio_stats;
 pub mod dae_codes;
 pub mod dae_model;
 pub mod embedder;
+pub mod embedding_stats;
 pub mod eval_data;
 pub mod evaluate;
 pub mod fgd_model;
@@ -32,6 +33,7 @@ pub mod motion_stats;
 pub mod plan;
 pub mod registry;
 pub mod segment;
+pub mod text_features;
 pub mod word_embeddings;
 
 use std::collections::BTreeMap;

@@ -103,23 +103,65 @@ pub fn per_recording(
     sentences: StageRef,
     recordings: StageRef,
 ) -> Result<Plan, PipelineError> {
-    let s = upstream_manifest(ctx, me, sentences)?;
-    let r = upstream_manifest(ctx, me, recordings)?;
-    let shards = s
-        .shards
+    per_shard_of_all(
+        ctx,
+        me,
+        &[(sentences, "sentences"), (recordings, "recordings")],
+    )
+}
+
+/// One shard per id that every `(upstream, input name)` has a successful
+/// shard for, reading each as its input name.
+pub fn per_shard_of_all(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstreams: &[(StageRef, &str)],
+) -> Result<Plan, PipelineError> {
+    let manifests = upstreams
         .iter()
-        .filter_map(|(id, se)| {
-            let re = r.shards.get(id)?;
+        .map(|(u, _)| upstream_manifest(ctx, me, *u))
+        .collect::<Result<Vec<_>, _>>()?;
+    let Some(first) = manifests.first() else {
+        return Ok(Plan::new(Vec::new()));
+    };
+    let shards = first
+        .shards
+        .keys()
+        .filter_map(|id| {
             let mut inputs = Inputs::default();
-            (add_shard(&mut inputs, ctx, "sentences", sentences, se)
-                && add_shard(&mut inputs, ctx, "recordings", recordings, re))
-            .then(|| PlannedShard {
+            for ((u, name), m) in upstreams.iter().zip(&manifests) {
+                if !add_shard(&mut inputs, ctx, *name, *u, m.shards.get(id)?) {
+                    return None;
+                }
+            }
+            Some(PlannedShard {
                 id: id.clone(),
                 inputs,
             })
         })
         .collect();
     Ok(Plan::new(shards))
+}
+
+/// Give every shard of `plan` the fitted artifact of `upstream` as input
+/// `name`, when its fit succeeded (else the shards run without it and
+/// should say that the artifact is missing).
+pub fn add_artifact_to_all(
+    ctx: &Ctx<'_>,
+    me: &str,
+    plan: &mut Plan,
+    upstream: StageRef,
+    name: &str,
+) -> Result<(), PipelineError> {
+    let m = upstream_manifest(ctx, me, upstream)?;
+    if let Some(e) = m.shards.get("all").filter(|e| !e.failed()) {
+        let fp = e.blake3.clone().unwrap_or_default();
+        for s in &mut plan.shards {
+            s.inputs
+                .artifact(name, upstream.name, upstream.output_dir(ctx), fp.clone());
+        }
+    }
+    Ok(())
 }
 
 /// The split of a recordings shard: from the manifest's label, or (builds

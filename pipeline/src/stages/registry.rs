@@ -10,6 +10,7 @@ use super::bind;
 use super::dae_codes::DaeCodes;
 use super::dae_model::DaeModelStage;
 use super::embedder::EmbedderStage;
+use super::embedding_stats::EmbeddingStats;
 use super::evaluate::Evaluate;
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
@@ -17,6 +18,7 @@ use super::lexicon::LexiconStage;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
 use super::segment::Segment;
+use super::text_features::TextFeatures;
 use super::word_embeddings::WordEmbeddings;
 use crate::config::Config;
 use crate::graph::Graph;
@@ -37,6 +39,8 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(Align, config),
         bind(EmbedderStage, config),
         bind(WordEmbeddings, config),
+        bind(EmbeddingStats, config),
+        bind(TextFeatures, config),
         bind(FgdModelStage, config),
         bind(Evaluate, config),
     ])

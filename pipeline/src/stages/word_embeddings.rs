@@ -8,7 +8,7 @@ use gesture_stages::tables::word_embeddings::{self, Provider};
 use gesture_stages::{InputError, ShardOutput};
 
 use super::embedder::{EmbedderStage, load_embedder};
-use super::plan::{per_upstream_shard, upstream_manifest};
+use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::config::Config;
@@ -34,18 +34,7 @@ impl StageDef for WordEmbeddings {
 
     fn plan(&self, ctx: &Ctx<'_>, _: &Provider) -> Result<Plan, PipelineError> {
         let mut plan = per_upstream_shard(ctx, Self::NAME, SENTENCES, "sentences")?;
-        let model = upstream_manifest(ctx, Self::NAME, EMBEDDER)?;
-        if let Some(e) = model.shards.get("all").filter(|e| !e.failed()) {
-            let fp = e.blake3.clone().unwrap_or_default();
-            for s in &mut plan.shards {
-                s.inputs.artifact(
-                    EMBEDDER_INPUT,
-                    EMBEDDER.name,
-                    EMBEDDER.output_dir(ctx),
-                    fp.clone(),
-                );
-            }
-        }
+        add_artifact_to_all(ctx, Self::NAME, &mut plan, EMBEDDER, EMBEDDER_INPUT)?;
         Ok(plan)
     }
 

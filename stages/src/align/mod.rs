@@ -24,7 +24,7 @@ pub mod viterbi;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, Float64Array, Int32Array, StringArray};
+use arrow::array::{Array, ArrayRef, Float64Array, Int32Array, StringArray};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::ALIGNMENTS;
 use serde::{Deserialize, Serialize};
@@ -434,6 +434,58 @@ pub fn table(
     ];
     RecordBatch::try_new(ALIGNMENTS.schema(), columns)
         .map_err(|e| InputError::new(format!("internal: alignments table: {e}")))
+}
+
+/// The sentences of an `alignments` batch, in the order they first appear
+/// (the inverse of [`table`]; the cost is not stored and reads as 0).
+pub fn from_table(batch: &RecordBatch) -> Result<Vec<SentenceAlignment>, InputError> {
+    fn get<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, InputError> {
+        b.column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<T>())
+            .ok_or_else(|| {
+                InputError::at(format!("alignments.{name}"), "missing column or wrong type")
+            })
+    }
+    let sid = get::<StringArray>(batch, "sentence_id")?;
+    let tier = get::<StringArray>(batch, "tier")?;
+    let label = get::<StringArray>(batch, "label")?;
+    let start = get::<Float64Array>(batch, "start_s")?;
+    let end = get::<Float64Array>(batch, "end_s")?;
+    let word_index = get::<Int32Array>(batch, "word_index")?;
+    let token = get::<Int32Array>(batch, "token")?;
+    let stress = get::<Int32Array>(batch, "stress")?;
+    let opt = |a: &Int32Array, r: usize| (!a.is_null(r)).then(|| a.value(r));
+    let mut out: Vec<SentenceAlignment> = Vec::new();
+    for r in 0..batch.num_rows() {
+        if out.last().is_none_or(|s| s.sentence_id != sid.value(r)) {
+            out.push(SentenceAlignment {
+                sentence_id: sid.value(r).to_string(),
+                words: Vec::new(),
+                phones: Vec::new(),
+                transcript_cost: 0.0,
+            });
+        }
+        let s = out.last_mut().expect("pushed above");
+        let row = Aligned {
+            label: label.value(r).to_string(),
+            start_s: start.value(r),
+            end_s: end.value(r),
+            word_index: opt(word_index, r),
+            token: opt(token, r),
+            stress: opt(stress, r),
+        };
+        match tier.value(r) {
+            "word" => s.words.push(row),
+            "phone" => s.phones.push(row),
+            other => {
+                return Err(InputError::at(
+                    format!("alignments row {r}"),
+                    format!("tier {other:?} is neither word nor phone"),
+                ));
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Whether an `alignments` label is a silence row (`sil` or `sp`).

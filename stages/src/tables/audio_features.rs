@@ -9,14 +9,14 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use arrow::array::{
-    Array, ArrayRef, Float32Array, Float64Array, Int32Array, Int64Array, ListArray, StringArray,
+    Array, ArrayRef, Float32Array, Float64Array, Int32Array, ListArray, StringArray,
 };
 use arrow::buffer::OffsetBuffer;
 use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
 
-use crate::columns::{MeanStd, float_list};
+use crate::columns::{MeanStd, float_list, stats_batch};
 use crate::error::{InputError, Issue};
 use crate::output::ShardOutput;
 use crate::signal::audio::{AudioParams, Frame, Frames100, features_100};
@@ -198,29 +198,15 @@ pub fn audio_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
         }
     }
     let acc = acc.unwrap_or_else(|| MeanStd::new(0));
-    let (mean, std, n) = acc.finish();
     let dims = acc.dims().saturating_sub(scalars.len());
-    let feature: Vec<String> = (0..acc.dims())
-        .map(|d| {
-            if d < dims {
-                "mfcc".to_string()
-            } else {
-                scalars[d - dims].to_string()
-            }
-        })
-        .collect();
-    let dim: Vec<i32> = (0..acc.dims())
-        .map(|d| if d < dims { d as i32 } else { 0 })
-        .collect();
-    let columns: Vec<ArrayRef> = vec![
-        Arc::new(StringArray::from(feature)),
-        Arc::new(Int32Array::from(dim)),
-        Arc::new(Float64Array::from(mean)),
-        Arc::new(Float64Array::from(std)),
-        Arc::new(Int64Array::from(vec![n; acc.dims()])),
-    ];
-    let batch = RecordBatch::try_new(AUDIO_STATS.schema(), columns)
-        .map_err(|e| InputError::new(format!("internal: audio_stats batch: {e}")))?;
+    let batch = stats_batch(AUDIO_STATS.schema(), &acc, |d| {
+        if d < dims {
+            ("mfcc".to_string(), d as i32)
+        } else {
+            (scalars[d - dims].to_string(), 0)
+        }
+    })?;
+    let n = acc.finish().2;
     let mut stats = BTreeMap::new();
     stats.insert("frames".to_string(), n as f64);
     Ok(ShardOutput::new(batch, Vec::new(), stats))

@@ -8,7 +8,8 @@
 //! | [`segment`] | `segment`: `recordings` -> `sentences` |
 //! | [`lexicon_table`] | `lexicon`: `sentences` -> `lexicon` |
 //! | [`motion_table`] | `motion`: `sentences` + BVH -> `motion`; `motion_stats`: `motion` (train) -> `motion_stats` |
-//! | [`word_embeddings`] | `word_embeddings`: `sentences` + a provider ([`crate::embed`]) -> `word_embeddings` |
+//! | [`word_embeddings`] | `word_embeddings`: `sentences` + a provider ([`crate::embed`]) -> `word_embeddings`; `embedding_stats`: `word_embeddings` (train) -> `embedding_stats` |
+//! | [`text_features`] | `text_features`: `sentences` + `alignments` + `word_embeddings` -> `text_features` |
 //! | [`audio_features`] | `audio_features`: `sentences` + audio -> `audio_features`; `audio_stats`: `audio_features` (train) -> `audio_stats` |
 //!
 //! (The `align` stage lives with its aligner in [`crate::align`].)
@@ -25,4 +26,5 @@ pub mod ingest;
 pub mod lexicon_table;
 pub mod motion_table;
 pub mod segment;
+pub mod text_features;
 pub mod word_embeddings;

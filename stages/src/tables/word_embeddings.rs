@@ -9,9 +9,10 @@ use arrow::array::{
     ArrayRef, BooleanBuilder, Float32Builder, Int32Builder, ListBuilder, StringArray, StringBuilder,
 };
 use arrow::record_batch::RecordBatch;
-use gesture_schemas::WORD_EMBEDDINGS;
+use gesture_schemas::{EMBEDDING_STATS, WORD_EMBEDDINGS};
 use serde::{Deserialize, Serialize};
 
+use crate::columns::{MeanStd, float_list, stats_batch};
 use crate::embed::{self, Embedder};
 use crate::error::InputError;
 use crate::output::ShardOutput;
@@ -112,6 +113,32 @@ pub fn word_embeddings(
     out.metadata
         .insert(PROVIDER_KEY.into(), embedder.provider().to_string());
     Ok(out)
+}
+
+/// Per-dimension mean and population std of the vectors of `tables` (the
+/// train split's word_embeddings shards), each transcript word once.
+pub fn embedding_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
+    let mut acc = MeanStd::new(embed::WIDTH);
+    for t in tables {
+        let (values, width) = float_list(t, "vector", "word_embeddings.vector")?;
+        if values.is_empty() {
+            continue;
+        }
+        if width != acc.dims() {
+            return Err(InputError::at(
+                "word_embeddings.vector",
+                format!("{width} values per word, expected {}", acc.dims()),
+            ));
+        }
+        for row in values.chunks_exact(width) {
+            acc.add(row.iter().map(|&v| f64::from(v)));
+        }
+    }
+    let batch = stats_batch(EMBEDDING_STATS.schema(), &acc, |d| {
+        ("embedding".to_string(), d as i32)
+    })?;
+    let stats = BTreeMap::from([("words".to_string(), acc.finish().2 as f64)]);
+    Ok(ShardOutput::new(batch, Vec::new(), stats))
 }
 
 /// Human summary of the stage's stats, summed over shards.

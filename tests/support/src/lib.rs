@@ -47,6 +47,32 @@ pub fn fixture(test: &str, rel: &str) -> Option<PathBuf> {
     }
 }
 
+/// The repository's demo corpus (`data/demo`) in a temporary folder: its
+/// audio, transcripts and alignments linked, its `corpus.toml` copied, its
+/// procedural motion generated there by `gesture demo-motion` (`gesture`
+/// is the binary). Returns the folder's guard and the corpus path.
+pub fn demo_with_motion(gesture: &std::path::Path) -> (tempfile::TempDir, PathBuf) {
+    let demo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/demo");
+    let dir = tempfile::tempdir().unwrap();
+    let corpus = dir.path().join("demo");
+    std::fs::create_dir_all(&corpus).unwrap();
+    for sub in ["Audio", "Transcripts", "Alignments"] {
+        std::os::unix::fs::symlink(demo.join(sub), corpus.join(sub)).unwrap();
+    }
+    std::fs::copy(demo.join("corpus.toml"), corpus.join("corpus.toml")).unwrap();
+    let o = std::process::Command::new(gesture)
+        .arg("demo-motion")
+        .arg(&corpus)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "gesture demo-motion: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (dir, corpus)
+}
+
 /// A Python that imports every one of `modules` (`$GESTURE_PYTHON`, the
 /// repository's `.venv` that `make test` installs, or `python3`), or `None`
 /// after a SKIPPED line.
