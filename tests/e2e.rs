@@ -51,7 +51,8 @@ impl Corpus {
             .unwrap();
             generated.push(id);
         }
-        // A short DAE schedule (2 + 2 pretraining, 3 fine-tuning epochs):
+        // A short DAE schedule (2 + 2 pretraining, 3 fine-tuning epochs) and
+        // a small gesture model (3 epochs on every 4th frame's window):
         // the tests check the machinery; `make demo` trains the paper's.
         // Without the spaCy model (`make models`), the word embeddings are
         // zeros here; tests/embed.rs checks the model itself.
@@ -72,6 +73,7 @@ impl Corpus {
             data.join("corpus.toml"),
             format!(
                 "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
+                 [model]\nwindow = 9\ndense = 32\nhidden = 16\ncontext = 16\nepochs = 3\nstride = 4\n\
                  [evaluate.fgd]\nwindow = 30\nepochs = 3\n\
                  [embeddings]\nprovider = \"{provider}\"\n"
             ),
@@ -688,7 +690,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 17] = [
+const OUTPUTS: [(&str, &str); 18] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -704,6 +706,7 @@ const OUTPUTS: [(&str, &str); 17] = [
     ("word_embeddings", "word_embeddings/word_embeddings"),
     ("embedding_stats", "embedding_stats/embedding_stats"),
     ("text_features", "text_features/text_features"),
+    ("model", "model"),
     ("fgd_model", "fgd_model"),
     ("evaluate", "evaluate"),
 ];
@@ -800,6 +803,8 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             "tmp-written@text_features:3",
             // The FGD encoder: mid-epoch, in its 2nd epoch.
             "fit-step@fgd_model:4",
+            // The gesture model: mid-epoch, in its 2nd epoch (6 steps an epoch).
+            "fit-step@model:8",
         ]
         .map(String::from),
     );
@@ -819,7 +824,10 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
         assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
-        if point.contains("@dae_model") || point.contains("fit-step@fgd_model") {
+        if point.contains("@dae_model")
+            || point.contains("fit-step@fgd_model")
+            || point.contains("fit-step@model")
+        {
             // The fit went on from its last epoch's checkpoint, and is then done.
             let stage = point.split(['@', ':']).nth(1).unwrap();
             assert!(

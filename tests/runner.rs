@@ -566,6 +566,7 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "word_embeddings",
             "embedding_stats",
             "text_features",
+            "model",
             "fgd_model",
             "evaluate"
         ]

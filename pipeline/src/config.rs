@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use gesture_stages::align::AlignParams;
 use gesture_stages::dae::DaeParams;
 use gesture_stages::eval::EvaluateParams;
+use gesture_stages::gesture::GestureParams;
 use gesture_stages::motion::MotionParams;
 use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
@@ -12,7 +13,6 @@ use gesture_stages::tables::lexicon_table::LexiconParams;
 use gesture_stages::tables::segment::SegmentParams;
 use gesture_stages::tables::text_features::TextFeaturesParams;
 use gesture_stages::tables::word_embeddings::EmbeddingsParams;
-use gesture_stages::text::vector::Group;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PipelineError;
@@ -50,24 +50,8 @@ pub struct Config {
     pub align: AlignParams,
     pub text_features: TextFeaturesParams,
     pub dae: DaeParams,
-    pub model: ModelParams,
+    pub model: GestureParams,
     pub evaluate: EvaluateParams,
-}
-
-/// The gesture model's settings (`[model]`); so far its inputs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ModelParams {
-    /// Feature groups of the input vector (ablations leave some out).
-    pub inputs: Vec<Group>,
-}
-
-impl Default for ModelParams {
-    fn default() -> Self {
-        Self {
-            inputs: Group::ALL.to_vec(),
-        }
-    }
 }
 
 impl Config {

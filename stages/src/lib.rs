@@ -12,8 +12,9 @@
 //! | [`motion`] | joint selection, BVH <-> exponential maps on the frame grid |
 //! | [`lexicon`] | phone set, normalisation, CMUdict, letter-to-sound |
 //! | [`align`] | the GMM-HMM forced aligner and its `align` stage |
-//! | [`models`] | burn models (config, module, forward), their weights format and the training loop |
+//! | [`models`] | burn models (config, module, forward: the DAE, the FGD encoder, the gesture BiLSTM), their weights format and the training loop |
 //! | [`dae`] | the motion representation: scaling, the DAE's training task, encode/decode, `dae_codes`, reconstruction metrics |
+//! | [`gesture`] | the gesture model's params, training task over on-the-fly windows, fit and prediction |
 //! | [`embed`] | word embeddings: spaCy's tokenizer and tok2vec network in Rust, static vectors + PCA, the `none` provider |
 //! | [`eval`] | objective measures of motion (GENEA 2020): positions, jerk, acceleration, speed histograms, Hellinger, CCA |
 //! | [`text`] | linguistic features: phone questions, syllables, per-frame text features, the model's input layout and vectoriser |
@@ -38,6 +39,7 @@ pub mod error;
 pub mod eval;
 pub mod formats;
 pub mod geometry;
+pub mod gesture;
 pub mod lexicon;
 pub mod models;
 pub mod motion;

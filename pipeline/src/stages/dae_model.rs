@@ -97,6 +97,26 @@ pub(crate) fn f64_column(
     Ok((0..c.len()).map(|i| c.value(i)).collect())
 }
 
+/// A trained model's artifact files: `config` as config.json (pretty),
+/// `weights` as weights.json, `log` as training_log.parquet (the
+/// training_log table, `model` naming the model). Shared by the fitting stages.
+pub(crate) fn model_files(
+    config: &serde_json::Value,
+    weights: &gesture_stages::models::weights::Weights,
+    model: &str,
+    log: &[LogRow],
+) -> Result<BTreeMap<String, Vec<u8>>, InputError> {
+    let mut config = serde_json::to_vec_pretty(config).expect("config serialises");
+    config.push(b'\n');
+    let log_bytes = parquet_io::encode(&log_table(model, log), &[])
+        .map_err(|e| InputError::new(format!("writing the training log: {e}")))?;
+    Ok(BTreeMap::from([
+        (CONFIG_FILE.to_string(), config),
+        (WEIGHTS_FILE.to_string(), weights.to_json()),
+        (LOG_FILE.to_string(), log_bytes),
+    ]))
+}
+
 /// The loop's hooks: a bar per epoch, the log line, checkpoints in the work
 /// folder (`checkpoint.bin`). Shared by every stage that trains a model.
 pub(crate) struct FitHooks<'a, 'w> {
@@ -242,15 +262,7 @@ impl StageDef for DaeModelStage {
             "train_frames": train.len() / width,
             "dev_frames": dev.len() / width,
         });
-        let mut config = serde_json::to_vec_pretty(&config).expect("config serialises");
-        config.push(b'\n');
-        let log_bytes = parquet_io::encode(&log_table("dae", &log), &[])
-            .map_err(|e| InputError::new(format!("writing the training log: {e}")))?;
-        let files = BTreeMap::from([
-            (CONFIG_FILE.to_string(), config),
-            (WEIGHTS_FILE.to_string(), model.weights.to_json()),
-            (LOG_FILE.to_string(), log_bytes),
-        ]);
+        let files = model_files(&config, &model.weights, "dae", &log)?;
         let last = |phase: &str| log.iter().rev().find(|r| r.phase == phase && r.best);
         let mut stats = BTreeMap::from([
             ("train_frames".to_string(), (train.len() / width) as f64),

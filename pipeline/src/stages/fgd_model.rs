@@ -11,11 +11,10 @@ use std::path::{Path, PathBuf};
 
 use gesture_stages::InputError;
 use gesture_stages::eval::fgd::{self, FgdFitError, FgdModel, FgdParams};
-use gesture_stages::models::log_table::log_table;
 use gesture_stages::models::train::{Checkpoint, TrainError};
 use serde::Serialize;
 
-use super::dae_model::{CHECKPOINT, FitHooks};
+use super::dae_model::{CHECKPOINT, CONFIG_FILE, FitHooks, WEIGHTS_FILE, model_files};
 use super::eval_data::{RecordingMotion, Render, ids};
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -26,7 +25,6 @@ use super::{
 };
 use crate::config::Config;
 use crate::error::PipelineError;
-use crate::parquet_io;
 
 pub struct FgdModelStage;
 
@@ -37,10 +35,6 @@ pub const FGD_ARTIFACT: ArtifactDef = ArtifactDef {
           BatchNorm statistics, params), weights.json (named tensors) and \
           training_log.parquet (the training_log table)",
 };
-
-const CONFIG_FILE: &str = "config.json";
-const WEIGHTS_FILE: &str = "weights.json";
-const LOG_FILE: &str = "training_log.parquet";
 
 const MOTION: StageRef = StageRef::of::<Motion>();
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();
@@ -176,15 +170,7 @@ impl StageDef for FgdModelStage {
             "train_frames": frames,
             "train_windows": windows,
         });
-        let mut config = serde_json::to_vec_pretty(&config).expect("config serialises");
-        config.push(b'\n');
-        let log_bytes = parquet_io::encode(&log_table("fgd", &log), &[])
-            .map_err(|e| InputError::new(format!("writing the training log: {e}")))?;
-        let files = BTreeMap::from([
-            (CONFIG_FILE.to_string(), config),
-            (WEIGHTS_FILE.to_string(), model.weights.to_json()),
-            (LOG_FILE.to_string(), log_bytes),
-        ]);
+        let files = model_files(&config, &model.weights, "fgd", &log)?;
         let mut stats = BTreeMap::from([
             ("train_frames".to_string(), frames as f64),
             ("train_windows".to_string(), windows as f64),

@@ -25,6 +25,7 @@ pub mod embedding_stats;
 pub mod eval_data;
 pub mod evaluate;
 pub mod fgd_model;
+pub mod gesture_model;
 pub mod ingest;
 pub mod inputs;
 pub mod lexicon;

@@ -13,6 +13,7 @@ use super::embedder::EmbedderStage;
 use super::embedding_stats::EmbeddingStats;
 use super::evaluate::Evaluate;
 use super::fgd_model::FgdModelStage;
+use super::gesture_model::GestureModelStage;
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::motion::Motion;
@@ -41,6 +42,7 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(WordEmbeddings, config),
         bind(EmbeddingStats, config),
         bind(TextFeatures, config),
+        bind(GestureModelStage, config),
         bind(FgdModelStage, config),
         bind(Evaluate, config),
     ])

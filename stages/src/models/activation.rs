@@ -17,10 +17,31 @@ pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
         .add_scalar(1.0)
 }
 
+/// sigmoid(x) = 1 / (1 + exp(-x)) in f32 ops (exp overflowing to infinity
+/// gives 0, underflowing gives 1).
+pub fn sigmoid<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    x.neg().exp().add_scalar(1.0).recip()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use burn::tensor::TensorData;
+
+    #[test]
+    fn sigmoid_matches_the_f64_one_and_saturates() {
+        let xs: Vec<f32> = vec![-1e4, -90.0, -3.0, 0.0, 0.5, 3.0, 90.0, 1e4];
+        let device = crate::models::cpu();
+        let t = Tensor::<1>::from_data(TensorData::new(xs.clone(), [xs.len()]), &device);
+        let ys = crate::models::dae::floats(sigmoid(t).into_data());
+        for (x, y) in xs.iter().zip(ys) {
+            let want = 1.0 / (1.0 + (-f64::from(*x)).exp());
+            assert!(
+                (f64::from(y) - want).abs() < 1e-7,
+                "sigmoid({x}) = {y}, not {want}"
+            );
+        }
+    }
 
     #[test]
     fn matches_the_f64_tanh() {

@@ -3,6 +3,7 @@
 //! and [`train`], the training loop every model uses.
 
 pub mod activation;
+pub mod bilstm;
 pub mod dae;
 pub mod fgd;
 pub mod log_table;
