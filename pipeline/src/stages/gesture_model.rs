@@ -213,6 +213,9 @@ impl StageDef for GestureModelStage {
         if let Some(v) = log.iter().rev().find(|r| r.best).and_then(|r| r.val_loss) {
             stats.insert("dev_loss".to_string(), v);
         }
+        if let Some(v) = model.dev_mean_baseline {
+            stats.insert("dev_mean_baseline".to_string(), v);
+        }
         let timings = BTreeMap::from([("training_s".to_string(), started.elapsed().as_secs_f64())]);
         Ok(ArtifactOutput {
             files,
@@ -225,10 +228,12 @@ impl StageDef for GestureModelStage {
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         let get = |k: &str| stats.get(k).copied().unwrap_or(f64::NAN);
         format!(
-            "gesture model trained on {} frames over {} epochs, dev MSE {:.4} (standardised codes)",
+            "gesture model trained on {} frames over {} epochs, dev MSE {:.4} (standardised codes; \
+             the train mean scores {:.4})",
             get("train_frames"),
             get("epochs"),
-            get("dev_loss")
+            get("dev_loss"),
+            get("dev_mean_baseline")
         )
     }
 }

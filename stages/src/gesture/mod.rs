@@ -117,6 +117,9 @@ pub struct GestureModel {
     pub code_std: Vec<f32>,
     /// The BatchNorm's inference statistics.
     pub norm: NormStats,
+    /// Dev MSE (standardised codes) of always predicting the train mean:
+    /// the bar the model's dev loss has to clear. None without a dev split.
+    pub dev_mean_baseline: Option<f64>,
     #[serde(skip)]
     pub weights: Weights,
 }
@@ -216,6 +219,14 @@ pub fn fit(
     let (code_mean, code_std) = standardisation(&data.train_codes);
     let train_y = standardise(&data.train_codes, &code_mean, &code_std);
     let dev_y = standardise(&data.dev_codes, &code_mean, &code_std);
+    let dev_mean_baseline = (!dev_y.values.is_empty()).then(|| {
+        dev_y
+            .values
+            .iter()
+            .map(|v| f64::from(*v).powi(2))
+            .sum::<f64>()
+            / dev_y.values.len() as f64
+    });
     let task = GestureTask::new(
         config.clone(),
         (data.train_x, train_y),
@@ -243,6 +254,7 @@ pub fn fit(
         code_mean,
         code_std,
         norm,
+        dev_mean_baseline,
         weights,
     };
     Ok((model, trained.log))
