@@ -213,6 +213,7 @@ impl StageDef for GestureModelStage {
         if let Some(v) = log.iter().rev().find(|r| r.best).and_then(|r| r.val_loss) {
             stats.insert("dev_loss".to_string(), v);
         }
+        stats.insert("train_mse".to_string(), model.train_mse);
         if let Some(v) = model.dev_mean_baseline {
             stats.insert("dev_mean_baseline".to_string(), v);
         }
@@ -229,11 +230,12 @@ impl StageDef for GestureModelStage {
         let get = |k: &str| stats.get(k).copied().unwrap_or(f64::NAN);
         format!(
             "gesture model trained on {} frames over {} epochs, dev MSE {:.4} (standardised codes; \
-             the train mean scores {:.4})",
+             the train mean scores {:.4}; on training frames the model scores {:.4})",
             get("train_frames"),
             get("epochs"),
             get("dev_loss"),
-            get("dev_mean_baseline")
+            get("dev_mean_baseline"),
+            get("train_mse")
         )
     }
 }

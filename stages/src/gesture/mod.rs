@@ -19,7 +19,7 @@ use crate::models::train::{self, Checkpoint, Hooks, LogRow, PhaseSpec, TrainErro
 use crate::models::weights::Weights;
 use crate::rng::{Rng, seed_of};
 use crate::text::vector::Group;
-use task::{GestureTask, norm_stats, predict_rows};
+use task::{GestureTask, norm_stats, predict_rows, predict_targets};
 use windows::Sequences;
 
 /// Code version of the model stages; bump when their output changes.
@@ -120,6 +120,10 @@ pub struct GestureModel {
     /// Dev MSE (standardised codes) of always predicting the train mean:
     /// the bar the model's dev loss has to clear. None without a dev split.
     pub dev_mean_baseline: Option<f64>,
+    /// The final model's MSE (standardised codes, inference mode) on up to
+    /// 4,096 training frames, evenly spaced: against the dev loss, how much
+    /// it overfits.
+    pub train_mse: f64,
     #[serde(skip)]
     pub weights: Weights,
 }
@@ -248,6 +252,16 @@ pub fn fit(
         .build(&weights, &crate::models::cpu())
         .map_err(|e| InputError::new(format!("internal: {e}")))?;
     let norm = norm_stats(&cpu_model, &task.train_x);
+    let n = task.train_x.rows();
+    let rows: Vec<usize> = (0..n).step_by(n.div_ceil(4096).max(1)).collect();
+    let pred = predict_targets(&cpu_model, &config, &norm, &task.train_x, &rows);
+    let target = task.train_y.gather_values(&rows);
+    let train_mse = pred
+        .iter()
+        .zip(&target)
+        .map(|(p, y)| f64::from(p - y).powi(2))
+        .sum::<f64>()
+        / pred.len().max(1) as f64;
     let model = GestureModel {
         config,
         inputs: params.inputs.clone(),
@@ -255,6 +269,7 @@ pub fn fit(
         code_std,
         norm,
         dev_mean_baseline,
+        train_mse,
         weights,
     };
     Ok((model, trained.log))

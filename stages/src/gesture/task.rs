@@ -96,12 +96,23 @@ pub fn predict_rows(
     stats: &NormStats,
     x: &Sequences,
 ) -> Vec<f32> {
+    let rows: Vec<usize> = (0..x.rows()).collect();
+    predict_targets(model, config, stats, x, &rows)
+}
+
+/// Predicted (standardised) codes of rows `targets` of `x`, in inference mode.
+pub fn predict_targets(
+    model: &GestureNet,
+    config: &GestureNetConfig,
+    stats: &NormStats,
+    x: &Sequences,
+    targets: &[usize],
+) -> Vec<f32> {
     let device = crate::models::cpu();
     let model = model.valid();
     let spans = x.spans();
-    let rows: Vec<usize> = (0..x.rows()).collect();
-    let mut out = Vec::with_capacity(x.rows() * config.output);
-    for chunk in rows.chunks(EVAL_BATCH) {
+    let mut out = Vec::with_capacity(targets.len() * config.output);
+    for chunk in targets.chunks(EVAL_BATCH) {
         let steps = x.steps(chunk, &spans, config.window, &device);
         out.extend(floats(model.forward(steps, Pass::Infer(stats)).into_data()));
     }

@@ -79,12 +79,18 @@ impl Sequences {
             .collect()
     }
 
-    /// The rows `targets` as one `[targets.len(), width]` tensor.
-    pub fn gather(&self, targets: &[usize], device: &Device) -> Tensor<2> {
+    /// The rows `targets`, row-major.
+    pub fn gather_values(&self, targets: &[usize]) -> Vec<f32> {
         let mut v = Vec::with_capacity(targets.len() * self.width);
         for &t in targets {
             v.extend_from_slice(self.row(t));
         }
+        v
+    }
+
+    /// The rows `targets` as one `[targets.len(), width]` tensor.
+    pub fn gather(&self, targets: &[usize], device: &Device) -> Tensor<2> {
+        let v = self.gather_values(targets);
         Tensor::from_data(TensorData::new(v, [targets.len(), self.width]), device)
     }
 }
