@@ -44,6 +44,31 @@ pub fn float_list(
     Ok((out, width))
 }
 
+/// The `sentence_id` and `frame` columns of a per-frame table (`table`
+/// names it in errors): the key rows of different per-frame tables match by.
+pub fn frame_keys(
+    batch: &RecordBatch,
+    table: &str,
+) -> Result<(arrow::array::StringArray, arrow::array::Int32Array), InputError> {
+    let s = batch
+        .column_by_name("sentence_id")
+        .and_then(|c| {
+            c.as_any()
+                .downcast_ref::<arrow::array::StringArray>()
+                .cloned()
+        })
+        .ok_or_else(|| InputError::at(format!("{table}.sentence_id"), "missing column"))?;
+    let f = batch
+        .column_by_name("frame")
+        .and_then(|c| {
+            c.as_any()
+                .downcast_ref::<arrow::array::Int32Array>()
+                .cloned()
+        })
+        .ok_or_else(|| InputError::at(format!("{table}.frame"), "missing column"))?;
+    Ok((s, f))
+}
+
 /// Per-dimension mean and population standard deviation, accumulated row by row.
 #[derive(Debug, Clone)]
 pub struct MeanStd {

@@ -4,11 +4,10 @@
 
 use std::collections::HashMap;
 
-use arrow::array::{Array, Int32Array, StringArray};
 use arrow::record_batch::RecordBatch;
 
 use super::windows::Sequences;
-use crate::columns::float_list;
+use crate::columns::{float_list, frame_keys};
 use crate::error::InputError;
 use crate::text::vector::Vectoriser;
 
@@ -19,18 +18,6 @@ pub struct RecordingRows {
     pub codes: Option<Sequences>,
     /// Sentences left out because some frame has no code (their motion was dropped).
     pub without_codes: usize,
-}
-
-fn keys(b: &RecordBatch, table: &str) -> Result<(StringArray, Int32Array), InputError> {
-    let s = b
-        .column_by_name("sentence_id")
-        .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
-        .ok_or_else(|| InputError::at(format!("{table}.sentence_id"), "missing column"))?;
-    let f = b
-        .column_by_name("frame")
-        .and_then(|c| c.as_any().downcast_ref::<Int32Array>().cloned())
-        .ok_or_else(|| InputError::at(format!("{table}.frame"), "missing column"))?;
-    Ok((s, f))
 }
 
 /// The rows of `text` (text_features) vectorised with `audio`
@@ -44,11 +31,11 @@ pub fn recording_rows(
 ) -> Result<RecordingRows, InputError> {
     let width = vectoriser.width();
     let matrix = vectoriser.matrix(text, audio)?;
-    let (sid, frame) = keys(text, "text_features")?;
+    let (sid, frame) = frame_keys(text, "text_features")?;
     let code_rows = match codes {
         Some(c) => {
             let (values, w) = float_list(c, "code", "dae_codes.code")?;
-            let (csid, cframe) = keys(c, "dae_codes")?;
+            let (csid, cframe) = frame_keys(c, "dae_codes")?;
             let at: HashMap<(String, i32), usize> = (0..c.num_rows())
                 .map(|r| ((csid.value(r).to_string(), cframe.value(r)), r))
                 .collect();

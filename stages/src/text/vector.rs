@@ -10,7 +10,7 @@ use arrow::array::{Array, BooleanArray, Float64Array, Int32Array, ListArray, Str
 use arrow::record_batch::RecordBatch;
 use serde::{Deserialize, Serialize};
 
-use crate::columns::float_list;
+use crate::columns::{float_list, frame_keys};
 use crate::error::InputError;
 use crate::lexicon::{PHONES, phone_index};
 use crate::text::features::{Bme, POSITIONS};
@@ -219,21 +219,8 @@ impl Vectoriser {
     /// of the same sentence and frame, which must exist.
     pub fn matrix(&self, text: &RecordBatch, audio: &RecordBatch) -> Result<Vec<f32>, InputError> {
         let t = TextColumns::of(text)?;
-        let keys = |b: &RecordBatch,
-                    table: &str|
-         -> Result<(StringArray, Int32Array), InputError> {
-            let s = b
-                .column_by_name("sentence_id")
-                .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
-                .ok_or_else(|| InputError::at(format!("{table}.sentence_id"), "missing column"))?;
-            let f = b
-                .column_by_name("frame")
-                .and_then(|c| c.as_any().downcast_ref::<Int32Array>().cloned())
-                .ok_or_else(|| InputError::at(format!("{table}.frame"), "missing column"))?;
-            Ok((s, f))
-        };
-        let (tsid, tframe) = keys(text, "text_features")?;
-        let (asid, aframe) = keys(audio, "audio_features")?;
+        let (tsid, tframe) = frame_keys(text, "text_features")?;
+        let (asid, aframe) = frame_keys(audio, "audio_features")?;
         let audio_row: HashMap<(&str, i32), usize> = (0..audio.num_rows())
             .map(|r| ((asid.value(r), aframe.value(r)), r))
             .collect();
