@@ -567,6 +567,11 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "embedding_stats",
             "text_features",
             "model",
+            "model_audio_only",
+            "model_text_only",
+            "model_no_embedding",
+            "predict",
+            "render",
             "fgd_model",
             "evaluate"
         ]

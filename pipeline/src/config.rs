@@ -6,7 +6,9 @@ use gesture_stages::align::AlignParams;
 use gesture_stages::dae::DaeParams;
 use gesture_stages::eval::EvaluateParams;
 use gesture_stages::gesture::GestureParams;
+use gesture_stages::gesture::predict::SmoothingParams;
 use gesture_stages::motion::MotionParams;
+use gesture_stages::motion::render::RenderParams;
 use gesture_stages::signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
 use gesture_stages::tables::lexicon_table::LexiconParams;
@@ -51,6 +53,8 @@ pub struct Config {
     pub text_features: TextFeaturesParams,
     pub dae: DaeParams,
     pub model: GestureParams,
+    pub smoothing: SmoothingParams,
+    pub render: RenderParams,
     pub evaluate: EvaluateParams,
 }
 

@@ -190,9 +190,11 @@ pub const DEMO_MOTION_SEED: u64 = 2020;
 
 /// Write `Motion/NAME.bvh` for every recording of a corpus that has an exact
 /// alignment (`Alignments/NAME.TextGrid`), its audio and its transcript: the
-/// demo corpus's procedural motion (`gesture_stages::demo_motion`).
+/// demo corpus's procedural motion (`gesture_stages::demo_motion`); and
+/// `Beats/NAME.csv`, the beats it planted (for the beat-timing score).
 pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
     use gesture_stages::demo_motion;
+    use gesture_stages::eval::beats::{BEATS_DIR, BeatMark, beats_csv};
     use gesture_stages::formats::{textgrid, transcript, wav};
     let dir = data.join("Alignments");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
@@ -259,6 +261,16 @@ pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
         .map_err(|e| fail(&tg_rel, e))?;
         let out = data.join(format!("Motion/{name}.bvh"));
         write_atomic(&out, bvh::write(&b).as_bytes())?;
+        // The planted beats, which the evaluation's beat-timing score reads.
+        let marks: Vec<BeatMark> = beats
+            .iter()
+            .map(|b| BeatMark {
+                onset_s: b.onset_s,
+                hand: b.hand.name().to_string(),
+            })
+            .collect();
+        let out = data.join(format!("{BEATS_DIR}/{name}.csv"));
+        write_atomic(&out, beats_csv(&marks).as_bytes())?;
         report.push(format!(
             "{name}: {} frames, {} beats",
             b.num_frames(),

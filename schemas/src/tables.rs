@@ -950,15 +950,24 @@ pub const DAE_CODES: TableDef = TableDef {
 
 pub const PREDICTIONS: TableDef = TableDef {
     name: "predictions",
-    version: 2,
+    version: 3,
     status: TableStatus::Draft,
     stage: "predict",
-    grain: "one row per (sentence, frame)",
+    grain: "one row per (model, sentence, frame)",
     sharding: "one shard per recording",
-    doc: "BiLSTM predictions: the DAE code and its decoded, smoothed exponential maps. Widths \
-          follow the params: `gesture.code_width` and `gesture.joints` in the file metadata",
+    doc: "The gesture models' predictions for every frame of every aligned sentence (all \
+          splits, and recordings without motion): the DAE code and its decoded, smoothed \
+          exponential maps. Widths follow the params: `gesture.code_width` and \
+          `gesture.joints` in the file metadata",
     columns: &[
         RECORDING_ID,
+        col(
+            "model",
+            utf8,
+            false,
+            "",
+            "Which model: model (all inputs) or an ablation, model_audio_only | model_text_only | model_no_embedding",
+        ),
         SENTENCE_ID,
         FRAME,
         FRAME_TIME,
@@ -974,7 +983,7 @@ pub const PREDICTIONS: TableDef = TableDef {
             list_f32,
             false,
             "rad",
-            "Decoded and Savitzky-Golay smoothed exponential maps: (x, y, z) per joint of `gesture.joints`",
+            "Decoded exponential maps, Savitzky-Golay smoothed along the sentence (`[smoothing]`): (x, y, z) per joint of `gesture.joints`",
         ),
     ],
 };

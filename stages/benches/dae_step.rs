@@ -40,7 +40,7 @@ fn main() {
     let mut model = task
         .model_of(&config.init(&mut rng, &device).weights(), &device)
         .unwrap();
-    let mut optim = adam(0.9);
+    let mut optim = adam(0.9, 0.0);
     let batch: Vec<usize> = (0..BATCH).collect();
     let mut steps = Vec::new();
     for i in 0..230 {

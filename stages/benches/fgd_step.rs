@@ -43,7 +43,7 @@ fn main() {
         let mut model = task
             .model_of(&config.init(&mut rng).unwrap(), &device)
             .unwrap();
-        let mut optim = adam(0.5);
+        let mut optim = adam(0.5, 0.0);
         let batch: Vec<usize> = (0..BATCH).collect();
         let mut steps = Vec::new();
         for i in 0..60 {

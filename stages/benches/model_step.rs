@@ -41,6 +41,7 @@ fn main() {
         (x, y),
         (Sequences::new(config.input), Sequences::new(config.output)),
         1,
+        0.0,
     );
     let device = gesture_stages::models::cpu().autodiff();
     let spec = PhaseSpec {
@@ -50,7 +51,7 @@ fn main() {
         patience: 0,
     };
     let mut model = task.model_of(&config.init(&mut rng), &device).unwrap();
-    let mut optim = adam(0.9);
+    let mut optim = adam(0.9, 0.0);
     let mut times = Vec::new();
     for i in 0..WARMUP + STEPS {
         let batch: Vec<usize> = (0..BATCH).map(|k| (i * BATCH + k) % 2000).collect();

@@ -32,6 +32,14 @@ const PHRASE_PAUSE_S: f64 = 0.5;
 const RETRACT_PAUSE_S: f64 = 0.9;
 const RAISE_S: f64 = 0.45;
 const RETRACT_S: f64 = 0.6;
+/// Where the arm that does not beat goes in a phrase, as a share of gesture
+/// space: with the active one, so that the phrase's drawn hand (which no
+/// input can predict) decides only which hand beats harder, not the
+/// posture. At 0.35 (the first version) the drawn hand set most of the arm
+/// variance and no model could beat the mean pose on the demo.
+const SUPPORT_LEVEL: f64 = 1.0;
+/// The other arm's beats, as a share of the active arm's.
+const SUPPORT_BEAT: f64 = 0.5;
 const BEAT_AMPLITUDE_DEG: f64 = 14.0;
 const NOD_DEG: f64 = 3.0;
 const SENTENCE_NOD_DEG: f64 = 7.0;
@@ -143,6 +151,15 @@ pub enum Hand {
 }
 
 impl Hand {
+    /// right | left | both, as the beats file writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hand::Right => "right",
+            Hand::Left => "left",
+            Hand::Both => "both",
+        }
+    }
+
     fn has(self, right: bool) -> bool {
         matches!(
             (self, right),
@@ -171,7 +188,11 @@ struct Phrase {
 fn arm_level(phrases: &[Phrase], right: bool, t: f64) -> f64 {
     let mut level: f64 = 0.0;
     for p in phrases {
-        let target = if p.hand.has(right) { 1.0 } else { 0.35 };
+        let target = if p.hand.has(right) {
+            1.0
+        } else {
+            SUPPORT_LEVEL
+        };
         let (a, b) = (p.start - RAISE_S, p.start);
         if t < a {
             break;
@@ -323,23 +344,42 @@ pub fn generate(
         let root = joints[0].first_channel;
         let sway = (tau * 0.07 * t + phase[0]).sin();
         set("Hips", 2, 3.0 * (tau * 0.05 * t + phase[1]).sin());
-        set("Spine", 0, 1.5 * (tau * 0.11 * t + phase[2]).sin());
-        // Breathing.
-        let breath = (tau * 0.25 * t + phase[3]).sin();
-        set("Spine1", 1, 0.8 * breath);
-        set("RightShoulder", 0, 1.0 * breath);
-        set("LeftShoulder", 0, -breath);
-        // Arms: rest (hanging) to gesture space (forward, elbow bent), plus beats.
-        for right in [true, false] {
-            let s = if right { 1.0 } else { -1.0 };
-            let level = arm_level(&phrases, right, t);
+        // Each arm's level and beat: the phrase's active hand(s) beat at full
+        // amplitude, the other arm at SUPPORT_BEAT of it.
+        let arm = |right: bool| {
             let beat: f64 = beats
                 .iter()
-                .filter(|b| b.hand.has(right))
                 .map(|b| {
-                    b.amplitude_deg * stroke((t - (b.onset_s - b.duration_s / 4.0)) / b.duration_s)
+                    let share = if b.hand.has(right) { 1.0 } else { SUPPORT_BEAT };
+                    share
+                        * b.amplitude_deg
+                        * stroke((t - (b.onset_s - b.duration_s / 4.0)) / b.duration_s)
                 })
                 .sum();
+            (arm_level(&phrases, right, t), beat)
+        };
+        let (right_arm, left_arm) = (arm(true), arm(false));
+        // Torso: a slight sway, a forward lean in gesture space and an accent on beats.
+        let level = 0.5 * (right_arm.0 + left_arm.0);
+        let accent = 0.5 * (right_arm.1 + left_arm.1) / BEAT_AMPLITUDE_DEG;
+        set("Spine", 0, 0.5 * (tau * 0.11 * t + phase[2]).sin());
+        set("Spine", 1, 2.0 * level + 1.0 * accent);
+        // Breathing, and the shoulders lifting with their arm's beat.
+        let breath = (tau * 0.25 * t + phase[3]).sin();
+        set("Spine1", 1, 0.4 * breath + 1.0 * accent);
+        set(
+            "RightShoulder",
+            0,
+            0.4 * breath + 2.0 * right_arm.1 / BEAT_AMPLITUDE_DEG,
+        );
+        set(
+            "LeftShoulder",
+            0,
+            -0.4 * breath - 2.0 * left_arm.1 / BEAT_AMPLITUDE_DEG,
+        );
+        // Arms: rest (hanging) to gesture space (forward, elbow bent), plus beats.
+        for (right, (level, beat)) in [(true, right_arm), (false, left_arm)] {
+            let s = if right { 1.0 } else { -1.0 };
             let (arm, fore, hand) = if right {
                 ("RightArm", "RightForeArm", "RightHand")
             } else {
@@ -359,7 +399,7 @@ pub fn generate(
         set(
             "Head",
             1,
-            0.7 * nod + 1.0 * (tau * 0.13 * t + phase[4]).sin(),
+            0.7 * nod + 0.4 * (tau * 0.13 * t + phase[4]).sin(),
         );
         v[root] = (1.0 * sway) as f32;
         v[root + 1] = 95.0 + 0.3 * breath as f32;

@@ -62,16 +62,21 @@ pub fn model_dir(build: &Path) -> PathBuf {
     build.join(DaeModelStage::NAME).join(DAE_ARTIFACT.name)
 }
 
-/// Load a DAE artifact folder.
-pub fn load_model(dir: &Path) -> Result<DaeModel, InputError> {
+/// A model artifact's config.json and weights.json, read; errors name the file.
+pub(crate) fn model_bytes(dir: &Path) -> Result<(Vec<u8>, Vec<u8>), InputError> {
     let read = |name: &str| {
         let p = dir.join(name);
         std::fs::read(&p).map_err(|e| {
             InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string())
         })
     };
-    DaeModel::from_files(&read(CONFIG_FILE)?, &read(WEIGHTS_FILE)?)
-        .map_err(|e| e.in_file(&dir.display().to_string()))
+    Ok((read(CONFIG_FILE)?, read(WEIGHTS_FILE)?))
+}
+
+/// Load a DAE artifact folder.
+pub fn load_model(dir: &Path) -> Result<DaeModel, InputError> {
+    let (config, weights) = model_bytes(dir)?;
+    DaeModel::from_files(&config, &weights).map_err(|e| e.in_file(&dir.display().to_string()))
 }
 
 /// Every `{prefix}/<id>` motion shard's exp maps, concatenated.

@@ -22,6 +22,8 @@ pub struct RecordingMotion {
     pub reference: Vec<f32>,
     /// (sentence id, exp maps: frames x 3 per joint, rad), in table order.
     pub sentences: Vec<(String, Vec<f64>)>,
+    /// Each sentence's first frame time from the recording's start, s.
+    pub starts: Vec<f64>,
 }
 
 /// Settings shared by the loaders.
@@ -51,12 +53,14 @@ impl RecordingMotion {
         let skeleton =
             bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
         let sentences = motion_table::sentences(&motion).map_err(|e| e.in_file(&table))?;
+        let starts = sentence_starts(&motion).map_err(|e| e.in_file(&table))?;
         Ok(Some(Self {
             id: id.to_string(),
             file: file.clone(),
             reference: mean_pose(&skeleton),
             skeleton,
             sentences,
+            starts,
         }))
     }
 
@@ -81,4 +85,24 @@ pub fn ids(inputs: &Inputs, prefix: &str) -> Vec<String> {
         .into_iter()
         .map(|(id, _)| id.to_string())
         .collect()
+}
+
+/// The first `time_s` of each run of rows of one sentence, in table order.
+fn sentence_starts(b: &arrow::array::RecordBatch) -> Result<Vec<f64>, InputError> {
+    use arrow::array::{Float64Array, StringArray};
+    let ids = b
+        .column_by_name("sentence_id")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+        .ok_or_else(|| InputError::at("sentence_id", "missing or not a string column"))?;
+    let time = b
+        .column_by_name("time_s")
+        .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
+        .ok_or_else(|| InputError::at("time_s", "missing or not Float64"))?;
+    let mut out = Vec::new();
+    for r in 0..b.num_rows() {
+        if r == 0 || ids.value(r) != ids.value(r - 1) {
+            out.push(time.value(r));
+        }
+    }
+    Ok(out)
 }

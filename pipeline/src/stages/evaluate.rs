@@ -9,13 +9,23 @@
 //! - `mismatched`: each sentence gets the natural motion of a sentence of
 //!   another recording (the challenge's control M), drawn by seed;
 //! - `dae_reconstruction`: natural motion through the DAE (the
-//!   representation's upper bound).
+//!   representation's upper bound);
+//! - `model` and each trained ablation (`model_audio_only`, ...): the
+//!   predictions table's smoothed exp maps.
+//!
+//! Beside the GENEA measures: the code MSE (each system's DAE code against
+//! natural motion's, frame by frame; a model's own predicted code) and,
+//! where the corpus has `Beats/<recording>.csv` (the demo does), the beat
+//! timing score of `gesture_stages::eval::beats`.
 
 use std::collections::BTreeMap;
 
 use gesture_stages::InputError;
+use gesture_stages::eval::beats::{BEATS_DIR, parse_beats};
+use gesture_stages::eval::extras::Extras;
 use gesture_stages::eval::score::{Sequences, score};
 use gesture_stages::eval::{EvaluateParams, metrics_table};
+use gesture_stages::gesture::predict::{PredictedSentence, model_sentences, models_in};
 use gesture_stages::rng::seed_of;
 use gesture_stages::tables::motion_table;
 use serde::Serialize;
@@ -27,9 +37,10 @@ use super::ingest::Ingest;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
 use super::plan::{add_corpus_shard, add_split, upstream_manifest};
+use super::predict::Predict;
 use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef,
+    StageRef, corpus_fingerprint,
 };
 use crate::config::Config;
 use crate::error::PipelineError;
@@ -50,6 +61,7 @@ const RECORDINGS: StageRef = StageRef::of::<Ingest>();
 const STATS: StageRef = StageRef::of::<MotionStats>();
 const DAE: StageRef = StageRef::of::<DaeModelStage>();
 const FGD: StageRef = StageRef::of::<FgdModelStage>();
+const PREDICTIONS: StageRef = StageRef::of::<Predict>();
 
 /// The stage's params.
 #[derive(Debug, Clone, Serialize)]
@@ -118,12 +130,53 @@ fn mismatched(
     )
 }
 
+fn to_f32(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// Every model's predicted sentences in predictions input `name`, by
+/// model and sentence id; empty when the recording has no predictions.
+fn predictions_of(
+    inputs: &Inputs,
+    name: &str,
+) -> Result<BTreeMap<String, BTreeMap<String, PredictedSentence>>, InputError> {
+    let mut out = BTreeMap::new();
+    if inputs.table(name).is_err() {
+        return Ok(out);
+    }
+    let b = inputs.read(name)?;
+    let file = format!("{}.parquet", name.replacen('_', "/", 1));
+    for m in models_in(&b) {
+        let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
+        out.insert(
+            m,
+            sentences.into_iter().map(|s| (s.id.clone(), s)).collect(),
+        );
+    }
+    Ok(out)
+}
+
+/// The beat onsets of corpus input `name` (a beats file), if planned.
+fn beats_of(ctx: &Ctx<'_>, inputs: &Inputs, name: &str) -> Result<Option<Vec<f64>>, InputError> {
+    let Some(rel) = inputs.corpus_path(name) else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(ctx.data_dir.join(rel))
+        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+    Ok(Some(
+        parse_beats(&text, rel)?
+            .into_iter()
+            .map(|b| b.onset_s)
+            .collect(),
+    ))
+}
+
 impl StageDef for Evaluate {
     type Params = EvaluateStageParams;
     const NAME: &'static str = "evaluate";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
-    const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD];
+    const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
     fn params(config: &Config) -> EvaluateStageParams {
         EvaluateStageParams {
@@ -156,6 +209,24 @@ impl StageDef for Evaluate {
                 &r,
                 &mut inputs,
             )?;
+            if split == "train" {
+                continue;
+            }
+            add_split(
+                ctx,
+                Self::NAME,
+                (PREDICTIONS, RECORDINGS),
+                split,
+                &format!("{split}_predictions"),
+                &mut inputs,
+            )?;
+            for id in ids(&inputs, &r) {
+                let rel = format!("{BEATS_DIR}/{id}.csv");
+                if ctx.data_dir.join(&rel).is_file() {
+                    let fp = corpus_fingerprint(ctx, &rel);
+                    inputs.corpus(format!("{split}_beats/{id}"), &rel, fp);
+                }
+            }
         }
         add_artifact(ctx, Self::NAME, DAE, "dae", &mut inputs);
         add_artifact(ctx, Self::NAME, FGD, "fgd", &mut inputs);
@@ -217,34 +288,75 @@ impl StageDef for Evaluate {
                 Sequences::new(),
             );
             let prefixes = (format!("{split}_motion"), format!("{split}_recordings"));
+            let mut models: BTreeMap<String, Sequences> = BTreeMap::new();
+            let mut extras = Extras::default();
             for id in ids(inputs, &prefixes.0) {
                 let Some(rec) =
                     RecordingMotion::load(ctx, inputs, &id, (&prefixes.0, &prefixes.1))?
                 else {
                     continue;
                 };
-                for (sentence, expmap) in &rec.sentences {
+                let predicted = predictions_of(inputs, &format!("{split}_predictions/{id}"))?;
+                let onsets = beats_of(ctx, inputs, &format!("{split}_beats/{id}"))?;
+                for ((sentence, expmap), &start) in rec.sentences.iter().zip(&rec.starts) {
                     let frames = expmap.len() / width;
                     if frames < 4 {
                         continue;
                     }
-                    natural.insert(sentence.clone(), rec.positions(expmap, &render)?);
+                    let truth = match &dae {
+                        Some(m) => Some(m.encode(&to_f32(expmap))?),
+                        None => None,
+                    };
+                    // Each system's positions, code MSE and beat timing.
+                    let mut add = |name: &str,
+                                   exp: &[f64],
+                                   code: Option<Vec<f32>>,
+                                   seqs: &mut Sequences|
+                     -> Result<(), InputError> {
+                        let pos = rec.positions(exp, &render)?;
+                        if let Some(o) = &onsets {
+                            extras.add_beats(name, &pos, start, o)?;
+                        }
+                        if let (Some(t), Some(m)) = (&truth, &dae) {
+                            let c = match code {
+                                Some(c) => c,
+                                None => m.encode(&to_f32(exp))?,
+                            };
+                            extras.add_code(name, &c, t);
+                        }
+                        seqs.insert(sentence.clone(), pos);
+                        Ok(())
+                    };
+                    add("natural", expmap, None, &mut natural)?;
                     groups.insert(sentence.clone(), id.clone());
                     let held: Vec<f64> = mean.iter().copied().cycle().take(expmap.len()).collect();
-                    still.insert(sentence.clone(), rec.positions(&held, &render)?);
+                    add("mean_pose", &held, None, &mut still)?;
                     match mismatched(&everything, (&id, sentence), frames, width, e.seed) {
-                        Some(m) => {
-                            other.insert(sentence.clone(), rec.positions(&m, &render)?);
-                        }
+                        Some(m) => add("mismatched", &m, None, &mut other)?,
                         None => problems.push(format!(
                             "mismatched/{sentence}: no other recording to take motion from"
                         )),
                     }
                     if let Some(model) = &dae {
-                        let x: Vec<f32> = expmap.iter().map(|&v| v as f32).collect();
-                        let y: Vec<f64> =
-                            model.reconstruct(&x)?.into_iter().map(f64::from).collect();
-                        recon.insert(sentence.clone(), rec.positions(&y, &render)?);
+                        let y: Vec<f64> = model
+                            .reconstruct(&to_f32(expmap))?
+                            .into_iter()
+                            .map(f64::from)
+                            .collect();
+                        add("dae_reconstruction", &y, None, &mut recon)?;
+                    }
+                    for (name, by_sentence) in &predicted {
+                        match by_sentence.get(sentence) {
+                            Some(p) if p.expmap.len() == expmap.len() => {
+                                let seqs = models.entry(name.clone()).or_default();
+                                add(name, &p.expmap, Some(p.code.clone()), seqs)?;
+                            }
+                            Some(p) => problems.push(format!(
+                                "{name}/{sentence}: {} predicted frames, the motion has {frames}",
+                                p.expmap.len() / width
+                            )),
+                            None => problems.push(format!("{name}/{sentence}: not predicted")),
+                        }
                     }
                 }
             }
@@ -262,6 +374,18 @@ impl StageDef for Evaluate {
             if dae.is_some() {
                 systems.push(("dae_reconstruction".to_string(), &recon));
             }
+            for (name, seqs) in &models {
+                // Every sentence or none: the measures compare the same sentences.
+                if seqs.len() == natural.len() {
+                    systems.push((name.clone(), seqs));
+                } else {
+                    problems.push(format!(
+                        "{name}: {} of {} sentences predicted, not scored",
+                        seqs.len(),
+                        natural.len()
+                    ));
+                }
+            }
             let mut scored = score(
                 &natural,
                 &systems,
@@ -277,6 +401,15 @@ impl StageDef for Evaluate {
             }
             stats.insert(format!("sentences_{split}"), natural.len() as f64);
             rows.append(&mut scored.rows);
+            rows.extend(extras.rows(split));
+            for (name, _) in &systems {
+                if let Some(v) = extras.code_mse(name) {
+                    stats.insert(format!("code_mse_{split}_{name}"), v);
+                }
+                if let Some(v) = extras.beat_score(name) {
+                    stats.insert(format!("beat_{split}_{name}"), v);
+                }
+            }
             let header = format!(
                 "Split {split}: {} sentences (AJ, AA, histograms per sentence; CCA per recording, \
                  over its sentences concatenated); fps {}, joints {}",
@@ -286,6 +419,17 @@ impl StageDef for Evaluate {
             );
             let text = crate::evaluate::report(split, &header, &scored, encoder.as_ref());
             report.push_str(&format!("\n#{text}"));
+            let table = extras.markdown();
+            if !table.is_empty() {
+                report.push_str(&format!(
+                    "\n### {split}: code MSE and beat timing\n\nCode MSE: each frame's DAE code \
+                     against natural motion's (a model's own predicted code), mean over frames \
+                     and code dimensions. Beat timing: per sentence, the share of shifted \
+                     timings (0.25-1 s either way) that the planted beats' timing out-correlates \
+                     with the summed wrist speed, mean over sentences (1: on the beats, 0.5: \
+                     unrelated motion or none).\n\n{table}"
+                ));
+            }
             let p = crate::evaluate::plots(&scored, &e.joints, split);
             report.push_str(&p.markdown);
             problems.extend(p.problems);

@@ -14,7 +14,7 @@ use gesture_stages::eval::fgd::{self, FgdFitError, FgdModel, FgdParams};
 use gesture_stages::models::train::{Checkpoint, TrainError};
 use serde::Serialize;
 
-use super::dae_model::{CHECKPOINT, CONFIG_FILE, FitHooks, WEIGHTS_FILE, model_files};
+use super::dae_model::{CHECKPOINT, FitHooks, model_files};
 use super::eval_data::{RecordingMotion, Render, ids};
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -58,14 +58,8 @@ pub fn model_dir(build: &Path) -> PathBuf {
 
 /// Load an FGD encoder artifact folder.
 pub fn load_model(dir: &Path) -> Result<FgdModel, InputError> {
-    let read = |name: &str| {
-        let p = dir.join(name);
-        std::fs::read(&p).map_err(|e| {
-            InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string())
-        })
-    };
-    FgdModel::from_files(&read(CONFIG_FILE)?, &read(WEIGHTS_FILE)?)
-        .map_err(|e| e.in_file(&dir.display().to_string()))
+    let (config, weights) = super::dae_model::model_bytes(dir)?;
+    FgdModel::from_files(&config, &weights).map_err(|e| e.in_file(&dir.display().to_string()))
 }
 
 impl StageDef for FgdModelStage {

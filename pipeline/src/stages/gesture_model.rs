@@ -1,7 +1,10 @@
 //! Stage `model`: fit the gesture model (paper 2.4) on the train split's
 //! text and audio features and DAE codes, model selection on dev ->
 //! artifact `gesture` (`<build>/model/gesture/`: config.json, weights.json,
-//! training_log.parquet).
+//! training_log.parquet). The ablations are the same stage over fewer input
+//! groups: `model_audio_only` -> `gesture_audio_only`, and so on; each is
+//! planned (one shard) only when `[model] ablations` names it, else it has
+//! nothing to build.
 //!
 //! One shard over the corpus: inputs `<table>/<id>` and `dev_<table>/<id>`
 //! for text_features, audio_features and dae_codes, plus audio_stats and
@@ -10,14 +13,15 @@
 //! last epoch and ends with the same bytes as an uninterrupted one.
 
 use std::collections::BTreeMap;
+use std::marker::PhantomData;
 
 use gesture_stages::InputError;
 use gesture_stages::gesture::inputs::{extend, recording_rows};
 use gesture_stages::gesture::windows::Sequences;
-use gesture_stages::gesture::{self, FitData, FitError, GestureParams};
+use gesture_stages::gesture::{self, Ablation, FitData, FitError, GestureParams};
 use gesture_stages::models::train::{Checkpoint, TrainError};
 use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::Vectoriser;
+use gesture_stages::text::vector::{Group, Vectoriser};
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
@@ -33,16 +37,108 @@ use super::{
 };
 use crate::config::Config;
 use crate::error::PipelineError;
+use serde::Serialize;
 
-pub struct GestureModelStage;
+/// Which model a [`GestureModelStage`] fits: the full one or an ablation.
+pub trait Variant: Send + Sync + 'static {
+    const STAGE: &'static str;
+    const ARTIFACT: &'static ArtifactDef;
+    const ABLATION: Option<Ablation>;
+}
 
-pub const GESTURE_ARTIFACT: ArtifactDef = ArtifactDef {
-    name: "gesture",
-    version: 1,
-    doc: "The gesture model: config.json (network shape, input groups, the codes' standardisation, \
-          the BatchNorm's inference statistics, params), weights.json (named tensors) and \
-          training_log.parquet (the training_log table)",
-};
+/// The fitting stage of the model `V`.
+pub struct GestureModelStage<V: Variant>(PhantomData<V>);
+
+impl<V: Variant> GestureModelStage<V> {
+    pub const fn new() -> Self {
+        Self(PhantomData)
+    }
+}
+
+impl<V: Variant> Default for GestureModelStage<V> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The params of one model's stage: its own settings, and whether the
+/// config asks for it (an ablation not named in `[model] ablations` plans nothing).
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelStageParams {
+    pub trained: bool,
+    pub model: GestureParams,
+}
+
+macro_rules! variant {
+    ($ty:ident, $stage:literal, $artifact:ident, $name:literal, $ablation:expr, $what:literal) => {
+        pub struct $ty;
+        pub const $artifact: ArtifactDef = ArtifactDef {
+            name: $name,
+            version: 1,
+            doc: concat!(
+                $what,
+                ": config.json (network shape, input groups, the codes' standardisation, \
+                 the BatchNorm's inference statistics, params), weights.json (named tensors) and \
+                 training_log.parquet (the training_log table)"
+            ),
+        };
+        impl Variant for $ty {
+            const STAGE: &'static str = $stage;
+            const ARTIFACT: &'static ArtifactDef = &$artifact;
+            const ABLATION: Option<Ablation> = $ablation;
+        }
+    };
+}
+
+variant!(
+    Full,
+    "model",
+    GESTURE_ARTIFACT,
+    "gesture",
+    None,
+    "The gesture model"
+);
+variant!(
+    AudioOnly,
+    "model_audio_only",
+    AUDIO_ONLY_ARTIFACT,
+    "gesture_audio_only",
+    Some(Ablation::AudioOnly),
+    "The gesture model's audio-only ablation"
+);
+variant!(
+    TextOnly,
+    "model_text_only",
+    TEXT_ONLY_ARTIFACT,
+    "gesture_text_only",
+    Some(Ablation::TextOnly),
+    "The gesture model's text-only ablation"
+);
+variant!(
+    NoEmbedding,
+    "model_no_embedding",
+    NO_EMBEDDING_ARTIFACT,
+    "gesture_no_embedding",
+    Some(Ablation::NoEmbedding),
+    "The gesture model's ablation without the word embedding"
+);
+
+/// Every model stage: (system name in predictions and the evaluation, stage).
+pub const MODELS: [(&str, StageRef); 4] = [
+    ("model", StageRef::of::<GestureModelStage<Full>>()),
+    (
+        "model_audio_only",
+        StageRef::of::<GestureModelStage<AudioOnly>>(),
+    ),
+    (
+        "model_text_only",
+        StageRef::of::<GestureModelStage<TextOnly>>(),
+    ),
+    (
+        "model_no_embedding",
+        StageRef::of::<GestureModelStage<NoEmbedding>>(),
+    ),
+];
 
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
@@ -56,10 +152,11 @@ const TABLES: [(StageRef, &str); 3] = [
     (CODES, "dae_codes"),
 ];
 
-/// The vectoriser of `params`' input groups over the planned stats inputs.
-pub fn vectoriser(inputs: &Inputs, params: &GestureParams) -> Result<Vectoriser, InputError> {
+/// The vectoriser of input `groups` over the planned stats inputs
+/// (`audio_stats`, `embedding_stats`).
+pub fn vectoriser_of(inputs: &Inputs, groups: &[Group]) -> Result<Vectoriser, InputError> {
     Vectoriser::new(
-        &params.inputs,
+        groups,
         QuestionSet::builtin(),
         &inputs.read("audio_stats")?,
         &inputs.read("embedding_stats")?,
@@ -100,11 +197,11 @@ fn split_rows(
     Ok((x, y, without))
 }
 
-impl StageDef for GestureModelStage {
-    type Params = GestureParams;
-    const NAME: &'static str = "model";
+impl<V: Variant> StageDef for GestureModelStage<V> {
+    type Params = ModelStageParams;
+    const NAME: &'static str = V::STAGE;
     const VERSION: u32 = gesture::VERSION;
-    const OUTPUT: Output = Output::Artifact(&GESTURE_ARTIFACT);
+    const OUTPUT: Output = Output::Artifact(V::ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[
         TEXT,
         AUDIO,
@@ -114,11 +211,17 @@ impl StageDef for GestureModelStage {
         RECORDINGS,
     ];
 
-    fn params(config: &Config) -> GestureParams {
-        config.model.clone()
+    fn params(config: &Config) -> ModelStageParams {
+        ModelStageParams {
+            trained: V::ABLATION.is_none_or(|a| config.model.ablations.contains(&a)),
+            model: config.model.of(V::ABLATION),
+        }
     }
 
-    fn plan(&self, ctx: &Ctx<'_>, _: &GestureParams) -> Result<Plan, PipelineError> {
+    fn plan(&self, ctx: &Ctx<'_>, p: &ModelStageParams) -> Result<Plan, PipelineError> {
+        if !p.trained {
+            return Ok(Plan::new(Vec::new()));
+        }
         let mut inputs = Inputs::default();
         add_corpus_shard(
             ctx,
@@ -152,12 +255,13 @@ impl StageDef for GestureModelStage {
     fn fit(
         &self,
         _ctx: &Ctx<'_>,
-        params: &GestureParams,
+        p: &ModelStageParams,
         shard: &PlannedShard,
         work: &FitWork<'_>,
     ) -> Result<ArtifactOutput, InputError> {
+        let params = &p.model;
         let started = std::time::Instant::now();
-        let v = vectoriser(&shard.inputs, params)?;
+        let v = vectoriser_of(&shard.inputs, &params.inputs)?;
         let (train_x, train_codes, dropped) = split_rows(&shard.inputs, &v, "")?;
         let (dev_x, dev_codes, _) = split_rows(&shard.inputs, &v, "dev_")?;
         let (train_frames, dev_frames) = (train_x.rows(), dev_x.rows());
@@ -228,9 +332,16 @@ impl StageDef for GestureModelStage {
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         let get = |k: &str| stats.get(k).copied().unwrap_or(f64::NAN);
+        if stats.is_empty() {
+            return format!(
+                "{}: not trained (`[model] ablations` does not name it)",
+                V::ARTIFACT.name
+            );
+        }
         format!(
-            "gesture model trained on {} frames over {} epochs, dev MSE {:.4} (standardised codes; \
+            "{} trained on {} frames over {} epochs, dev MSE {:.4} (standardised codes; \
              the train mean scores {:.4}; on training frames the model scores {:.4})",
+            V::ARTIFACT.name,
             get("train_frames"),
             get("epochs"),
             get("dev_loss"),

@@ -13,11 +13,13 @@ use super::embedder::EmbedderStage;
 use super::embedding_stats::EmbeddingStats;
 use super::evaluate::Evaluate;
 use super::fgd_model::FgdModelStage;
-use super::gesture_model::GestureModelStage;
+use super::gesture_model::{AudioOnly, Full, GestureModelStage, NoEmbedding, TextOnly};
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
+use super::predict::Predict;
+use super::render::Render;
 use super::segment::Segment;
 use super::text_features::TextFeatures;
 use super::word_embeddings::WordEmbeddings;
@@ -42,7 +44,12 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(WordEmbeddings, config),
         bind(EmbeddingStats, config),
         bind(TextFeatures, config),
-        bind(GestureModelStage, config),
+        bind(GestureModelStage::<Full>::new(), config),
+        bind(GestureModelStage::<AudioOnly>::new(), config),
+        bind(GestureModelStage::<TextOnly>::new(), config),
+        bind(GestureModelStage::<NoEmbedding>::new(), config),
+        bind(Predict, config),
+        bind(Render, config),
         bind(FgdModelStage, config),
         bind(Evaluate, config),
     ])

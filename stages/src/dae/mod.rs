@@ -23,7 +23,7 @@ use scaling::Scaling;
 use task::{DaeTask, PHASES};
 
 /// Code version of the DAE stages; bump when their output changes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The `[dae]` params.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -100,6 +100,7 @@ impl DaeParams {
                 phase(PHASES[2], self.finetune_epochs, self.finetune_learning_rate),
             ],
             beta1: 0.9,
+            weight_decay: 0.0,
         }
     }
 }

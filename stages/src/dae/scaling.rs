@@ -1,18 +1,21 @@
 //! The DAE's input scaling (the reference code's): each exp-map value minus
 //! the training mean pose, divided by the dimension's largest absolute
-//! deviation over the training frames, so that training inputs lie in
-//! [-1, 1], the range of the tanh output layer.
+//! deviation over the training frames (floored at [`SCALE_FLOOR_RAD`]), so
+//! that training inputs lie in [-1, 1], the range of the tanh output layer.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
+
+/// The smallest scale, rad (about 1.1 degrees).
+pub const SCALE_FLOOR_RAD: f64 = 0.02;
 
 /// Per-dimension constants, fitted on the training frames.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scaling {
     /// Training mean pose (motion_stats.mean), rad.
     pub mean: Vec<f64>,
-    /// Largest |x - mean| over the training frames, rad (1 for a constant dimension).
+    /// Largest |x - mean| over the training frames, rad, at least [`SCALE_FLOOR_RAD`].
     pub scale: Vec<f64>,
     /// Standard deviation of the input noise in scaled units:
     /// noise factor x motion_stats.std / scale.
@@ -36,10 +39,12 @@ impl Scaling {
                 *s = s.max((f64::from(x) - m).abs());
             }
         }
+        // A dimension that barely moves (a joint's axis that only picks up
+        // round-off, or 0.1 deg of sway) would otherwise be blown up to the
+        // full [-1, 1] range, and its noise would weigh in the codes like a
+        // gesture: scale it as if it moved SCALE_FLOOR_RAD.
         for s in &mut scale {
-            if *s < 1e-9 {
-                *s = 1.0;
-            }
+            *s = s.max(SCALE_FLOOR_RAD);
         }
         let noise_std = std.iter().zip(&scale).map(|(d, s)| noise * d / s).collect();
         Ok(Self {

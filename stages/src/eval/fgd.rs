@@ -377,6 +377,7 @@ pub fn train_params(p: &FgdParams) -> train::TrainParams {
             patience: 0,
         }],
         beta1: p.beta1,
+        weight_decay: 0.0,
     }
 }
 

@@ -3,7 +3,9 @@
 //! speed histograms and their Hellinger distance, canonical correlation,
 //! the Frechet Gesture Distance; the scoring of systems and its pictures.
 
+pub mod beats;
 pub mod cca;
+pub mod extras;
 pub mod fgd;
 pub mod frechet;
 pub mod kinematics;

@@ -8,6 +8,7 @@
 //! README's "Gesture model" section.
 
 pub mod inputs;
+pub mod predict;
 pub mod task;
 pub mod windows;
 
@@ -43,11 +44,65 @@ pub struct GestureParams {
     /// ...stopping after this many without a better dev loss (15).
     pub patience: usize,
     pub learning_rate: f64,
+    /// L2 penalty on every weight (0: none, the paper's).
+    pub weight_decay: f64,
+    /// Std of Gaussian noise added to each standardised input value in
+    /// training (0: none, the paper's).
+    pub input_noise: f64,
     /// Train on every `stride`-th frame's window only (1: every frame).
     pub stride: usize,
     pub seed: u64,
     /// Fewest training frames a fit accepts.
     pub min_train_frames: usize,
+    /// Ablations trained beside the full model, each its own artifact
+    /// (`audio_only` also serves speech without words).
+    pub ablations: Vec<Ablation>,
+}
+
+/// A model trained on fewer input groups, for comparison (and, audio only,
+/// for speech without a transcript).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ablation {
+    /// The audio features alone (the audio baseline's inputs).
+    AudioOnly,
+    /// Every group but the audio features.
+    TextOnly,
+    /// Every group but the word embedding.
+    NoEmbedding,
+}
+
+impl Ablation {
+    pub const ALL: [Ablation; 3] = [
+        Ablation::AudioOnly,
+        Ablation::TextOnly,
+        Ablation::NoEmbedding,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Ablation::AudioOnly => "audio_only",
+            Ablation::TextOnly => "text_only",
+            Ablation::NoEmbedding => "no_embedding",
+        }
+    }
+
+    /// The ablation's input groups, from the full model's.
+    pub fn inputs(self, full: &[Group]) -> Vec<Group> {
+        match self {
+            Ablation::AudioOnly => vec![Group::Audio],
+            Ablation::TextOnly => full
+                .iter()
+                .copied()
+                .filter(|g| *g != Group::Audio)
+                .collect(),
+            Ablation::NoEmbedding => full
+                .iter()
+                .copied()
+                .filter(|g| *g != Group::Embedding)
+                .collect(),
+        }
+    }
 }
 
 impl Default for GestureParams {
@@ -63,14 +118,32 @@ impl Default for GestureParams {
             epochs: 300,
             patience: 15,
             learning_rate: 3e-4,
+            weight_decay: 0.0,
+            input_noise: 0.0,
             stride: 1,
             seed: 1,
             min_train_frames: 256,
+            ablations: vec![Ablation::AudioOnly],
         }
     }
 }
 
 impl GestureParams {
+    /// The params of one model: these with `ablation`'s inputs (the full
+    /// model's for None) and no ablations, so that a model's params (and
+    /// its key) do not change when another model is added or removed.
+    pub fn of(&self, ablation: Option<Ablation>) -> GestureParams {
+        let inputs = match ablation {
+            Some(a) => a.inputs(&self.inputs),
+            None => self.inputs.clone(),
+        };
+        GestureParams {
+            inputs,
+            ablations: Vec::new(),
+            ..self.clone()
+        }
+    }
+
     pub fn network(&self, input: usize, output: usize) -> GestureNetConfig {
         GestureNetConfig {
             input,
@@ -94,6 +167,7 @@ impl GestureParams {
                 patience: self.patience,
             }],
             beta1: 0.9,
+            weight_decay: self.weight_decay,
         }
     }
 }
@@ -236,6 +310,7 @@ pub fn fit(
         (data.train_x, train_y),
         (data.dev_x, dev_y),
         params.stride,
+        params.input_noise,
     );
     let device = crate::models::cpu().autodiff();
     let initial = config.init(&mut Rng::new(seed_of("model/init", params.seed)));
@@ -276,6 +351,17 @@ pub fn fit(
 }
 
 impl GestureModel {
+    /// The model from an artifact's config.json and weights.json bytes.
+    pub fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError> {
+        let (mut m, w): (GestureModel, _) =
+            crate::models::weights::model_from_files(config, weights)?;
+        m.config
+            .build(&w, &crate::models::cpu())
+            .map_err(|e| InputError::new(e.to_string()).in_file("weights.json"))?;
+        m.weights = w;
+        Ok(m)
+    }
+
     /// The DAE codes of every row of `x` (inputs from the vectoriser with
     /// this model's groups), `config.output` per row.
     pub fn predict(&self, x: &Sequences) -> Result<Vec<f32>, InputError> {

@@ -32,6 +32,8 @@ pub struct GestureTask {
     pub targets: Vec<usize>,
     pub dev_x: Sequences,
     pub dev_y: Sequences,
+    /// Std of the Gaussian noise added to every (standardised) training input.
+    pub input_noise: f64,
     train_spans: Vec<Range<usize>>,
 }
 
@@ -41,10 +43,12 @@ impl GestureTask {
         train: (Sequences, Sequences),
         dev: (Sequences, Sequences),
         stride: usize,
+        input_noise: f64,
     ) -> Self {
         let targets = (0..train.0.rows()).step_by(stride.max(1)).collect();
         Self {
             config,
+            input_noise,
             train_spans: train.0.spans(),
             train_x: train.0,
             train_y: train.1,
@@ -135,9 +139,19 @@ impl Task for GestureTask {
         device: &Device,
     ) -> Tensor<1> {
         let rows: Vec<usize> = batch.iter().map(|&b| self.targets[b]).collect();
-        let steps = self
+        let mut steps = self
             .train_x
             .steps(&rows, &self.train_spans, self.config.window, device);
+        if self.input_noise > 0.0 {
+            let width = self.train_x.width;
+            for s in &mut steps {
+                let noise: Vec<f32> = (0..rows.len() * width)
+                    .map(|_| (rng.normal() * self.input_noise) as f32)
+                    .collect();
+                *s = s.clone()
+                    + Tensor::from_data(TensorData::new(noise, [rows.len(), width]), device);
+            }
+        }
         let p = self.config.dropout;
         let masks = (0..self.config.window)
             .map(|_| {

@@ -149,6 +149,13 @@ impl GestureNetConfig {
         };
         for (name, kind) in self.layers() {
             match kind {
+                // The output layer starts at zero: the untrained model predicts
+                // the training mean (0 in standardised codes), the baseline
+                // training has to improve on, instead of random codes.
+                Kind::Dense(i, o) if name == "out" => {
+                    w.insert(format!("{name}.weight"), vec![i, o], vec![0.0; i * o]);
+                    w.insert(format!("{name}.bias"), vec![o], vec![0.0; o]);
+                }
                 Kind::Dense(i, o) => {
                     w.insert(format!("{name}.weight"), vec![i, o], glorot(i, o));
                     w.insert(format!("{name}.bias"), vec![o], vec![0.0; o]);
@@ -464,7 +471,13 @@ mod tests {
         let c = small();
         let cpu = crate::models::cpu();
         let ad = cpu.clone().autodiff();
-        let w = c.init(&mut Rng::new(3));
+        let mut w = c.init(&mut Rng::new(3));
+        // The output layer starts at zero; give it values so that every
+        // layer below it has a gradient to check.
+        let (i, o) = (2 * c.hidden, c.output);
+        let mut r = Rng::new(5);
+        let out: Vec<f32> = (0..i * o).map(|_| (r.uniform() - 0.5) as f32).collect();
+        w.insert("out.weight".into(), vec![i, o], out);
         let x = window(&c, 4, &mut Rng::new(4), &cpu);
         let target: Vec<f32> = (0..8).map(|k| k as f32 * 0.1).collect();
         let loss_of = |w: &Weights, device: &Device| -> Tensor<1> {

@@ -9,6 +9,7 @@
 //! I/O: checkpoints go to the caller as bytes.
 
 use burn::module::Module;
+use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
@@ -71,6 +72,10 @@ pub struct TrainParams {
     pub phases: Vec<PhaseSpec>,
     /// Adam's first-moment decay (0.9; the FGD autoencoder's reference uses 0.5).
     pub beta1: f64,
+    /// L2 penalty added to every gradient (Adam's `weight_decay`, as in
+    /// PyTorch's Adam and Keras's kernel regulariser); 0: none.
+    #[serde(default)]
+    pub weight_decay: f64,
 }
 
 /// The best weights of the current phase.
@@ -178,11 +183,14 @@ pub fn step<T: Task>(
 
 /// A fresh Adam: betas `beta1`, 0.999 and epsilon 1e-8, as in the Adam
 /// paper, TensorFlow's AdamOptimizer (the reference code) and PyTorch
-/// (burn's default epsilon is 1e-5).
-pub fn adam(beta1: f64) -> ModuleOptimizer {
+/// (burn's default epsilon is 1e-5); an L2 penalty of `weight_decay` when positive.
+pub fn adam(beta1: f64, weight_decay: f64) -> ModuleOptimizer {
     AdamConfig::new()
         .with_beta_1(beta1 as f32)
         .with_epsilon(1e-8)
+        .with_weight_decay(
+            (weight_decay > 0.0).then(|| WeightDecayConfig::new(weight_decay as f32)),
+        )
         .init()
 }
 
@@ -221,7 +229,7 @@ pub fn train<T: Task>(
             .map_err(|e| TrainError::Checkpoint(e.to_string()))
     };
     let mut model = load(&ck.model)?;
-    let mut optim = adam(params.beta1);
+    let mut optim = adam(params.beta1, params.weight_decay);
     if !ck.optimizer.is_empty() {
         optim = optim
             .from_bytes(burn::tensor::Bytes::from_bytes_vec(ck.optimizer.clone()))
@@ -238,7 +246,7 @@ pub fn train<T: Task>(
             ck.phase += 1;
             ck.epochs_done = 0;
             ck.stale = 0;
-            optim = adam(params.beta1);
+            optim = adam(params.beta1, params.weight_decay);
             continue;
         }
         let epoch = ck.epochs_done + 1;

@@ -4,6 +4,8 @@
 //! - [`forward`]: BVH -> exponential maps on the shared frame grid.
 //! - [`inverse`]: exponential maps -> Savitzky-Golay -> BVH, and the mean
 //!   pose that fills the channels the features do not drive.
+//! - [`render`]: a recording's sentences on its full frame grid, the gaps
+//!   filled, to a BVH of the audio's length.
 //!
 //! Owns: the joint selection ([`MotionParams`], [`PAPER_JOINTS`],
 //! [`select_joints`]) and the resampling between frame rates. Built on
@@ -13,6 +15,7 @@
 
 pub mod forward;
 pub mod inverse;
+pub mod render;
 
 use serde::{Deserialize, Serialize};
 

@@ -32,19 +32,36 @@ pub enum Group {
     Embedding,
     /// B/M/E of phone in syllable ... phrase in sentence.
     Structure,
+    /// The lexical stress of the frame's syllable, one-hot 0/1/2 (none in
+    /// silence). Not in the paper's Table 1: our addition, since stressed
+    /// syllables are where beats fall (the paper's 2.2.2 cites it as a
+    /// gesture cue, and the demo's README shows the dev-split gain).
+    Stress,
     /// MFCCs, log F0, energy and their deltas (z-normalised).
     Audio,
 }
 
 impl Group {
     /// Every group, in vector order (the paper's Table 1, then audio).
-    pub const ALL: [Group; 7] = [
+    /// The paper's vector (Table 1 and the audio): 412 values per frame.
+    pub const PAPER: [Group; 7] = [
         Group::Phone,
         Group::FramePosition,
         Group::Questions,
         Group::Context,
         Group::Embedding,
         Group::Structure,
+        Group::Audio,
+    ];
+
+    pub const ALL: [Group; 8] = [
+        Group::Phone,
+        Group::FramePosition,
+        Group::Questions,
+        Group::Context,
+        Group::Embedding,
+        Group::Structure,
+        Group::Stress,
         Group::Audio,
     ];
 
@@ -56,6 +73,7 @@ impl Group {
             Group::Context => "context",
             Group::Embedding => "embedding",
             Group::Structure => "structure",
+            Group::Stress => "stress",
             Group::Audio => "audio",
         }
     }
@@ -107,6 +125,7 @@ pub fn layout(
                         .for_each(|b| push(g, format!("{p}={}", b.as_str())));
                 }
             }
+            Group::Stress => (0..3).for_each(|k| push(g, format!("stress={k}"))),
             Group::Audio => {
                 (0..numcep).for_each(|d| push(g, format!("mfcc[{d}]")));
                 AUDIO_SCALARS.iter().for_each(|s| push(g, s.to_string()));
@@ -309,6 +328,19 @@ impl Vectoriser {
                             at += 3;
                         }
                     }
+                    Group::Stress => {
+                        if !t.stress.is_null(r) {
+                            let k = t.stress.value(r);
+                            if !(0..3).contains(&k) {
+                                return Err(InputError::at(
+                                    format!("text_features.stress row {r}"),
+                                    format!("{k} is not a stress of 0, 1 or 2"),
+                                ));
+                            }
+                            row[at + k as usize] = 1.0;
+                        }
+                        at += 3;
+                    }
                     Group::Audio => {
                         let a = *audio_row
                             .get(&(tsid.value(r), tframe.value(r)))
@@ -345,6 +377,7 @@ struct TextColumns {
     word_index: Int32Array,
     embedding: ListArray,
     positions: Vec<StringArray>,
+    stress: Int32Array,
 }
 
 impl TextColumns {
@@ -373,6 +406,7 @@ impl TextColumns {
                 .iter()
                 .map(|c| get(b, c))
                 .collect::<Result<_, _>>()?,
+            stress: get(b, "stress")?,
         })
     }
 
@@ -514,7 +548,7 @@ mod tests {
 
     #[test]
     fn one_frame_by_hand() {
-        let v = vectoriser(&Group::ALL);
+        let v = vectoriser(&Group::PAPER);
         assert_eq!(v.width(), 41 + 3 + 57 + 164 + 96 + 21 + 30);
         let qs = QuestionSet::builtin();
         let m = v.matrix(&text(&qs), &audio()).unwrap();
@@ -556,12 +590,18 @@ mod tests {
         assert!(sil[265..382].iter().all(|x| *x == 0.0));
         assert_eq!(sil[40], 1.0);
         assert_eq!(sil[41], 1.0);
+        // Stress: the syllable's (1) one-hot; none in silence.
+        let m = vectoriser(&[Group::Stress])
+            .matrix(&text(&qs), &audio())
+            .unwrap();
+        assert_eq!(m, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(vectoriser(&Group::ALL).width(), 415);
     }
 
     #[test]
     fn the_layout_names_every_dimension_once_and_groups_switch_off() {
         let qs = QuestionSet::builtin();
-        let all = layout(&Group::ALL, &qs, 96, 26);
+        let all = layout(&Group::PAPER, &qs, 96, 26);
         assert_eq!(all.len(), 412);
         let mut names: Vec<&str> = all.iter().map(|d| d.name.as_str()).collect();
         names.sort_unstable();
@@ -578,7 +618,7 @@ mod tests {
         let m = v.matrix(&text(&qs), &audio()).unwrap();
         assert_eq!(m.len(), 2 * 71);
         assert_eq!(m[5], 1.0);
-        let no_embedding: Vec<Group> = Group::ALL
+        let no_embedding: Vec<Group> = Group::PAPER
             .into_iter()
             .filter(|g| *g != Group::Embedding)
             .collect();

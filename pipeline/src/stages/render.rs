@@ -1,0 +1,218 @@
+//! Stage `render`: the full model's predictions of every recording -> one
+//! BVH per recording, the audio's full length at the corpus's motion rate
+//! -> artifact `bvh` (`<build>/render/bvh/<recording>.bvh`).
+//!
+//! Skeleton and the channels the model does not drive (the root, the legs)
+//! come from the reference BVH (`[render] reference`, default the first
+//! training recording's), its mean pose; the root therefore stays at the
+//! reference's mean pose. Frames between sentences follow the fill rule of
+//! `gesture_stages::motion::render` (a blend to the training mean pose).
+
+use std::collections::BTreeMap;
+
+use arrow::array::{Array, StringArray};
+use gesture_stages::InputError;
+use gesture_stages::formats::bvh::{self, Bvh};
+use gesture_stages::gesture::predict::model_sentences;
+use gesture_stages::motion::inverse::mean_pose;
+use gesture_stages::motion::render::{Placed, RenderParams, fill, grid_frames_for, render};
+use gesture_stages::motion::select_joints;
+use serde::Serialize;
+
+use super::dae_model::f64_column;
+use super::gesture_model::MODELS;
+use super::ingest::Ingest;
+use super::motion_stats::MotionStats;
+use super::plan::{add_corpus_shard, all_shards, corpus_file};
+use super::predict::Predict;
+use super::{
+    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
+    StageRef, corpus_fingerprint,
+};
+use crate::config::Config;
+use crate::error::PipelineError;
+
+pub struct Render;
+
+pub const BVH_ARTIFACT: ArtifactDef = ArtifactDef {
+    name: "bvh",
+    version: 1,
+    doc: "One BVH per recording (<recording>.bvh): the full model's motion for the whole \
+          audio at the corpus's motion rate, on the reference skeleton",
+};
+
+const PREDICTIONS: StageRef = StageRef::of::<Predict>();
+const RECORDINGS: StageRef = StageRef::of::<Ingest>();
+const STATS: StageRef = StageRef::of::<MotionStats>();
+/// Input name of a configured reference BVH.
+const REFERENCE: &str = "reference_bvh";
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderStageParams {
+    pub render: RenderParams,
+    pub motion_joints: Vec<String>,
+    /// The frame grid's rate, Hz.
+    pub fps: f64,
+}
+
+/// A recordings shard's float column `name` (one row), if set.
+fn number(b: &arrow::array::RecordBatch, name: &str) -> Option<f64> {
+    use arrow::array::{Float64Array, Int64Array};
+    let c = b.column_by_name(name)?;
+    if c.is_empty() || c.is_null(0) {
+        return None;
+    }
+    if let Some(f) = c.as_any().downcast_ref::<Float64Array>() {
+        return Some(f.value(0));
+    }
+    c.as_any()
+        .downcast_ref::<Int64Array>()
+        .map(|i| i.value(0) as f64)
+}
+
+impl StageDef for Render {
+    type Params = RenderStageParams;
+    const NAME: &'static str = "render";
+    const VERSION: u32 = 1;
+    const OUTPUT: Output = Output::Artifact(&BVH_ARTIFACT);
+    const UPSTREAM: &'static [StageRef] = &[PREDICTIONS, RECORDINGS, STATS];
+
+    fn params(config: &Config) -> RenderStageParams {
+        RenderStageParams {
+            render: config.render.clone(),
+            motion_joints: config.motion.joints.clone(),
+            fps: config.segment.fps,
+        }
+    }
+
+    fn plan(&self, ctx: &Ctx<'_>, p: &RenderStageParams) -> Result<Plan, PipelineError> {
+        let mut inputs = Inputs::default();
+        all_shards(ctx, Self::NAME, PREDICTIONS, &mut inputs)?;
+        all_shards(ctx, Self::NAME, RECORDINGS, &mut inputs)?;
+        add_corpus_shard(ctx, Self::NAME, STATS, "motion_stats", &mut inputs)?;
+        if !p.render.reference.is_empty() {
+            let rel = &p.render.reference;
+            inputs.corpus(REFERENCE, rel, corpus_fingerprint(ctx, rel));
+        }
+        Ok(Plan::one(inputs))
+    }
+
+    fn fit(
+        &self,
+        ctx: &Ctx<'_>,
+        p: &RenderStageParams,
+        shard: &PlannedShard,
+        work: &FitWork<'_>,
+    ) -> Result<ArtifactOutput, InputError> {
+        let started = std::time::Instant::now();
+        let inputs = &shard.inputs;
+        let (file, skeleton) = reference(ctx, inputs, &p.render)?;
+        let joints = select_joints(&skeleton, &p.motion_joints).map_err(|e| e.in_file(&file))?;
+        let pose = mean_pose(&skeleton);
+        let mean = f64_column(&inputs.read("motion_stats")?, "mean")?;
+        if mean.len() != joints.len() * 3 {
+            return Err(InputError::at(
+                "motion_stats.mean",
+                format!(
+                    "{} values, the motion's joints have {}",
+                    mean.len(),
+                    joints.len() * 3
+                ),
+            ));
+        }
+        let mut files = BTreeMap::new();
+        let mut stats = BTreeMap::new();
+        let (mut seconds, mut frames_out) = (0.0, 0.0);
+        for (id, path) in inputs.tables("predictions") {
+            let table = format!("predictions/{id}.parquet");
+            let predictions = super::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
+            let sentences =
+                model_sentences(&predictions, MODELS[0].0).map_err(|e| e.in_file(&table))?;
+            let recordings = inputs.read(&format!("recordings/{id}"))?;
+            let duration = number(&recordings, "audio_duration_s").ok_or_else(|| {
+                InputError::at("recordings.audio_duration_s", "missing").in_file(&table)
+            })?;
+            let fps_out = number(&recordings, "motion_fps").unwrap_or(skeleton.fps());
+            let placed: Vec<Placed<'_>> = sentences
+                .iter()
+                .map(|s| Placed {
+                    first: (s.start_s * p.fps).round().max(0.0) as usize,
+                    expmap: &s.expmap,
+                })
+                .collect();
+            let grid_frames = grid_frames_for(duration, p.fps);
+            let grid = fill(&placed, grid_frames, &mean, p.render.blend_s * p.fps);
+            let b = render(&skeleton, &joints, &grid, p.fps, &pose, fps_out, duration)
+                .map_err(|e| e.in_file(&table))?;
+            seconds += duration;
+            frames_out += b.num_frames() as f64;
+            files.insert(format!("{id}.bvh"), bvh::write(&b).into_bytes());
+        }
+        stats.insert("recordings".to_string(), files.len() as f64);
+        stats.insert("duration_s".to_string(), seconds);
+        stats.insert("frames".to_string(), frames_out);
+        (work.log)(&format!(
+            "[{}] {} BVH files, {seconds:.1} s of motion, skeleton from {file}",
+            Self::NAME,
+            files.len()
+        ));
+        let timings = BTreeMap::from([("render_s".to_string(), started.elapsed().as_secs_f64())]);
+        Ok(ArtifactOutput {
+            files,
+            issues: Vec::new(),
+            stats,
+            timings,
+        })
+    }
+
+    fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
+        let get = |k: &str| stats.get(k).copied().unwrap_or(0.0);
+        format!(
+            "{} BVH files rendered, {:.1} min of motion ({} frames)",
+            get("recordings"),
+            get("duration_s") / 60.0,
+            get("frames")
+        )
+    }
+}
+
+/// The reference skeleton: the configured BVH, or the planned training recording's.
+fn reference(
+    ctx: &Ctx<'_>,
+    inputs: &Inputs,
+    p: &RenderParams,
+) -> Result<(String, Bvh), InputError> {
+    let (file, bytes) = if !p.reference.is_empty() {
+        let bytes = std::fs::read(ctx.data_dir.join(&p.reference)).map_err(|e| {
+            InputError::new(format!(
+                "cannot read the reference BVH ([render] reference): {e}"
+            ))
+            .in_file(&p.reference)
+        })?;
+        (p.reference.clone(), bytes)
+    } else {
+        // Every recordings shard is an input (they name and hash the BVH files).
+        let mut found = None;
+        for (_, path) in inputs.tables("recordings") {
+            let recordings = super::inputs::read_shard(path)?;
+            let split = recordings
+                .column_by_name("split")
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+                .filter(|c| c.len() == 1 && !c.is_null(0))
+                .map(|c| c.value(0).to_string());
+            if split.as_deref() == Some("train")
+                && let Some(f) = corpus_file(ctx, &recordings, "motion")?
+            {
+                found = Some(f);
+                break;
+            }
+        }
+        found.ok_or_else(|| {
+            InputError::new(
+                "no training recording with motion to take the skeleton from; set [render] reference",
+            )
+        })?
+    };
+    let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
+    Ok((file, b))
+}
