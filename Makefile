@@ -120,6 +120,8 @@ bench: build models venv
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 	pipeline/benches/align.sh
 	pipeline/benches/dae.sh
+	pipeline/benches/model.sh
+	$(CARGO) bench --quiet -p gesture-stages --bench model_memory
 	pipeline/benches/fgd.sh
 	pipeline/benches/evaluate.sh "$(FIXTURES)"
 	pipeline/benches/embed.sh
