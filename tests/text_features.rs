@@ -293,8 +293,8 @@ fn text_features_match_the_textgrids_and_line_up_with_audio_and_motion() {
         assert_eq!(row, t.num_rows(), "{id}: every sentence is aligned");
         frames += row;
     }
-    // The vectoriser: 412 dimensions; each one-hot group sums to 1, the
-    // structure positions to 1 on speech and 0 on silence.
+    // The vectoriser: 415 dimensions; each one-hot group sums to 1, the
+    // structure positions and the stress to 1 on speech and 0 on silence.
     let stats = |stage: &str| {
         parquet_io::read(&d.build().join(format!("{stage}/{stage}/all.parquet"))).unwrap()
     };
@@ -306,7 +306,7 @@ fn text_features_match_the_textgrids_and_line_up_with_audio_and_motion() {
     )
     .unwrap();
     let dims = v.layout();
-    assert_eq!(dims.len(), 412);
+    assert_eq!(dims.len(), 415);
     let slices = |prefix: &str| -> Vec<usize> {
         dims.iter()
             .enumerate()
@@ -328,12 +328,13 @@ fn text_features_match_the_textgrids_and_line_up_with_audio_and_motion() {
     let positions: Vec<Vec<usize>> = gesture_stages::text::features::POSITIONS
         .iter()
         .map(|p| slices(&format!("{p}=")))
+        .chain([slices("stress=")])
         .collect();
     let mut checked = 0;
     for (id, t) in &text {
         let m = v.matrix(t, &audio[id]).unwrap();
         let words = ints(t, "syllable");
-        for (r, x) in m.chunks_exact(412).enumerate() {
+        for (r, x) in m.chunks_exact(415).enumerate() {
             for g in &one_hots {
                 let s: f32 = g.iter().map(|&i| x[i]).sum();
                 assert_eq!(s, 1.0, "{id} row {r}: {}", dims[g[0]].name);
@@ -399,8 +400,8 @@ fn the_layout_is_printed_with_every_dimension_named() {
         .unwrap();
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(out.lines().count(), 1 + 412 + 1);
-    assert!(out.contains("412 dimensions: 382 text + 30 audio"), "{out}");
+    assert_eq!(out.lines().count(), 1 + 415 + 1);
+    assert!(out.contains("415 dimensions: 385 text + 30 audio"), "{out}");
     assert!(out.contains("101\tcontext\tprev2=AA"), "{out}");
     let want = layout(&Group::ALL, &QuestionSet::builtin(), 96, 26);
     for (i, (line, d)) in out.lines().skip(1).zip(&want).enumerate() {
