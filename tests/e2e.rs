@@ -859,8 +859,9 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
     let want = snapshot(&reference);
 
     // SIGKILL once the k-th shard of a stage is listed, in every stage with
-    // several shards, and while align_model fits; read from the manifests.
-    let moments: [(&str, usize); 8] = [
+    // several shards, and while align_model and the gesture model fit; read
+    // from the manifests.
+    let moments: [(&str, usize); 9] = [
         ("ingest", 2),
         ("segment", 3),
         ("motion", 1),
@@ -869,7 +870,9 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         ("align_model", 0),
         ("align", 2),
         ("word_embeddings", 2),
+        ("model", 0),
     ];
+    let fits = ["align_model", "model"];
     for (stage, k) in moments {
         let out = OUTPUTS.iter().find(|(s, _)| *s == stage).unwrap().1;
         let b = c.dir.path().join(format!("kill-{stage}"));
@@ -884,7 +887,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             .unwrap();
         // A checkpoint of the fit in progress.
         let fitting = |b: &Path| {
-            fs::read_dir(b.join("align_model/_work")).is_ok_and(|d| {
+            fs::read_dir(b.join(stage).join("_work")).is_ok_and(|d| {
                 d.flatten()
                     .any(|e| e.path().join("checkpoint.json").is_file())
             })
@@ -894,7 +897,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
                 child.try_wait().unwrap().is_none(),
                 "{stage}: the run ended before its shard {k} was listed"
             );
-            let reached = if stage == "align_model" {
+            let reached = if fits.contains(&stage) {
                 fitting(&b)
             } else {
                 listed(&b, out) >= k
@@ -905,7 +908,9 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
         if stage == "align_model" {
-            // A few rounds further into the training.
+            // A few rounds further into the training. (The gesture model is
+            // killed at once: its first checkpoint is an epoch in, and the
+            // kill lands in the next epoch.)
             std::thread::sleep(std::time::Duration::from_millis(300));
         }
         child.kill().unwrap();
@@ -923,18 +928,23 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             listed(&b, last) < listed(&reference, last),
             "{stage}: killed after the run was done"
         );
-        if stage == "align_model" {
+        if fits.contains(&stage) {
+            let artifact = if stage == "model" {
+                "model/gesture"
+            } else {
+                "align_model/acoustic_model"
+            };
             assert!(
-                !b.join("align_model/acoustic_model").exists() && fitting(&b),
-                "align_model: the kill did not land mid-fit"
+                !b.join(artifact).exists() && fitting(&b),
+                "{stage}: the kill did not land mid-fit"
             );
         }
         assert_listed_outputs_complete(&b, stage);
         let o = c.gesture_in(&b, &["run"], &[]);
         assert_ok(&o);
-        if stage == "align_model" {
+        if fits.contains(&stage) {
             assert!(
-                stderr(&o).contains("[align_model] resuming from the checkpoint after"),
+                stderr(&o).contains(&format!("[{stage}] resuming from the checkpoint after")),
                 "{}",
                 stderr(&o)
             );
@@ -1565,8 +1575,8 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
         "the wrist speed peaks {peak} frames off the vowel onsets: {}",
         shown.join("; ")
     );
-    // Measured: true beats 3.82; +250 ms 0.67, -250 ms 1.23, the next
-    // recording's beats 1.17, random times 1.21 (the old score, a speed peak
+    // Measured: true beats 3.57; +250 ms 0.61, -250 ms 1.05, the next
+    // recording's beats 0.99, random times 1.07 (the old score, a speed peak
     // within 150 ms of 80% of the events, passed the +250 ms onsets).
     for &(what, score, _) in &scores[1..] {
         assert!(

@@ -104,10 +104,11 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     assert!(gap >= 0.3, "{m:?}");
     assert!((beat("mean_pose") - 0.5).abs() < 1e-9, "{m:?}");
     assert!(beat("model") - beat("mismatched") >= 0.5 * gap, "{m:?}");
-    assert!(
-        get(&m, "test", "model", "fgd") < get(&m, "test", "mean_pose", "fgd"),
-        "{m:?}"
-    );
+    // The FGD (the reference's protocol: 30-frame windows every 15 frames)
+    // is below the still mean pose's and mismatched motion's.
+    let fgd = |s: &str| get(&m, "test", s, "fgd");
+    assert!(fgd("model") < fgd("mean_pose"), "{m:?}");
+    assert!(fgd("model") < fgd("mismatched"), "{m:?}");
 
     // One BVH per recording, the audio's length at 60 fps, on the reference skeleton.
     let rendered = build.join("render/bvh");

@@ -153,6 +153,10 @@ pub enum Command {
         /// adds the Frechet Gesture Distance. Its joints and frame rate must be the evaluation's.
         #[arg(long, value_name = "MODEL_DIR")]
         fgd_encoder: Option<PathBuf>,
+        /// Frames between the FGD's window starts (0: half a window, as the
+        /// reference's system table; 1: its per-sequence table).
+        #[arg(long, default_value_t = 0)]
+        fgd_stride: usize,
         /// Skip the PNG plots.
         #[arg(long)]
         no_plots: bool,

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gesture_stages::eval::fgd::FgdModel;
+use gesture_stages::eval::fgd::{FgdModel, scoring_stride};
 use gesture_stages::eval::metrics_table;
 use gesture_stages::eval::plots as plot;
 use gesture_stages::eval::positions::{Positions, positions};
@@ -33,6 +33,8 @@ pub struct Evaluation {
     pub genea2020: bool,
     /// An FGD encoder artifact folder (`<build>/fgd_model/fgd`): adds the FGD.
     pub fgd_encoder: Option<PathBuf>,
+    /// Frames between the FGD's window starts (0: half a window).
+    pub fgd_stride: usize,
     /// Write the PNG plots.
     pub plots: bool,
     /// Also write each sequence's positions as `<out>/positions/<system>/<stem>.npy`
@@ -127,7 +129,14 @@ fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, Pipeline
 }
 
 /// The report's text: the table, the notes on the measures, what was left out.
-pub fn report(title: &str, header: &str, scored: &Scored, encoder: Option<&FgdModel>) -> String {
+/// `fgd_stride`: the FGD windows' stride as configured (0: half a window).
+pub fn report(
+    title: &str,
+    header: &str,
+    scored: &Scored,
+    encoder: Option<&FgdModel>,
+    fgd_stride: usize,
+) -> String {
     let mut r = format!(
         "# {title}\n\nGENEA numerical measures (positions in cm, hip-centred). AJ, AA, CCA: \
          mean +- population std over sequences; Hellinger: distance of the wrists' speed \
@@ -143,7 +152,7 @@ pub fn report(title: &str, header: &str, scored: &Scored, encoder: Option<&FgdMo
              FGD tables came from an encoder whose weights were never released, so they are \
              not comparable with these.\n",
             m.config.window,
-            (m.config.window / 2).max(1)
+            scoring_stride(m.config.window, fgd_stride)
         ));
     }
     if !scored.problems.is_empty() {
@@ -252,6 +261,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         speed_joints: e.speed_joints.clone(),
         max_speed: e.max_speed,
         genea2020: e.genea2020,
+        fgd_stride: e.fgd_stride,
     };
     let no_groups = BTreeMap::new();
     let mut scored = score(
@@ -266,7 +276,13 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     problems.append(&mut scored.problems);
     scored.problems = problems;
     let header = format!("fps {}, joints {}", e.fps, e.joints.join(", "));
-    let mut text = report("Objective evaluation", &header, &scored, encoder.as_ref());
+    let mut text = report(
+        "Objective evaluation",
+        &header,
+        &scored,
+        encoder.as_ref(),
+        e.fgd_stride,
+    );
     std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
     if e.plots {
         let p = plots(&scored, &e.joints, "");

@@ -216,6 +216,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             compat,
             save_positions,
             fgd_encoder,
+            fgd_stride,
             no_plots,
         } => {
             let systems = systems
@@ -248,6 +249,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 genea2020: compat.is_some(),
                 save_positions,
                 fgd_encoder,
+                fgd_stride,
                 plots: !no_plots,
             };
             print!("{}", gesture_pipeline::evaluate::evaluate(&job)?);

@@ -3,8 +3,10 @@
 //! learnable (but not trivial) speech-to-motion relation.
 //!
 //! Rules (all angles in degrees, times in seconds; see data/demo/README.md):
-//! - Always: breathing (Spine1 pitch, shoulders) and a slow sway (hips,
-//!   spine) with phases drawn per recording.
+//! - No idle motion (breathing, sway): with phases drawn per recording,
+//!   nothing in the speech predicts it, and it kept even the generator's own
+//!   conditional mean further from natural motion (FGD) than mismatched
+//!   motion (data/demo/README.md). The root stands still.
 //! - Phrases are runs of words with pauses shorter than `PHRASE_PAUSE_S`
 //!   between them. Each phrase draws its active hand: right, left or both.
 //!   The active arms rise into gesture space over `RAISE_S` ending at the
@@ -330,20 +332,13 @@ pub fn generate(
             .expect("skeleton joint")
     };
     let ch = |n: &str, c: usize| joints[idx(n)].first_channel + if n == "Hips" { 3 + c } else { c };
-    let phase: Vec<f64> = (0..6)
-        .map(|_| rng.uniform() * std::f64::consts::TAU)
-        .collect();
     let channels: usize = joints.iter().map(|j| j.channels.len()).sum();
     let mut motion = vec![0.0f32; frames * channels];
     for f in 0..frames {
         let t = f as f64 / FPS;
         let v = &mut motion[f * channels..(f + 1) * channels];
-        let tau = std::f64::consts::TAU;
         let mut set = |n: &str, c: usize, deg: f64| v[ch(n, c)] = deg as f32;
-        // Root: a slow sway in place.
         let root = joints[0].first_channel;
-        let sway = (tau * 0.07 * t + phase[0]).sin();
-        set("Hips", 2, 3.0 * (tau * 0.05 * t + phase[1]).sin());
         // Each arm's level and beat: the phrase's active hand(s) beat at full
         // amplitude, the other arm at SUPPORT_BEAT of it.
         let arm = |right: bool| {
@@ -359,24 +354,14 @@ pub fn generate(
             (arm_level(&phrases, right, t), beat)
         };
         let (right_arm, left_arm) = (arm(true), arm(false));
-        // Torso: a slight sway, a forward lean in gesture space and an accent on beats.
+        // Torso: a forward lean in gesture space and an accent on beats.
         let level = 0.5 * (right_arm.0 + left_arm.0);
         let accent = 0.5 * (right_arm.1 + left_arm.1) / BEAT_AMPLITUDE_DEG;
-        set("Spine", 0, 0.5 * (tau * 0.11 * t + phase[2]).sin());
         set("Spine", 1, 2.0 * level + 1.0 * accent);
-        // Breathing, and the shoulders lifting with their arm's beat.
-        let breath = (tau * 0.25 * t + phase[3]).sin();
-        set("Spine1", 1, 0.4 * breath + 1.0 * accent);
-        set(
-            "RightShoulder",
-            0,
-            0.4 * breath + 2.0 * right_arm.1 / BEAT_AMPLITUDE_DEG,
-        );
-        set(
-            "LeftShoulder",
-            0,
-            -0.4 * breath - 2.0 * left_arm.1 / BEAT_AMPLITUDE_DEG,
-        );
+        // The chest and the shoulders lifting with their arm's beat.
+        set("Spine1", 1, accent);
+        set("RightShoulder", 0, 2.0 * right_arm.1 / BEAT_AMPLITUDE_DEG);
+        set("LeftShoulder", 0, -2.0 * left_arm.1 / BEAT_AMPLITUDE_DEG);
         // Arms: rest (hanging) to gesture space (forward, elbow bent), plus beats.
         for (right, (level, beat)) in [(true, right_arm), (false, left_arm)] {
             let s = if right { 1.0 } else { -1.0 };
@@ -396,13 +381,9 @@ pub fn generate(
             .map(|&(a, d, amp)| amp * stroke((t - a) / d))
             .sum();
         set("Neck", 1, 0.3 * nod);
-        set(
-            "Head",
-            1,
-            0.7 * nod + 0.4 * (tau * 0.13 * t + phase[4]).sin(),
-        );
-        v[root] = (1.0 * sway) as f32;
-        v[root + 1] = 95.0 + 0.3 * breath as f32;
+        set("Head", 1, 0.7 * nod);
+        v[root] = 0.0;
+        v[root + 1] = 95.0;
         v[root + 2] = 0.0;
     }
     for (n, c, lo, hi) in JOINT_LIMITS {

@@ -88,7 +88,7 @@ fn the_encoder_is_deterministic_resumable_and_ranks_perturbations() {
     // A saved model loads back to the same embeddings.
     let loaded = FgdModel::from_files(&model.config_json(), &model.weights.to_json()).unwrap();
     let held: Vec<&Positions> = held.iter().collect();
-    let at = |sys: &[&Positions]| fgd(&loaded, &held, sys).unwrap().unwrap();
+    let at = |sys: &[&Positions]| fgd(&loaded, &held, sys, 0).unwrap().unwrap();
     let itself = at(&held);
     assert!(
         itself.feature.abs() < 1e-9 && itself.raw.abs() < 1e-6,

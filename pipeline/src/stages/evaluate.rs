@@ -417,7 +417,8 @@ impl StageDef for Evaluate {
                 params.fps,
                 e.joints.join(", ")
             );
-            let text = crate::evaluate::report(split, &header, &scored, encoder.as_ref());
+            let text =
+                crate::evaluate::report(split, &header, &scored, encoder.as_ref(), e.fgd_stride);
             report.push_str(&format!("\n#{text}"));
             let table = extras.markdown();
             if !table.is_empty() {

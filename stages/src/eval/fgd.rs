@@ -213,6 +213,16 @@ fn stats_tensors(s: &NormStats, device: &Device) -> Vec<(Tensor<1>, Tensor<1>)> 
         .collect()
 }
 
+/// Frames between scored windows' starts: `stride`, or half a window when 0
+/// (the reference's system table; its per-sequence table uses 1).
+pub fn scoring_stride(window: usize, stride: usize) -> usize {
+    if stride == 0 {
+        (window / 2).max(1)
+    } else {
+        stride
+    }
+}
+
 /// The Frechet distances of a system's windows to the reference's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fgd {
@@ -230,13 +240,21 @@ pub struct FgdReference {
     feature: FrechetReference,
     raw: FrechetReference,
     windows: usize,
+    /// Frames between window starts, on both sides.
+    stride: usize,
 }
 
 impl FgdReference {
+    /// Windows every `stride` frames (0: half a window, [`scoring_stride`]);
     /// None with fewer than two windows.
-    pub fn new(model: &FgdModel, reference: &[&Positions]) -> Result<Option<Self>, InputError> {
+    pub fn new(
+        model: &FgdModel,
+        reference: &[&Positions],
+        stride: usize,
+    ) -> Result<Option<Self>, InputError> {
         let (n, d) = (model.config.window, model.config.dim);
-        let r = model.normalise(&windows(reference.iter().copied(), n, (n / 2).max(1)));
+        let stride = scoring_stride(n, stride);
+        let r = model.normalise(&windows(reference.iter().copied(), n, stride));
         let count = r.len() / (n * d);
         if count < 2 {
             return Ok(None);
@@ -253,6 +271,7 @@ impl FgdReference {
             feature,
             raw,
             windows: count,
+            stride,
         }))
     }
 
@@ -263,7 +282,7 @@ impl FgdReference {
         system: &[&Positions],
     ) -> Result<Option<Fgd>, InputError> {
         let (n, d) = (model.config.window, model.config.dim);
-        let s = model.normalise(&windows(system.iter().copied(), n, (n / 2).max(1)));
+        let s = model.normalise(&windows(system.iter().copied(), n, self.stride));
         let count = s.len() / (n * d);
         if count < 2 {
             return Ok(None);
@@ -280,14 +299,15 @@ impl FgdReference {
     }
 }
 
-/// The FGD of `system`'s sequences against `reference`'s; None with fewer
-/// than two windows on a side.
+/// The FGD of `system`'s sequences against `reference`'s, windows every
+/// `stride` frames (0: half a window); None with fewer than two windows on a side.
 pub fn fgd(
     model: &FgdModel,
     reference: &[&Positions],
     system: &[&Positions],
+    stride: usize,
 ) -> Result<Option<Fgd>, InputError> {
-    match FgdReference::new(model, reference)? {
+    match FgdReference::new(model, reference, stride)? {
         Some(r) => r.distance(model, system),
         None => Ok(None),
     }

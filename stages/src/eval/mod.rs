@@ -63,6 +63,8 @@ pub struct EvaluateParams {
     pub splits: Vec<String>,
     /// Seed of the mismatched control's pairing of sentences.
     pub seed: u64,
+    /// Frames between the starts of the FGD's scored windows (0: half a window).
+    pub fgd_stride: usize,
     /// The FGD encoder.
     pub fgd: fgd::FgdParams,
 }
@@ -76,6 +78,7 @@ impl Default for EvaluateParams {
             genea2020: false,
             splits: vec!["dev".into(), "test".into()],
             seed: 1,
+            fgd_stride: 0,
             fgd: fgd::FgdParams::default(),
         }
     }
@@ -87,6 +90,7 @@ impl EvaluateParams {
             speed_joints: self.speed_joints.clone(),
             max_speed: self.max_speed,
             genea2020: self.genea2020,
+            fgd_stride: self.fgd_stride,
         }
     }
 }

@@ -26,6 +26,8 @@ pub struct ScoreParams {
     pub max_speed: f64,
     /// The Hellinger distance on the 2020 script's histogram (per-bin wrist share).
     pub genea2020: bool,
+    /// Frames between the starts of the FGD's windows (0: half a window).
+    pub fgd_stride: usize,
 }
 
 /// One system's summary.
@@ -157,7 +159,7 @@ pub fn score(
     // others' (so the numbers do not depend on the thread count): the large
     // raw-space eigenproblems overlap with the CCAs instead of waiting.
     let (fgds, measured) = rayon::join(
-        || fgd_all(encoder, &natural_list, systems),
+        || fgd_all(encoder, &natural_list, systems, p.fgd_stride),
         || {
             systems
                 .par_iter()
@@ -204,6 +206,7 @@ fn fgd_all(
     encoder: Option<&FgdModel>,
     natural: &[&Positions],
     systems: &[(String, &Sequences)],
+    stride: usize,
 ) -> Result<Vec<FgdResult>, InputError> {
     let Some(model) = encoder else {
         return Ok(vec![None; systems.len()]);
@@ -219,7 +222,7 @@ fn fgd_all(
             model.config.window
         )
     };
-    let Some(reference) = FgdReference::new(model, natural)? else {
+    let Some(reference) = FgdReference::new(model, natural, stride)? else {
         return Ok(vec![Some(Err(undefined())); systems.len()]);
     };
     systems
