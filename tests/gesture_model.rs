@@ -179,3 +179,61 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
         );
     }
 }
+
+#[test]
+fn bench_step_prints_the_median_step_time_and_refuses_bad_arguments() {
+    let o = Command::new(BIN)
+        .args([
+            "bench-step",
+            "--model",
+            "dae",
+            "--batch",
+            "64",
+            "--steps",
+            "3",
+            "--warmup",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["model"], "dae");
+    assert_eq!(v["batch"], 64);
+    assert_eq!(v["steps"], 3);
+    let (min, median, max) = (
+        v["min_ms"].as_f64().unwrap(),
+        v["step_ms"].as_f64().unwrap(),
+        v["max_ms"].as_f64().unwrap(),
+    );
+    assert!(0.0 < min && min <= median && median <= max, "{v}");
+    // One BiLSTM step at a small batch, as text.
+    let o = Command::new(BIN)
+        .args([
+            "bench-step",
+            "--batch",
+            "4",
+            "--steps",
+            "1",
+            "--warmup",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.starts_with("bilstm, batch 4,") && text.contains("ms per training step"),
+        "{text}"
+    );
+    for bad in [["--model", "lstm"], ["--batch", "0"]] {
+        let o = Command::new(BIN)
+            .arg("bench-step")
+            .args(bad)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{bad:?} was accepted");
+        assert!(stderr(&o).contains(bad[0]), "{}", stderr(&o));
+    }
+}

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The gesture model's training speed against PyTorch in the same run: one
 # step at batch 128 of the paper's network (31-frame windows of 412 inputs;
-# forward, backward, Adam), burn (default CPU backend) beside PyTorch CPU (1
+# forward, backward, Adam), burn (default CPU backend, `gesture bench-step`) beside PyTorch CPU (1
 # thread, and all cores), and the epoch times they imply for the demo's
 # train split (3,980 windows, 32 steps) and the GENEA 2020 corpus (about
 # 288,000 windows, 2,250 steps). PyTorch goes into a venv cached outside the
@@ -11,7 +11,8 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 source "$root/pipeline/benches/torch_venv.sh"
 cd "$root"
-ours=$(cargo bench --quiet -p gesture-stages --bench model_step 2>/dev/null | tail -1)
+cargo build --release --quiet --workspace
+ours=$(target/release/gesture bench-step --model bilstm --batch 128 --steps 10 --json)
 theirs=$("$venv/bin/python" pipeline/benches/model_torch.py 1 "$(nproc)")
 python3 - "$ours" "$theirs" <<'PY'
 import json, sys

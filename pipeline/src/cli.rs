@@ -191,6 +191,25 @@ pub enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Time training steps (forward, backward, Adam) of the paper's networks on random
+    /// inputs of the paper's shapes, on the default CPU backend; prints the median step
+    /// time, to compare backends and machines.
+    BenchStep {
+        /// bilstm (31-frame windows of 412 inputs -> 40) or dae (45-325-40-325-45, fine-tuning).
+        #[arg(long, default_value = "bilstm", value_parser = ["bilstm", "dae"])]
+        model: String,
+        /// Windows (bilstm) or frames (dae) per step.
+        #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u64).range(1..))]
+        batch: u64,
+        /// Timed steps, after `--warmup` untimed ones.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+        steps: u64,
+        #[arg(long, default_value_t = 3)]
+        warmup: u64,
+        /// One JSON line (system, model, batch, steps, step_ms, min_ms, max_ms) instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Generate the demo corpus's procedural motion (Motion/*.bvh) from its exact alignments and audio.
     DemoMotion {
         /// Corpus folder with Audio/, Transcripts/ and Alignments/.

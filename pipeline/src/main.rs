@@ -358,6 +358,25 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             print!("{}", align_eval(hyp, &reference)?);
             Ok(0)
         }
+        Command::BenchStep {
+            model,
+            batch,
+            steps,
+            warmup,
+            json,
+        } => {
+            println!(
+                "{}",
+                tools::bench_step(
+                    &model,
+                    batch as usize,
+                    steps as usize,
+                    warmup as usize,
+                    json
+                )?
+            );
+            Ok(0)
+        }
         Command::DemoMotion { data } => {
             eprintln!("{}", tools::demo_motion(&data)?);
             Ok(0)

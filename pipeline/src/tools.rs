@@ -320,3 +320,46 @@ pub fn audio_features_file(
         output.display()
     ))
 }
+
+/// `gesture bench-step`: the median of `steps` training steps of `model`
+/// (bilstm | dae) at `batch`, after `warmup` untimed steps, as a line of text
+/// or one JSON object.
+pub fn bench_step(
+    model: &str,
+    batch: usize,
+    steps: usize,
+    warmup: usize,
+    json: bool,
+) -> Result<String, PipelineError> {
+    use gesture_stages::step_bench::{Network, median, time};
+    let network = Network::parse(model)
+        .ok_or_else(|| PipelineError::Other(format!("--model {model}: bilstm or dae")))?;
+    if batch == 0 || steps == 0 {
+        return Err(PipelineError::Other(
+            "--batch and --steps must be at least 1".into(),
+        ));
+    }
+    let times = time(network, batch, warmup, steps);
+    let (min, max) = times
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+    let step_ms = median(times);
+    let system = "burn 0.22.1, ndarray backend";
+    Ok(if json {
+        serde_json::json!({
+            "system": system,
+            "model": model,
+            "batch": batch,
+            "steps": steps,
+            "step_ms": (step_ms * 10.0).round() / 10.0,
+            "min_ms": (min * 10.0).round() / 10.0,
+            "max_ms": (max * 10.0).round() / 10.0,
+        })
+        .to_string()
+    } else {
+        format!(
+            "{model}, batch {batch}, {system}: median {step_ms:.1} ms per training step \
+             over {steps} steps (min {min:.1}, max {max:.1}; {warmup} warm-up steps untimed)"
+        )
+    })
+}

@@ -10,31 +10,16 @@
 //!   cargo bench -p gesture-stages --bench model_memory
 
 use gesture_stages::gesture::task::GestureTask;
-use gesture_stages::gesture::windows::Sequences;
 use gesture_stages::models::bilstm::GestureNetConfig;
-use gesture_stages::models::train::{PhaseSpec, Task, adam, step};
+use gesture_stages::models::train::Task;
 use gesture_stages::rng::Rng;
+use gesture_stages::step_bench::{gesture, random_sentences};
 
 const TRAIN_FRAMES: usize = 288_000;
 const DEV_FRAMES: usize = 28_800;
 /// Frames per synthetic sentence (the corpus's mean sentence is about 4 s).
 const SENTENCE: usize = 80;
 const STEPS: usize = 20;
-
-fn corpus(frames: usize, config: &GestureNetConfig, rng: &mut Rng) -> (Sequences, Sequences) {
-    let (mut x, mut y) = (Sequences::new(config.input), Sequences::new(config.output));
-    for _ in 0..frames / SENTENCE {
-        let v: Vec<f32> = (0..SENTENCE * config.input)
-            .map(|_| rng.normal() as f32)
-            .collect();
-        let c: Vec<f32> = (0..SENTENCE * config.output)
-            .map(|_| rng.normal() as f32)
-            .collect();
-        x.push(&v);
-        y.push(&c);
-    }
-    (x, y)
-}
 
 fn peak_rss_mb() -> f64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
@@ -52,38 +37,21 @@ fn main() {
         ..GestureNetConfig::default()
     };
     let mut rng = Rng::new(1);
-    let train = corpus(TRAIN_FRAMES, &config, &mut rng);
-    let dev = corpus(DEV_FRAMES, &config, &mut rng);
+    let train = random_sentences(TRAIN_FRAMES / SENTENCE, SENTENCE, &config, &mut rng);
+    let dev = random_sentences(DEV_FRAMES / SENTENCE, SENTENCE, &config, &mut rng);
     // The stage holds its own copy of the rows while the fit runs.
     let held = (train.clone(), dev.clone());
-    let task = GestureTask::new(config.clone(), train, dev, 1, 0.0);
-    let device = gesture_stages::models::cpu().autodiff();
-    let spec = PhaseSpec {
-        name: "train".into(),
-        epochs: 1,
-        learning_rate: 3e-4,
-        patience: 0,
-    };
-    let mut model = task.model_of(&config.init(&mut rng), &device).unwrap();
-    let mut optim = adam(0.9, 0.0);
+    let mut bench = gesture(GestureTask::new(config, train, dev, 1, 0.0), rng);
     let started = std::time::Instant::now();
     for i in 0..STEPS {
         let batch: Vec<usize> = (0..128)
-            .map(|k| (i * 7919 + k * 2251) % task.train_rows())
+            .map(|k| (i * 7919 + k * 2251) % bench.rows)
             .collect();
-        let (next, _) = step(
-            &task,
-            model,
-            &mut optim,
-            (0, &spec),
-            &batch,
-            &mut rng,
-            &device,
-        );
-        model = next;
+        bench.step(&batch);
     }
     let train_s = started.elapsed().as_secs_f64();
-    let dev_loss = task.dev_loss(&model, 0).unwrap_or(f64::NAN);
+    let (task, model) = bench.parts();
+    let dev_loss = task.dev_loss(model, 0).unwrap_or(f64::NAN);
     println!(
         "{{\"train_frames\": {TRAIN_FRAMES}, \"dev_frames\": {DEV_FRAMES}, \"steps\": {STEPS}, \"step_s\": {:.2}, \"dev_loss\": {dev_loss:.4}, \"peak_rss_mb\": {:.0}, \"held_rows\": {}}}",
         train_s / STEPS as f64,

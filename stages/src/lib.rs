@@ -19,7 +19,7 @@
 //! | [`eval`] | objective measures of motion (GENEA 2020): positions, jerk, acceleration, speed histograms, Hellinger, CCA |
 //! | [`text`] | linguistic features: phone questions, syllables, per-frame text features, the model's input layout and vectoriser |
 //! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features`, `word_embeddings`, `text_features` and their stats |
-//! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model |
+//! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model; [`step_bench`], training-step timing |
 //!
 //! Dependencies point one way: `formats`, `signal` and `geometry` are leaves
 //! (they use only the root vocabulary, and `geometry` the BVH skeleton
@@ -46,6 +46,7 @@ pub mod motion;
 pub mod output;
 pub mod rng;
 pub mod signal;
+pub mod step_bench;
 pub mod tables;
 pub mod text;
 
