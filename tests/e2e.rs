@@ -885,11 +885,15 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        // A checkpoint of the fit in progress.
+        // A checkpoint of the fit in progress (the aligner's is JSON, the
+        // burn models' binary).
         let fitting = |b: &Path| {
             fs::read_dir(b.join(stage).join("_work")).is_ok_and(|d| {
-                d.flatten()
-                    .any(|e| e.path().join("checkpoint.json").is_file())
+                d.flatten().any(|e| {
+                    ["checkpoint.json", "checkpoint.bin"]
+                        .iter()
+                        .any(|f| e.path().join(f).is_file())
+                })
             })
         };
         loop {
