@@ -344,7 +344,11 @@ pub fn bench_step(
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
     let step_ms = median(times);
-    let system = "burn 0.22.1, ndarray backend";
+    let system = if cfg!(feature = "openblas") {
+        "burn 0.22.1, ndarray backend with OpenBLAS"
+    } else {
+        "burn 0.22.1, ndarray backend"
+    };
     Ok(if json {
         serde_json::json!({
             "system": system,
