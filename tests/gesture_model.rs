@@ -178,27 +178,62 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
             "{stage} reran:\n{log}"
         );
     }
+
+    // The fused LSTM layers (the CPU default) and the per-step ones train
+    // alike: the demo preset, the same seed, 3 epochs; every epoch's train
+    // and dev loss within 1e-3 relative.
+    let losses = |lstm: &str| -> Vec<f64> {
+        let cfg = dir.path().join(format!("{lstm}.toml"));
+        let base = fs::read_to_string(&config).unwrap();
+        fs::write(
+            &cfg,
+            format!("{base}[model]\nepochs = 3\nlstm = \"{lstm}\"\n"),
+        )
+        .unwrap();
+        run(
+            &data,
+            &build,
+            &["--config", cfg.to_str().unwrap(), "--only", "model"],
+        );
+        let log = parquet_io::read(&build.join("model/gesture/training_log.parquet")).unwrap();
+        let column = |name: &str| {
+            log.column_by_name(name)
+                .unwrap()
+                .as_any()
+                .downcast_ref::<Float64Array>()
+                .unwrap()
+                .clone()
+        };
+        let (train, dev) = (column("train_loss"), column("val_loss"));
+        (0..log.num_rows())
+            .flat_map(|r| [train.value(r), dev.value(r)])
+            .collect()
+    };
+    let (fused, per_step) = (losses("auto"), losses("unfused"));
+    assert_eq!(fused.len(), 6, "{fused:?}");
+    for (a, b) in fused.iter().zip(&per_step) {
+        assert!(
+            (a - b).abs() <= 1e-3 * b.abs(),
+            "fused {fused:?}\nper step {per_step:?}"
+        );
+    }
 }
 
 #[test]
 fn bench_step_prints_the_median_step_time_and_refuses_bad_arguments() {
-    let o = Command::new(BIN)
-        .args([
-            "bench-step",
-            "--model",
-            "dae",
-            "--batch",
-            "64",
-            "--steps",
-            "3",
-            "--warmup",
-            "1",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let bench = |args: &[&str]| -> String {
+        let o = Command::new(BIN)
+            .arg("bench-step")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let out = bench(&[
+        "--model", "dae", "--batch", "64", "--steps", "3", "--warmup", "1", "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["model"], "dae");
     assert_eq!(v["batch"], 64);
     assert_eq!(v["steps"], 3);
@@ -208,26 +243,19 @@ fn bench_step_prints_the_median_step_time_and_refuses_bad_arguments() {
         v["max_ms"].as_f64().unwrap(),
     );
     assert!(0.0 < min && min <= median && median <= max, "{v}");
-    // One BiLSTM step at a small batch, as text.
-    let o = Command::new(BIN)
-        .args([
-            "bench-step",
-            "--batch",
-            "4",
-            "--steps",
-            "1",
-            "--warmup",
-            "0",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout);
+    // One BiLSTM step at a small batch, as text, with the fused layers and
+    // with the per-step ones.
+    let small = ["--batch", "4", "--steps", "1", "--warmup", "0"];
+    let text = bench(&small);
     assert!(
-        text.starts_with("bilstm, batch 4,") && text.contains("ms per training step"),
+        text.starts_with("bilstm, batch 4,")
+            && text.contains("fused LSTM")
+            && text.contains("ms per training step"),
         "{text}"
     );
-    for bad in [["--model", "lstm"], ["--batch", "0"]] {
+    let text = bench(&[&["--lstm", "unfused"][..], &small].concat());
+    assert!(text.contains("per-step LSTM"), "{text}");
+    for bad in [["--model", "lstm"], ["--batch", "0"], ["--lstm", "cudnn"]] {
         let o = Command::new(BIN)
             .arg("bench-step")
             .args(bad)

@@ -4,13 +4,14 @@
 0.5; two BiLSTM layers of 128; the context from the second layer's last
 forward and first backward states through Dense 128 + tanh; a decoder whose
 two directions each read the context up to the centre step; Dense 40 at the
-centre), MSE, Adam (lr 3e-4, eps 1e-8). One step at batch 128 on 31-frame
-windows, median of repeats. Prints one JSON line per thread setting."""
+centre), MSE, Adam (lr 3e-4, eps 1e-8). One step on 31-frame windows,
+median of repeats. Prints one JSON line per thread setting.
+  usage: model_torch.py BATCH THREADS..."""
 import json, sys, time
 
 import torch
 
-INPUT, WINDOW, DENSE, HIDDEN, CONTEXT, OUTPUT, BATCH = 412, 31, 512, 128, 128, 40, 128
+INPUT, WINDOW, DENSE, HIDDEN, CONTEXT, OUTPUT = 412, 31, 512, 128, 128, 40
 
 
 class GestureNet(torch.nn.Module):
@@ -42,13 +43,13 @@ def median(v):
     return v[len(v) // 2]
 
 
-def run(threads):
+def run(batch, threads):
     torch.set_num_threads(threads)
     torch.manual_seed(1)
     model = GestureNet()
     opt = torch.optim.Adam(model.parameters(), lr=3e-4, eps=1e-8)
-    x = torch.randn(BATCH, WINDOW, INPUT)
-    y = torch.randn(BATCH, OUTPUT)
+    x = torch.randn(batch, WINDOW, INPUT)
+    y = torch.randn(batch, OUTPUT)
     times = []
     for i in range(13):
         t = time.perf_counter()
@@ -61,6 +62,7 @@ def run(threads):
     return median(times)
 
 
-for threads in sorted({int(a) for a in sys.argv[1:]} or {1}):
+batch = int(sys.argv[1])
+for threads in sorted({int(a) for a in sys.argv[2:]} or {1}):
     print(json.dumps({"system": f"PyTorch {torch.__version__} CPU, {threads} thread(s)",
-                      "step_ms": run(threads)}))
+                      "batch": batch, "step_ms": run(batch, threads)}))

@@ -198,6 +198,9 @@ pub enum Command {
         /// bilstm (31-frame windows of 412 inputs -> 40) or dae (45-325-40-325-45, fine-tuning).
         #[arg(long, default_value = "bilstm", value_parser = ["bilstm", "dae"])]
         model: String,
+        /// The BiLSTM's layers: auto (fused on the CPU backend) or unfused (per-step tensor ops).
+        #[arg(long, default_value = "auto", value_parser = ["auto", "unfused"])]
+        lstm: String,
         /// Windows (bilstm) or frames (dae) per step.
         #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u64).range(1..))]
         batch: u64,

@@ -360,6 +360,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
         }
         Command::BenchStep {
             model,
+            lstm,
             batch,
             steps,
             warmup,
@@ -369,6 +370,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 "{}",
                 tools::bench_step(
                     &model,
+                    &lstm,
                     batch as usize,
                     steps as usize,
                     warmup as usize,

@@ -326,29 +326,39 @@ pub fn audio_features_file(
 /// or one JSON object.
 pub fn bench_step(
     model: &str,
+    lstm: &str,
     batch: usize,
     steps: usize,
     warmup: usize,
     json: bool,
 ) -> Result<String, PipelineError> {
+    use gesture_stages::models::bilstm::LstmImpl;
     use gesture_stages::step_bench::{Network, median, time};
     let network = Network::parse(model)
         .ok_or_else(|| PipelineError::Other(format!("--model {model}: bilstm or dae")))?;
+    let lstm_impl = LstmImpl::parse(lstm)
+        .ok_or_else(|| PipelineError::Other(format!("--lstm {lstm}: auto or unfused")))?;
     if batch == 0 || steps == 0 {
         return Err(PipelineError::Other(
             "--batch and --steps must be at least 1".into(),
         ));
     }
-    let times = time(network, batch, warmup, steps);
+    let times = time(network, lstm_impl, batch, warmup, steps);
     let (min, max) = times
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
     let step_ms = median(times);
-    let system = if cfg!(feature = "openblas") {
+    let backend = if cfg!(feature = "openblas") {
         "burn 0.22.1, ndarray backend with OpenBLAS"
     } else {
         "burn 0.22.1, ndarray backend"
     };
+    let layers = match (network, lstm_impl) {
+        (Network::Dae, _) => "",
+        (Network::Bilstm, LstmImpl::Auto) => ", fused LSTM",
+        (Network::Bilstm, LstmImpl::Unfused) => ", per-step LSTM",
+    };
+    let system = format!("{backend}{layers}");
     Ok(if json {
         serde_json::json!({
             "system": system,

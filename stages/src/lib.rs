@@ -19,7 +19,7 @@
 //! | [`eval`] | objective measures of motion (GENEA 2020): positions, jerk, acceleration, speed histograms, Hellinger, CCA |
 //! | [`text`] | linguistic features: phone questions, syllables, per-frame text features, the model's input layout and vectoriser |
 //! | [`tables`] | the other stages: `ingest`, `segment`, `lexicon`, `motion`, `audio_features`, `word_embeddings`, `text_features` and their stats |
-//! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`]; [`demo_motion`], the demo corpus's motion model; [`step_bench`], training-step timing |
+//! | root | shared vocabulary: [`error`], [`output`], [`columns`], [`rng`], [`gemm`] (matrix products); [`demo_motion`], the demo corpus's motion model; [`step_bench`], training-step timing |
 //!
 //! Dependencies point one way: `formats`, `signal` and `geometry` are leaves
 //! (they use only the root vocabulary, and `geometry` the BVH skeleton
@@ -38,6 +38,7 @@ pub mod embed;
 pub mod error;
 pub mod eval;
 pub mod formats;
+pub mod gemm;
 pub mod geometry;
 pub mod gesture;
 pub mod lexicon;

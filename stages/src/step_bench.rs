@@ -12,7 +12,7 @@ use crate::dae::scaling::Scaling;
 use crate::dae::task::DaeTask;
 use crate::gesture::task::GestureTask;
 use crate::gesture::windows::Sequences;
-use crate::models::bilstm::GestureNetConfig;
+use crate::models::bilstm::{GestureNetConfig, LstmImpl};
 use crate::models::dae::DaeConfig;
 use crate::models::train::{PhaseSpec, Task, adam, step};
 use crate::rng::Rng;
@@ -149,9 +149,13 @@ pub fn gesture(task: GestureTask, mut rng: Rng) -> StepBench<GestureTask> {
 }
 
 /// The paper's BiLSTM on random sentences of 100 frames, with at least
-/// `rows` training windows (20 sentences at the least).
-pub fn bilstm(rows: usize) -> StepBench<GestureTask> {
-    let config = GestureNetConfig::default();
+/// `rows` training windows (20 sentences at the least), its LSTM layers
+/// computed by `lstm`.
+pub fn bilstm(rows: usize, lstm: LstmImpl) -> StepBench<GestureTask> {
+    let config = GestureNetConfig {
+        lstm,
+        ..GestureNetConfig::default()
+    };
     let mut rng = Rng::new(1);
     let train = random_sentences(rows.div_ceil(100).max(20), 100, &config, &mut rng);
     let empty = (Sequences::new(config.input), Sequences::new(config.output));
@@ -180,10 +184,16 @@ pub fn dae(rows: usize) -> StepBench<DaeTask> {
 }
 
 /// Milliseconds per step of `network` at `batch`: `steps` timed steps after
-/// `warmup` untimed ones.
-pub fn time(network: Network, batch: usize, warmup: usize, steps: usize) -> Vec<f64> {
+/// `warmup` untimed ones (`lstm`: the BiLSTM's layers).
+pub fn time(
+    network: Network,
+    lstm: LstmImpl,
+    batch: usize,
+    warmup: usize,
+    steps: usize,
+) -> Vec<f64> {
     match network {
-        Network::Bilstm => bilstm(2 * batch).time_steps(batch, warmup, steps),
+        Network::Bilstm => bilstm(2 * batch, lstm).time_steps(batch, warmup, steps),
         Network::Dae => dae(batch).time_steps(batch, warmup, steps),
     }
 }

@@ -3,6 +3,8 @@
 //! LayerNorm) then `MaxoutWindowEncoder.v2` (residual layers of
 //! window-of-three Maxout + LayerNorm), as thinc computes them.
 
+use crate::gemm::{Operand, gemm};
+
 /// thinc's LayerNorm adds this to the variance.
 const LN_EPS: f32 = 1e-8;
 
@@ -27,31 +29,17 @@ pub struct MaxoutNorm {
     pub bias: Vec<f32>,
 }
 
-/// `out` (rows x n) += `x` (rows x k) times `w` (n x k, row-major) transposed:
-/// one thread, so the same bytes at any thread count.
+/// `out` (rows x n) += `x` (rows x k) times `w` (n x k, row-major) transposed.
 fn sgemm_nt(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
-    assert!(x.len() >= rows * k && w.len() >= n * k && out.len() >= rows * n);
-    // SAFETY: the assert bounds every index the strides reach: x is rows x k
-    // (row stride k), w^T is k x n read from w's rows (column stride k), and
-    // out is rows x n (row stride n). beta = 1 adds to what `out` holds.
-    unsafe {
-        matrixmultiply::sgemm(
-            rows,
-            k,
-            n,
-            1.0,
-            x.as_ptr(),
-            k as isize,
-            1,
-            w.as_ptr(),
-            1,
-            k as isize,
-            1.0,
-            out.as_mut_ptr(),
-            n as isize,
-            1,
-        );
-    }
+    gemm(
+        rows,
+        k,
+        n,
+        Operand::plain(x, k),
+        Operand::transposed(w, k),
+        1.0,
+        out,
+    );
 }
 
 /// A sum in eight interleaved lanes, which the compiler vectorises (a plain

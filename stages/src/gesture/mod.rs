@@ -15,7 +15,7 @@ pub mod windows;
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
-use crate::models::bilstm::{GestureNetConfig, NormStats};
+use crate::models::bilstm::{GestureNetConfig, LstmImpl, NormStats};
 use crate::models::train::{self, Checkpoint, Hooks, LogRow, PhaseSpec, TrainError, TrainParams};
 use crate::models::weights::Weights;
 use crate::rng::{Rng, seed_of};
@@ -24,7 +24,7 @@ use task::{GestureTask, norm_stats, predict_rows, predict_targets};
 use windows::Sequences;
 
 /// Code version of the model stages; bump when their output changes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The `[model]` params; defaults are the paper's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -54,6 +54,9 @@ pub struct GestureParams {
     pub seed: u64,
     /// Fewest training frames a fit accepts.
     pub min_train_frames: usize,
+    /// The LSTM layers' implementation: auto (fused on the CPU backend) or
+    /// unfused (per-step tensor ops, any backend); the same function.
+    pub lstm: LstmImpl,
     /// Ablations trained beside the full model, each its own artifact
     /// (`audio_only` also serves speech without words).
     pub ablations: Vec<Ablation>,
@@ -123,6 +126,7 @@ impl Default for GestureParams {
             stride: 1,
             seed: 1,
             min_train_frames: 256,
+            lstm: LstmImpl::Auto,
             ablations: vec![Ablation::AudioOnly],
         }
     }
@@ -153,6 +157,7 @@ impl GestureParams {
             context: self.context,
             output,
             dropout: self.dropout,
+            lstm: self.lstm,
         }
     }
 

@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 use super::activation::{sigmoid, tanh};
 use super::dae::{floats, param};
 use super::fgd::Norm;
+use super::fused;
 use super::weights::{Weights, WeightsError};
 use crate::rng::Rng;
 
@@ -50,6 +51,33 @@ pub struct GestureNetConfig {
     pub output: usize,
     /// Dropout rate after the per-step BatchNorm (0.5).
     pub dropout: f64,
+    /// Which LSTM layer the network runs (not part of its shape, so never
+    /// stored with it).
+    #[serde(skip)]
+    pub lstm: LstmImpl,
+}
+
+/// The LSTM layer a network runs: the same function, computed two ways.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LstmImpl {
+    /// The fused layer where the device supports it
+    /// ([`fused::supported`]: the ndarray backend), else per step.
+    #[default]
+    Auto,
+    /// Per-step tensor ops under burn's autodiff, on any backend.
+    Unfused,
+}
+
+impl LstmImpl {
+    /// auto | unfused, as the command line spells it.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "auto" => Some(Self::Auto),
+            "unfused" => Some(Self::Unfused),
+            _ => None,
+        }
+    }
 }
 
 impl Default for GestureNetConfig {
@@ -62,6 +90,7 @@ impl Default for GestureNetConfig {
             context: 128,
             output: 40,
             dropout: 0.5,
+            lstm: LstmImpl::Auto,
         }
     }
 }
@@ -87,6 +116,8 @@ pub struct GestureNet {
     pub dec_fw: Lstm,
     pub dec_bw: Lstm,
     pub out: Linear,
+    /// Whether the LSTM layers run fused ([`fused`]).
+    pub fused: bool,
 }
 
 /// What a layer's weights are, for shapes and initialisation.
@@ -242,6 +273,7 @@ impl GestureNetConfig {
             dec_fw,
             dec_bw,
             out,
+            fused: self.lstm == LstmImpl::Auto && fused::supported(device),
         })
     }
 }
@@ -267,6 +299,15 @@ impl Lstm {
     }
 }
 
+/// The inference statistics as `[1, channels]` mean and variance.
+fn infer_stats(s: &NormStats, device: &Device) -> (Tensor<2>, Tensor<2>) {
+    let c = s.mean.len();
+    (
+        Tensor::<2>::from_data(TensorData::new(s.mean.clone(), [1, c]), device),
+        Tensor::<2>::from_data(TensorData::new(s.var.clone(), [1, c]), device),
+    )
+}
+
 /// Both directions of a BiLSTM layer over every step: `[fw_t, bw_t]` per step.
 fn bidirectional(fw: &Lstm, bw: &Lstm, xs: &[Tensor<2>]) -> Vec<Tensor<2>> {
     let pf: Vec<Tensor<2>> = xs.iter().map(|x| fw.ih.forward(x.clone())).collect();
@@ -282,12 +323,72 @@ fn bidirectional(fw: &Lstm, bw: &Lstm, xs: &[Tensor<2>]) -> Vec<Tensor<2>> {
 impl GestureNet {
     /// The per-step front (Dense + ReLU), before its BatchNorm.
     pub fn front(&self, x: Tensor<2>) -> Tensor<2> {
-        burn::tensor::activation::relu(self.front.forward(x))
+        let y = if self.fused {
+            fused::dense(x, &self.front)
+        } else {
+            self.front.forward(x)
+        };
+        burn::tensor::activation::relu(y)
     }
 
     /// One window (`steps[t]`: `[batch, input]`) -> the centre frame's code
     /// `[batch, output]`.
     pub fn forward(&self, steps: Vec<Tensor<2>>, pass: Pass<'_>) -> Tensor<2> {
+        // The fused decoder runs both directions the same number of steps,
+        // which an odd window (every window the model is built for) gives.
+        if self.fused && steps.len() % 2 == 1 {
+            self.forward_fused(steps, pass)
+        } else {
+            self.forward_per_step(steps, pass)
+        }
+    }
+
+    /// [`Self::forward`] with the fused layers: the window stacked into one
+    /// `[steps * batch, _]` tensor from the front to the decoder.
+    fn forward_fused(&self, steps: Vec<Tensor<2>>, pass: Pass<'_>) -> Tensor<2> {
+        let t_len = steps.len();
+        let n = steps[0].dims()[0];
+        let x = Tensor::cat(steps, 0);
+        let normed = match pass {
+            Pass::Train(masks) => {
+                fused::front_train(x, &self.front, &self.norm, Tensor::cat(masks, 0))
+            }
+            Pass::Infer(s) => {
+                let front = self.front(x);
+                let (mean, var) = infer_stats(s, &front.device());
+                let gamma = self.norm.gamma.val().unsqueeze_dim(0);
+                let scale = var.add_scalar(EPS).sqrt().recip() * gamma;
+                (front - mean) * scale + self.norm.beta.val().unsqueeze_dim(0)
+            }
+        };
+        let h1 = fused::bilstm(normed, &self.enc1_fw, &self.enc1_bw, t_len);
+        let h2 = fused::bilstm(h1, &self.enc2_fw, &self.enc2_bw, t_len);
+        let hidden = self.enc2_fw.hh.weight.dims()[0];
+        let last_fw = h2.clone().slice([(t_len - 1) * n..t_len * n, 0..hidden]);
+        let first_bw = h2.slice([0..n, hidden..2 * hidden]);
+        let context = tanh(self.ctx.forward(Tensor::cat(vec![last_fw, first_bw], 1)));
+        // Both decoder directions run from a window end to the centre over
+        // the same context: centre + 1 steps each (the window is odd), the
+        // forward one ending at its last step, the backward one at its first.
+        let reach = t_len / 2 + 1;
+        let d = fused::bilstm(
+            context.repeat_dim(0, reach),
+            &self.dec_fw,
+            &self.dec_bw,
+            reach,
+        );
+        let at_centre = Tensor::cat(
+            vec![
+                d.clone().slice([(reach - 1) * n..reach * n, 0..hidden]),
+                d.slice([0..n, hidden..2 * hidden]),
+            ],
+            1,
+        );
+        self.out.forward(at_centre)
+    }
+
+    /// [`Self::forward`] with per-step tensor ops (any backend).
+    fn forward_per_step(&self, steps: Vec<Tensor<2>>, pass: Pass<'_>) -> Tensor<2> {
         let t_len = steps.len();
         let centre = t_len / 2;
         let fronts: Vec<Tensor<2>> = steps.into_iter().map(|x| self.front(x)).collect();
@@ -308,14 +409,7 @@ impl GestureNet {
                     .expect("a window has steps");
                 (mean, sq.div_scalar(rows))
             }
-            Pass::Infer(s) => {
-                let device = fronts[0].device();
-                let c = s.mean.len();
-                (
-                    Tensor::<2>::from_data(TensorData::new(s.mean.clone(), [1, c]), &device),
-                    Tensor::<2>::from_data(TensorData::new(s.var.clone(), [1, c]), &device),
-                )
-            }
+            Pass::Infer(s) => infer_stats(s, &fronts[0].device()),
         };
         let scale = var.add_scalar(EPS).sqrt().recip() * self.norm.gamma.val().unsqueeze_dim(0);
         let shift = self.norm.beta.val().unsqueeze_dim(0);
@@ -415,6 +509,7 @@ mod tests {
             context: 3,
             output: 2,
             dropout: 0.5,
+            lstm: LstmImpl::Auto,
         }
     }
 
@@ -462,6 +557,126 @@ mod tests {
         bad.insert("out.bias".into(), vec![41], vec![0.0; 41]);
         let e = c.build(&bad, &device).unwrap_err().to_string();
         assert!(e.contains("out.bias"), "{e}");
+    }
+
+    /// Every parameter's gradient of the network's L2 loss, and the output.
+    fn grads_of(
+        net: &GestureNet,
+        c: &GestureNetConfig,
+        x: &[Tensor<2>],
+        masks: &[Vec<f32>],
+    ) -> (Vec<f32>, Vec<(String, Vec<f32>)>) {
+        let ad = crate::models::cpu().autodiff();
+        let n = x[0].dims()[0];
+        let steps = x
+            .iter()
+            .map(|t| Tensor::from_data(t.to_data(), &ad))
+            .collect();
+        let masks = masks
+            .iter()
+            .map(|m| Tensor::from_data(TensorData::new(m.clone(), [n, c.dense]), &ad))
+            .collect();
+        let y = net.forward(steps, Pass::Train(masks));
+        let out = floats(y.clone().into_data());
+        let grads = y.powi_scalar(2).sum().backward();
+        let mut all = Vec::new();
+        let mut put = |name: &str, p: &burn::module::Param<Tensor<2>>| {
+            all.push((
+                name.to_string(),
+                floats(p.val().grad(&grads).expect("a gradient").into_data()),
+            ));
+        };
+        put("front", &net.front.weight);
+        for (name, l) in [
+            ("enc1_fw", &net.enc1_fw),
+            ("enc1_bw", &net.enc1_bw),
+            ("enc2_fw", &net.enc2_fw),
+            ("enc2_bw", &net.enc2_bw),
+            ("dec_fw", &net.dec_fw),
+            ("dec_bw", &net.dec_bw),
+        ] {
+            put(&format!("{name}.ih"), &l.ih.weight);
+            put(&format!("{name}.hh"), &l.hh.weight);
+        }
+        put("ctx", &net.ctx.weight);
+        put("out", &net.out.weight);
+        let bias = net
+            .enc2_bw
+            .ih
+            .bias
+            .as_ref()
+            .unwrap()
+            .val()
+            .grad(&grads)
+            .unwrap();
+        all.push(("enc2_bw.bias".into(), floats(bias.into_data())));
+        let gamma = net.norm.gamma.val().grad(&grads).unwrap();
+        all.push(("norm.gamma".into(), floats(gamma.into_data())));
+        (out, all)
+    }
+
+    /// The fused layers compute the per-step network's function and
+    /// gradients: every parameter's gradient within 1e-4 relative (L2).
+    #[test]
+    fn the_fused_layers_match_the_per_step_ones() {
+        let mut c = small();
+        c.window = 7;
+        let ad = crate::models::cpu().autodiff();
+        let mut w = c.init(&mut Rng::new(3));
+        let (i, o) = (2 * c.hidden, c.output);
+        let mut r = Rng::new(5);
+        w.insert(
+            "out.weight".into(),
+            vec![i, o],
+            (0..i * o).map(|_| (r.uniform() - 0.5) as f32).collect(),
+        );
+        let n = 5;
+        let x = window(&c, n, &mut Rng::new(4), &crate::models::cpu());
+        let masks: Vec<Vec<f32>> = (0..c.window)
+            .map(|_| {
+                let mut m = vec![1.0f32; n * c.dense];
+                r.fill_mask(&mut m, 0.3, 1.0 / 0.7);
+                m
+            })
+            .collect();
+        let fused = c.build(&w, &ad).unwrap();
+        assert!(fused.fused, "the ndarray backend runs the fused layer");
+        let unfused = GestureNetConfig {
+            lstm: LstmImpl::Unfused,
+            ..c.clone()
+        }
+        .build(&w, &ad)
+        .unwrap();
+        assert!(!unfused.fused);
+        let (yf, gf) = grads_of(&fused, &c, &x, &masks);
+        let (yu, gu) = grads_of(&unfused, &c, &x, &masks);
+        let rel = |a: &[f32], b: &[f32]| {
+            let d: f64 = a.iter().zip(b).map(|(a, b)| f64::from(a - b).powi(2)).sum();
+            let n: f64 = b.iter().map(|b| f64::from(*b).powi(2)).sum();
+            (d / n.max(1e-30)).sqrt()
+        };
+        assert!(rel(&yf, &yu) < 1e-5, "outputs differ by {}", rel(&yf, &yu));
+        for ((name, a), (_, b)) in gf.iter().zip(&gu) {
+            assert!(b.iter().any(|v| *v != 0.0), "{name}: no gradient");
+            assert!(
+                rel(a, b) < 1e-4,
+                "{name}: fused and per-step gradients differ by {}",
+                rel(a, b)
+            );
+        }
+        // Inference, batch statistics fixed.
+        let stats = NormStats {
+            mean: vec![0.1; c.dense],
+            var: vec![0.8; c.dense],
+        };
+        let infer = |net: &GestureNet| {
+            floats(
+                net.valid()
+                    .forward(x.clone(), Pass::Infer(&stats))
+                    .into_data(),
+            )
+        };
+        assert!(rel(&infer(&fused), &infer(&unfused)) < 1e-5);
     }
 
     /// Backpropagation through the whole network agrees with central finite

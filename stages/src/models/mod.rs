@@ -1,17 +1,24 @@
 //! Neural models on burn: each a config, a module and its forward passes
 //! (no file I/O), plus [`weights`], the one way their parameters are stored,
-//! and [`train`], the training loop every model uses.
+//! and [`train`], the training loop every model uses. [`fused`] holds the
+//! gesture network's fused CPU layers (burn operations with their own
+//! backward), [`lstm_kernel`] their arithmetic on plain slices.
 
 pub mod activation;
 pub mod bilstm;
 pub mod dae;
 pub mod fgd;
+pub mod fused;
 pub mod log_table;
+pub mod lstm_kernel;
 pub mod train;
 pub mod weights;
 
-/// The burn device models run on: burn-ndarray on the CPU (the default
-/// build has no other backend, so nothing downloads at build time).
+/// The burn device models run on: burn-ndarray on the CPU in the default
+/// build (no other backend, so nothing downloads at build time). A build
+/// with the `wgpu` or `cuda` feature gets burn's default device, that GPU
+/// (`BURN_DEVICE=ndarray` picks the CPU again); its results are not
+/// byte-identical between runs.
 pub fn cpu() -> burn::tensor::Device {
     burn::tensor::Device::default()
 }
