@@ -8,7 +8,7 @@ FIXTURES ?= $(or $(GESTURE_FIXTURES),../shared/fixtures)
 VENV     := .venv
 BUILD    ?= build
 
-.PHONY: all build test lint venv models demo dataset status bench clean sysdeps testdeps
+.PHONY: all build test lint venv models demo dataset train render evaluate run status bench clean sysdeps testdeps
 
 all: build
 
@@ -107,9 +107,27 @@ demo: build models
 	  if [ -f $$report ]; then echo "== objective evaluation, dev split ($$report, plots beside it)"; \
 	    sed -n '/^## dev/,/^## test/p' $$report | grep '^|'; fi; exit $$rc
 
-# Dataset tables (stages up to the features) for DATA=... (default: paths.data).
+# The pipeline in phases on any corpus (DATA=... BUILD=...; default: paths.data
+# and build/), each a thin `gesture run --until STAGE` per stage it names, so
+# each phase runs what its stages need and nothing after them. Incremental:
+# a phase reruns only what changed. `make run` is the whole pipeline.
+RUN = $(GESTURE) run $(if $(DATA),--data $(DATA)) --build $(BUILD)
+# dataset: every table the models train on (motion, DAE codes, alignments,
+# audio and text features, their statistics).
 dataset: build
-	$(GESTURE) run $(if $(DATA),--data $(DATA)) --build $(BUILD)
+	@for s in dae_codes audio_stats embedding_stats text_features; do $(RUN) --until $$s || exit $$?; done
+# train: the DAE, the gesture model and its ablations (`[model] ablations`),
+# the FGD encoder.
+train: build
+	@for s in model model_audio_only model_text_only model_no_embedding fgd_model; do $(RUN) --until $$s || exit $$?; done
+# render: predictions and one BVH per recording.
+render: build
+	$(RUN) --until render
+# evaluate: the objective evaluation (report.md, metrics, plots).
+evaluate: build
+	$(RUN) --until evaluate
+run: build
+	$(RUN)
 
 status: build
 	$(GESTURE) status $(if $(DATA),--data $(DATA)) --build $(BUILD)
