@@ -356,9 +356,8 @@ impl GestureNet {
             Pass::Infer(s) => {
                 let front = self.front(x);
                 let (mean, var) = infer_stats(s, &front.device());
-                let gamma = self.norm.gamma.val().unsqueeze_dim(0);
-                let scale = var.add_scalar(EPS).sqrt().recip() * gamma;
-                (front - mean) * scale + self.norm.beta.val().unsqueeze_dim(0)
+                let (scale, shift) = self.norm_affine(var);
+                (front - mean) * scale + shift
             }
         };
         let h1 = fused::bilstm(normed, &self.enc1_fw, &self.enc1_bw, t_len);
@@ -387,6 +386,13 @@ impl GestureNet {
         self.out.forward(at_centre)
     }
 
+    /// The BatchNorm as `x * scale + shift` (after subtracting the mean),
+    /// `[1, channels]` each, for the variance `var`.
+    fn norm_affine(&self, var: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let scale = var.add_scalar(EPS).sqrt().recip() * self.norm.gamma.val().unsqueeze_dim(0);
+        (scale, self.norm.beta.val().unsqueeze_dim(0))
+    }
+
     /// [`Self::forward`] with per-step tensor ops (any backend).
     fn forward_per_step(&self, steps: Vec<Tensor<2>>, pass: Pass<'_>) -> Tensor<2> {
         let t_len = steps.len();
@@ -411,8 +417,7 @@ impl GestureNet {
             }
             Pass::Infer(s) => infer_stats(s, &fronts[0].device()),
         };
-        let scale = var.add_scalar(EPS).sqrt().recip() * self.norm.gamma.val().unsqueeze_dim(0);
-        let shift = self.norm.beta.val().unsqueeze_dim(0);
+        let (scale, shift) = self.norm_affine(var);
         let masks = match pass {
             Pass::Train(m) => m.into_iter().map(Some).collect(),
             Pass::Infer(_) => vec![None; t_len],
