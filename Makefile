@@ -105,7 +105,21 @@ demo: build models
 	  $(GESTURE) dae-eval --build $(BUILD)/demo --split dev; \
 	  report=$(BUILD)/demo/evaluate/evaluation/report.md; \
 	  if [ -f $$report ]; then echo "== objective evaluation, dev split ($$report, plots beside it)"; \
-	    sed -n '/^## dev/,/^## test/p' $$report | grep '^|'; fi; exit $$rc
+	    sed -n '/^## dev/,/^## test/p' $$report | grep '^|'; fi; \
+	  [ $$rc = 0 ] || exit $$rc; \
+	  out=$(BUILD)/demo/synthesized; mkdir -p $$out; \
+	  echo "== new speech (data/unseen: another voice, other texts) -> $$out"; \
+	  for id in Unseen_001 Unseen_002; do \
+	    $(GESTURE) synthesize data/unseen/Audio/$$id.wav --transcript data/unseen/Transcripts/$$id.json \
+	      --build $(BUILD)/demo -o $$out/$$id.bvh --preview $$out/$$id.gif --textgrid $$out/$$id.TextGrid || exit 2; done; \
+	  $(GESTURE) synthesize data/unseen/Audio/Unseen_001.wav --build $(BUILD)/demo \
+	    -o $$out/Unseen_001_no_words.bvh --preview $$out/Unseen_001_no_words.gif || exit 2; \
+	  echo "== make demo left:"; \
+	  echo "  one BVH per demo recording (the model's motion):  $(BUILD)/demo/render/bvh/"; \
+	  echo "  the evaluation (report, plots, GIF previews):     $$report"; \
+	  echo "  unseen speech as BVH, GIF previews, alignments:   $$out/"; \
+	  echo "== summary ($(BUILD)/demo/evaluate/evaluation/summary.txt)"; \
+	  cat $(BUILD)/demo/evaluate/evaluation/summary.txt
 
 # The pipeline in phases on any corpus (DATA=... BUILD=...; default: paths.data
 # and build/), each a thin `gesture run --until STAGE` per stage it names, so
@@ -144,6 +158,7 @@ bench: build models venv
 	pipeline/benches/evaluate.sh "$(FIXTURES)"
 	pipeline/benches/embed.sh
 	pipeline/benches/text_features.sh
+	pipeline/benches/synthesize.sh
 
 clean:
 	rm -rf $(BUILD) target/test.log

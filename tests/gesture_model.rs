@@ -111,13 +111,16 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     assert!(fgd("model") < fgd("mismatched"), "{m:?}");
 
     // One BVH per recording, the audio's length at 60 fps, on the reference skeleton.
+    // (and the skeleton they are rendered on, which synthesis reads).
     let rendered = build.join("render/bvh");
     let mut files: Vec<PathBuf> = fs::read_dir(&rendered)
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| !p.ends_with("_skeleton.bvh"))
         .collect();
     files.sort();
     assert_eq!(files.len(), 7, "{files:?}");
+    assert!(rendered.join("_skeleton.bvh").is_file());
     for f in &files {
         let ours = gesture_stages::formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
         let stem = f.file_stem().unwrap().to_str().unwrap();
@@ -131,29 +134,9 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
         );
     }
     let reference = data.join("Motion/Recording_002.bvh");
-    match support::python_with(test, &["bvh"]) {
-        Some(py) => {
-            let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/check_bvh.py");
-            let o = Command::new(&py)
-                .arg(&script)
-                .arg(&reference)
-                .args(&files)
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{}", stderr(&o));
-            let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-            for f in &files {
-                let r = &report[f.to_str().unwrap()];
-                assert_eq!(r["problems"], serde_json::json!([]), "{f:?}: {r}");
-                let ft = r["frame_time"].as_f64().unwrap();
-                assert!((1.0 / ft - 60.0).abs() < 1e-3, "{f:?}: frame time {ft}");
-            }
-        }
-        None => assert!(
-            std::env::var("CI").ok().as_deref() != Some("true"),
-            "CI=true: the bvh package must be installed (make venv)"
-        ),
-    }
+    check_bvh(test, &reference, &files);
+
+    synthesizes_unseen_speech(test, &build, &reference, dir.path());
 
     // A second run has nothing to do; a new smoothing window reruns
     // prediction, rendering and evaluation, and no training.
@@ -217,6 +200,238 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
             "fused {fused:?}\nper step {per_step:?}"
         );
     }
+}
+
+/// Python's `bvh` package reads each of `files` as `reference`'s skeleton
+/// (hierarchy, frame count, values per line) at 60 fps (tests/check_bvh.py).
+fn check_bvh(test: &str, reference: &Path, files: &[PathBuf]) {
+    let Some(py) = support::python_with(test, &["bvh"]) else {
+        assert!(
+            std::env::var("CI").ok().as_deref() != Some("true"),
+            "CI=true: the bvh package must be installed (make venv)"
+        );
+        return;
+    };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/check_bvh.py");
+    let o = Command::new(&py)
+        .arg(&script)
+        .arg(reference)
+        .args(files)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for f in files {
+        let r = &report[f.to_str().unwrap()];
+        assert_eq!(r["problems"], serde_json::json!([]), "{f:?}: {r}");
+        let ft = r["frame_time"].as_f64().unwrap();
+        assert!((1.0 / ft - 60.0).abs() < 1e-3, "{f:?}: frame time {ft}");
+    }
+}
+
+fn gesture(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+/// Share of frames where the faster wrist moves above 1 cm/s.
+fn moving_share(b: &gesture_stages::formats::bvh::Bvh) -> f64 {
+    let joints = ["RightHand".to_string(), "LeftHand".to_string()];
+    let p = gesture_stages::eval::positions::positions(b, &joints, b.fps()).unwrap();
+    let w = p.width();
+    let frames = p.frames();
+    let fast = (1..frames)
+        .filter(|&f| {
+            (0..2).any(|j| {
+                let d: f64 = (0..3)
+                    .map(|a| p.values[f * w + j * 3 + a] - p.values[(f - 1) * w + j * 3 + a])
+                    .map(|x| x * x)
+                    .sum();
+                d.sqrt() * p.fps > 1.0
+            })
+        })
+        .count();
+    fast as f64 / (frames - 1) as f64
+}
+
+/// `gesture synthesize` on speech the models never saw (`data/unseen`, another
+/// voice and other texts): with its transcript, with its words as plain text,
+/// and with no words (the audio-only model). Each BVH lasts the audio's
+/// duration within one frame, reads in Python's `bvh` on the reference
+/// skeleton, and moves; the preview GIF has one frame per 1/10 s; the
+/// mistakes a user makes get clear errors.
+fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &Path) {
+    let unseen = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/unseen");
+    let audio = unseen.join("Audio/Unseen_001.wav");
+    let (samples, rate) =
+        gesture_stages::formats::wav::read_mono(&fs::read(&audio).unwrap()).unwrap();
+    let duration = samples.len() as f64 / f64::from(rate);
+    let text = "The river was quiet when we reached the old bridge. Nobody remembered who \
+                had painted the boats so brightly. A cold wind came down from the hills \
+                after sunset. We counted seven lanterns along the northern shore.";
+    let transcript = unseen.join("Transcripts/Unseen_001.json");
+    // The same speech as 32 kHz stereo (each sample twice, in both channels).
+    let stereo = tmp.join("unseen_stereo.wav");
+    let spec = hound::WavSpec {
+        channels: 2,
+        sample_rate: 2 * rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(&stereo, spec).unwrap();
+    for &x in &samples {
+        for _ in 0..4 {
+            w.write_sample((x * 32767.0) as i16).unwrap();
+        }
+    }
+    w.finalize().unwrap();
+    let with_transcript = || vec!["--transcript".as_ref(), transcript.as_os_str()];
+    let cases: [(&str, &Path, Vec<&std::ffi::OsStr>, &str); 4] = [
+        ("transcript", &audio, with_transcript(), "model model)"),
+        (
+            "text",
+            &audio,
+            vec!["--text".as_ref(), text.as_ref()],
+            "model model)",
+        ),
+        ("none", &audio, vec![], "model model_audio_only"),
+        ("stereo", &stereo, with_transcript(), "model model)"),
+    ];
+    let mut outputs = Vec::new();
+    for (name, audio, words, model) in &cases {
+        let out = tmp.join(format!("unseen_{name}.bvh"));
+        let gif = tmp.join(format!("unseen_{name}.gif"));
+        let mut args: Vec<&std::ffi::OsStr> = vec!["synthesize".as_ref(), audio.as_os_str()];
+        args.extend(words.iter().copied());
+        args.extend([
+            "--build".as_ref(),
+            build.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--preview".as_ref(),
+            gif.as_os_str(),
+        ]);
+        let o = gesture(&args);
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert!(stdout.contains(model), "{name}: {stdout}");
+        let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+        assert!(
+            (b.num_frames() as f64 - duration * b.fps()).abs() <= 1.0,
+            "{name}: {} frames for {duration:.2} s",
+            b.num_frames()
+        );
+        let share = moving_share(&b);
+        assert!(
+            share >= 0.2,
+            "{name}: the wrists move in {share:.2} of the frames"
+        );
+        let mut options = gif::DecodeOptions::new();
+        options.set_color_output(gif::ColorOutput::Indexed);
+        let mut d = options.read_info(fs::File::open(&gif).unwrap()).unwrap();
+        let mut frames = 0usize;
+        while d.read_next_frame().unwrap().is_some() {
+            frames += 1;
+        }
+        let want = (duration * 10.0 - 1e-9).ceil() as usize;
+        assert!(
+            frames.abs_diff(want) <= 1,
+            "{name}: {frames} GIF frames, {want} expected"
+        );
+        outputs.push(out);
+    }
+    check_bvh(test, reference, &outputs);
+    outputs.pop();
+    // A contact sheet of the three side by side: 4 frames, 3 x 2 views wide.
+    let sheet = tmp.join("unseen.png");
+    let o = gesture(&[
+        "preview".as_ref(),
+        outputs[0].as_os_str(),
+        "--compare".as_ref(),
+        outputs[1].as_os_str(),
+        "--compare".as_ref(),
+        outputs[2].as_os_str(),
+        "--audio".as_ref(),
+        audio.as_os_str(),
+        "--words".as_ref(),
+        unseen.join("Alignments/Unseen_001.TextGrid").as_os_str(),
+        "-o".as_ref(),
+        sheet.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = png::Decoder::new(std::io::BufReader::new(fs::File::open(&sheet).unwrap()));
+    let info = png.read_info().unwrap();
+    assert_eq!(
+        (info.info().width, info.info().height),
+        (3 * 2 * 180, 4 * (30 + 220 + 64))
+    );
+    // MP4 with the sound where ffmpeg is installed (ffprobe counts the frames),
+    // else an error that says what is missing.
+    let mp4 = tmp.join("unseen.mp4");
+    let o = gesture(&[
+        "preview".as_ref(),
+        outputs[0].as_os_str(),
+        "--audio".as_ref(),
+        audio.as_os_str(),
+        "--end".as_ref(),
+        "3".as_ref(),
+        "-o".as_ref(),
+        mp4.as_os_str(),
+    ]);
+    if gesture_pipeline::preview::has_ffmpeg() {
+        assert!(o.status.success(), "{}", stderr(&o));
+        let probe = Command::new("ffprobe")
+            .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+            .args(["-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+            .arg(&mp4)
+            .output()
+            .unwrap();
+        assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "30");
+    } else {
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("MP4 needs ffmpeg"), "{}", stderr(&o));
+        assert!(!mp4.exists());
+    }
+    // Errors: no words in --text, a folder that is no build, an unknown preview format.
+    let fail = |args: &[&std::ffi::OsStr], want: &str| {
+        let o = gesture(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    };
+    let out = tmp.join("x.bvh");
+    fail(
+        &[
+            "synthesize".as_ref(),
+            audio.as_os_str(),
+            "--text".as_ref(),
+            " ".as_ref(),
+            "--build".as_ref(),
+            build.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ],
+        "no words",
+    );
+    fail(
+        &[
+            "synthesize".as_ref(),
+            audio.as_os_str(),
+            "--build".as_ref(),
+            tmp.join("nothing").as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ],
+        "no build folder",
+    );
+    fail(
+        &[
+            "preview".as_ref(),
+            outputs[0].as_os_str(),
+            "-o".as_ref(),
+            tmp.join("x.jpg").as_os_str(),
+        ],
+        ".gif, .png or .mp4",
+    );
+    assert!(!out.exists());
 }
 
 #[test]

@@ -271,6 +271,68 @@ pub enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// New speech to motion with a trained build: align the words (if any), extract the
+    /// features, predict, decode, smooth and render one BVH of the audio's length.
+    Synthesize {
+        /// Input WAV (any rate, mono or several channels).
+        audio: PathBuf,
+        /// The words: any transcript form ingest reads (Google STT JSON, TextGrid, TSV,
+        /// plain .txt); untimed words are aligned over the whole audio.
+        #[arg(long, value_name = "FILE", conflicts_with = "text")]
+        transcript: Option<PathBuf>,
+        /// The words as plain text. With neither, the audio-only model predicts.
+        #[arg(long)]
+        text: Option<String>,
+        /// A build folder trained by `gesture run` (its models, statistics and params).
+        #[arg(long, value_name = "DIR", default_value = "build")]
+        build: PathBuf,
+        /// Output BVH.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write a preview of the motion (.gif, .png or, with ffmpeg, .mp4 with the sound).
+        #[arg(long, value_name = "FILE")]
+        preview: Option<PathBuf>,
+        /// Also write the alignment as a TextGrid (words and phones).
+        #[arg(long, value_name = "FILE")]
+        textgrid: Option<PathBuf>,
+        /// Synthesize N times and report the median time (models loaded once; a benchmark).
+        #[arg(long, default_value_t = 1, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+        repeat: u32,
+    },
+    /// Pictures of motion: stick figures (front and side views) of one or more BVH files
+    /// side by side, over a timeline of the words and the audio's loudness.
+    Preview {
+        /// BVH file to show (first, labelled by its file name).
+        input: PathBuf,
+        /// More BVH files beside it (predicted, ablations, ...).
+        #[arg(long, value_name = "BVH")]
+        compare: Vec<PathBuf>,
+        /// The WAV file: its loudness on the timeline, and the sound of an MP4.
+        #[arg(long, value_name = "WAV")]
+        audio: Option<PathBuf>,
+        /// Timed words for the timeline: a TextGrid (gesture align, synthesize --textgrid)
+        /// or a timed transcript (Google STT JSON, TSV, ...).
+        #[arg(long, value_name = "FILE")]
+        words: Option<PathBuf>,
+        /// Output: .gif (animation), .png (contact sheet) or .mp4 (needs ffmpeg).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The figures' labels, comma-separated, in order (default: the file names).
+        #[arg(long, value_delimiter = ',')]
+        labels: Vec<String>,
+        /// Frames per second of the animation.
+        #[arg(long, default_value_t = 10.0)]
+        fps: f64,
+        /// First time shown, s.
+        #[arg(long, default_value_t = 0.0)]
+        start: f64,
+        /// Last time shown, s (default: the end of the longest motion).
+        #[arg(long)]
+        end: Option<f64>,
+        /// Frames of a PNG contact sheet.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=64))]
+        frames: u64,
+    },
     /// Print the dataset format: every table, or one table's columns.
     Schema {
         /// Table name; all tables when omitted.

@@ -16,10 +16,12 @@ pub mod inspect;
 pub mod lock;
 pub mod manifest;
 pub mod parquet_io;
+pub mod preview;
 pub mod progress;
 pub mod runner;
 pub mod stages;
 pub mod status;
+pub mod synthesize;
 pub mod tools;
 
 pub use config::Config;

@@ -14,7 +14,8 @@ use gesture_pipeline::progress::Progress;
 use gesture_pipeline::runner;
 use gesture_pipeline::stages::Ctx;
 use gesture_pipeline::stages::registry::pipeline;
-use gesture_pipeline::{PipelineError, inspect, status, tools};
+use gesture_pipeline::{PipelineError, inspect, preview, status, synthesize, tools};
+use gesture_stages::preview::PreviewParams;
 
 mod cli;
 use cli::{Cli, Command, Paths};
@@ -381,6 +382,69 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
         }
         Command::DemoMotion { data } => {
             eprintln!("{}", tools::demo_motion(&data)?);
+            Ok(0)
+        }
+        Command::Synthesize {
+            audio,
+            transcript,
+            text,
+            build,
+            output,
+            preview,
+            textgrid,
+            repeat,
+        } => {
+            let words = match (transcript, text) {
+                (Some(t), _) => synthesize::Words::Transcript(t),
+                (None, Some(t)) => synthesize::Words::Text(t),
+                (None, None) => synthesize::Words::None,
+            };
+            let request = synthesize::Request {
+                audio,
+                words,
+                build,
+                output,
+                preview,
+                textgrid,
+                repeat,
+            };
+            print!("{}", synthesize::command(&request)?);
+            Ok(0)
+        }
+        Command::Preview {
+            input,
+            compare,
+            audio,
+            words,
+            output,
+            labels,
+            fps,
+            start,
+            end,
+            frames,
+        } => {
+            let files: Vec<PathBuf> = std::iter::once(input).chain(compare).collect();
+            let motions = preview::read_labelled(&files, &labels)?;
+            let request = preview::Request {
+                motions,
+                audio: audio
+                    .as_ref()
+                    .map(|a| std::fs::read(a).with_context(|| a.display().to_string()))
+                    .transpose()?,
+                audio_path: audio,
+                words: words
+                    .map(|w| preview::read_words(&w))
+                    .transpose()?
+                    .unwrap_or_default(),
+                params: PreviewParams {
+                    fps,
+                    start_s: start,
+                    end_s: end,
+                    sheet_frames: frames as usize,
+                    ..PreviewParams::default()
+                },
+            };
+            println!("{}", preview::write(&request, &output)?);
             Ok(0)
         }
         Command::Schema { table, markdown } => {

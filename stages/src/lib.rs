@@ -45,6 +45,7 @@ pub mod lexicon;
 pub mod models;
 pub mod motion;
 pub mod output;
+pub mod preview;
 pub mod rng;
 pub mod signal;
 pub mod step_bench;

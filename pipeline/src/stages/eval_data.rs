@@ -6,7 +6,8 @@
 use gesture_stages::InputError;
 use gesture_stages::eval::positions::{Positions, expmap_positions};
 use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::motion::inverse::mean_pose;
+use gesture_stages::motion::inverse::{InverseParams, expmaps_to_bvh, mean_pose};
+use gesture_stages::motion::select_joints;
 use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
@@ -62,6 +63,20 @@ impl RecordingMotion {
             sentences,
             starts,
         }))
+    }
+
+    /// Exp maps of one of this recording's sentences on its skeleton, at the
+    /// frame grid's rate (the previews' motion).
+    pub fn bvh(&self, expmap: &[f64], r: &Render<'_>) -> Result<Bvh, InputError> {
+        let joints =
+            select_joints(&self.skeleton, r.model_joints).map_err(|e| e.in_file(&self.file))?;
+        let params = InverseParams {
+            fps_in: r.fps,
+            fps_out: r.fps,
+            smooth: None,
+        };
+        expmaps_to_bvh(&self.skeleton, &joints, expmap, &self.reference, &params)
+            .map_err(|e| e.in_file(&self.file))
     }
 
     /// Positions of exp maps of one of this recording's sentences.

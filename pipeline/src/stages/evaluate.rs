@@ -50,10 +50,12 @@ pub struct Evaluate;
 
 pub const EVALUATION_ARTIFACT: ArtifactDef = ArtifactDef {
     name: "evaluation",
-    version: 1,
+    version: 2,
     doc: "The objective evaluation: metrics.parquet (the metrics table: one row per system x \
-          split x sequence x metric), report.md (system x metric tables per split) and PNG \
-          plots per split (speed histograms, jerk per joint, FGD per system)",
+          split x sequence x metric), report.md (system x metric tables per split), PNG \
+          plots per split (speed histograms, jerk per joint, FGD per system) and GIF previews \
+          of the test split's first sentences (preview_<sentence>.gif), summary.txt (the headline \
+          figures)",
 };
 
 const MOTION: StageRef = StageRef::of::<Motion>();
@@ -174,7 +176,8 @@ fn beats_of(ctx: &Ctx<'_>, inputs: &Inputs, name: &str) -> Result<Option<Vec<f64
 impl StageDef for Evaluate {
     type Params = EvaluateStageParams;
     const NAME: &'static str = "evaluate";
-    const VERSION: u32 = 2;
+    /// 3: previews and summary.txt.
+    const VERSION: u32 = 4;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
@@ -275,6 +278,9 @@ impl StageDef for Evaluate {
         for split in ["train".to_string()].iter().chain(&e.splits) {
             everything.extend(pool(inputs, &format!("{split}_motion"))?);
         }
+        // The previews' sentences: the first few of the test split (else the last split scored).
+        let preview_split = e.splits.iter().find(|s| *s == "test").or(e.splits.last());
+        let mut previews = Vec::new();
         let mut rows = Vec::new();
         let mut report = String::from("# Objective evaluation\n");
         let mut files = BTreeMap::new();
@@ -344,6 +350,15 @@ impl StageDef for Evaluate {
                             .map(f64::from)
                             .collect();
                         add("dae_reconstruction", &y, None, &mut recon)?;
+                    }
+                    if Some(split) == preview_split && previews.len() < PREVIEW_SENTENCES {
+                        let mut motions = vec![("natural".to_string(), rec.bvh(expmap, &render)?)];
+                        for (name, by_sentence) in &predicted {
+                            if let Some(p) = by_sentence.get(sentence) {
+                                motions.push((name.clone(), rec.bvh(&p.expmap, &render)?));
+                            }
+                        }
+                        previews.push((sentence.clone(), motions));
                     }
                     for (name, by_sentence) in &predicted {
                         match by_sentence.get(sentence) {
@@ -441,6 +456,12 @@ impl StageDef for Evaluate {
                 natural.len()
             ));
         }
+        report.push_str(&preview_section(
+            &previews,
+            params.fps,
+            &mut files,
+            &mut problems,
+        ));
         if !problems.is_empty() {
             report.push_str("\n## Not scored\n\n");
             for p in &problems {
@@ -451,6 +472,10 @@ impl StageDef for Evaluate {
             .map_err(|e| InputError::new(format!("writing metrics: {e}")))?;
         files.insert("metrics.parquet".to_string(), metrics);
         files.insert("report.md".to_string(), report.into_bytes());
+        files.insert(
+            SUMMARY_FILE.to_string(),
+            summary_text(&stats, &e.splits).into_bytes(),
+        );
         let timings = BTreeMap::from([("evaluate_s".to_string(), started.elapsed().as_secs_f64())]);
         Ok(ArtifactOutput {
             files,
@@ -475,4 +500,106 @@ impl StageDef for Evaluate {
             .fold(0.0, |a, (_, v)| a + v);
         format!("{sentences} sentences scored; FGD {}", parts.join(", "))
     }
+}
+
+/// Sentences the report shows as animations (natural motion beside each model's).
+const PREVIEW_SENTENCES: usize = 2;
+
+/// One GIF per preview sentence (`preview_<sentence>.gif`) and the report's
+/// section showing them.
+fn preview_section(
+    previews: &[(String, Vec<(String, gesture_stages::formats::bvh::Bvh)>)],
+    fps: f64,
+    files: &mut BTreeMap<String, Vec<u8>>,
+    problems: &mut Vec<String>,
+) -> String {
+    use gesture_stages::preview::{Motion, PreviewParams, Scene, gif};
+    if previews.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\n## Previews\n\nStick figures (front and side views) of natural motion and each \
+         model's prediction for the first sentences of the split, at the frame grid's rate \
+         (`gesture preview` draws any BVH files the same way).\n\n",
+    );
+    for (sentence, motions) in previews {
+        let scene = Scene {
+            motions: motions
+                .iter()
+                .map(|(name, bvh)| Motion { name, bvh })
+                .collect(),
+            words: &[],
+            loudness: None,
+        };
+        let params = PreviewParams {
+            fps: fps.min(20.0),
+            ..PreviewParams::default()
+        };
+        match gif(&scene, &params) {
+            Ok((bytes, _)) => {
+                let name = format!("preview_{sentence}.gif");
+                let labels: Vec<&str> = motions.iter().map(|(n, _)| n.as_str()).collect();
+                out.push_str(&format!(
+                    "{sentence} ({}):\n\n![{sentence}]({name})\n\n",
+                    labels.join(", ")
+                ));
+                files.insert(name, bytes);
+            }
+            Err(e) => problems.push(format!("preview of {sentence}: {e}")),
+        }
+    }
+    out
+}
+
+/// The evaluation's few headline figures, as `make demo` prints them.
+pub const SUMMARY_FILE: &str = "summary.txt";
+
+/// Five lines: per measure, the full model against the controls and the
+/// ablations, on the test split (the dev split's FGD last).
+fn summary_text(stats: &BTreeMap<String, f64>, splits: &[String]) -> String {
+    let split = splits
+        .iter()
+        .find(|s| *s == "test")
+        .or(splits.last())
+        .map_or("test", String::as_str);
+    let line = |label: &str, key: &str, split: &str, digits: usize, note: &str| {
+        let prefix = format!("{key}_{split}_");
+        let mut parts: Vec<(String, f64)> = stats
+            .iter()
+            .filter_map(|(k, v)| k.strip_prefix(&prefix).map(|n| (n.to_string(), *v)))
+            .filter(|(n, _)| n != "dae_reconstruction" && (key == "beat" || n != "natural"))
+            .collect();
+        // The model first, then the others by name.
+        parts.sort_by_key(|(n, _)| (n != "model", n.clone()));
+        let values: Vec<String> = parts
+            .iter()
+            .map(|(n, v)| format!("{n} {v:.digits$}"))
+            .collect();
+        format!(
+            "{label:<18}{}{note}\n",
+            if values.is_empty() {
+                "not scored".to_string()
+            } else {
+                values.join(" | ")
+            }
+        )
+    };
+    let sentences = stats
+        .get(&format!("sentences_{split}"))
+        .copied()
+        .unwrap_or(0.0);
+    let mut out = format!("{split} split, {sentences} sentences:\n");
+    out += &line("  FGD", "fgd", split, 2, " (lower is better)");
+    out += &line("  code MSE", "code_mse", split, 4, " (lower is better)");
+    out += &line(
+        "  beat timing",
+        "beat",
+        split,
+        3,
+        " (1: on the beats, 0.5: unrelated)",
+    );
+    if let Some(dev) = splits.iter().find(|s| s.as_str() != split) {
+        out += &line(&format!("  FGD, {dev}"), "fgd", dev, 2, "");
+    }
+    out
 }

@@ -7,17 +7,19 @@
 //! training recording's), its mean pose; the root therefore stays at the
 //! reference's mean pose. Frames between sentences follow the fill rule of
 //! `gesture_stages::motion::render` (a blend to the training mean pose).
+//! The artifact also holds that skeleton with its mean pose as one frame
+//! ([`SKELETON_FILE`]), which `gesture synthesize` renders on.
 
 use std::collections::BTreeMap;
 
 use arrow::array::{Array, StringArray};
 use gesture_stages::InputError;
 use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::gesture::predict::model_sentences;
+use gesture_stages::gesture::predict::{PredictedSentence, model_sentences};
 use gesture_stages::motion::inverse::mean_pose;
 use gesture_stages::motion::render::{Placed, RenderParams, fill, grid_frames_for, render};
 use gesture_stages::motion::select_joints;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::dae_model::f64_column;
 use super::gesture_model::MODELS;
@@ -36,10 +38,14 @@ pub struct Render;
 
 pub const BVH_ARTIFACT: ArtifactDef = ArtifactDef {
     name: "bvh",
-    version: 1,
+    version: 2,
     doc: "One BVH per recording (<recording>.bvh): the full model's motion for the whole \
-          audio at the corpus's motion rate, on the reference skeleton",
+          audio at the corpus's motion rate, on the reference skeleton; and _skeleton.bvh, \
+          that skeleton in its mean pose (one frame)",
 };
+
+/// The reference skeleton in its mean pose, one frame at the motion rate.
+pub const SKELETON_FILE: &str = "_skeleton.bvh";
 
 const PREDICTIONS: StageRef = StageRef::of::<Predict>();
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();
@@ -47,7 +53,7 @@ const STATS: StageRef = StageRef::of::<MotionStats>();
 /// Input name of a configured reference BVH.
 const REFERENCE: &str = "reference_bvh";
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RenderStageParams {
     pub render: RenderParams,
     pub motion_joints: Vec<String>,
@@ -73,7 +79,8 @@ fn number(b: &arrow::array::RecordBatch, name: &str) -> Option<f64> {
 impl StageDef for Render {
     type Params = RenderStageParams;
     const NAME: &'static str = "render";
-    const VERSION: u32 = 1;
+    /// 2: the artifact holds the skeleton too.
+    const VERSION: u32 = 2;
     const OUTPUT: Output = Output::Artifact(&BVH_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[PREDICTIONS, RECORDINGS, STATS];
 
@@ -107,20 +114,17 @@ impl StageDef for Render {
         let started = std::time::Instant::now();
         let inputs = &shard.inputs;
         let (file, skeleton) = reference(ctx, inputs, &p.render)?;
-        let joints = select_joints(&skeleton, &p.motion_joints).map_err(|e| e.in_file(&file))?;
-        let pose = mean_pose(&skeleton);
-        let mean = f64_column(&inputs.read("motion_stats")?, "mean")?;
-        if mean.len() != joints.len() * 3 {
-            return Err(InputError::at(
-                "motion_stats.mean",
-                format!(
-                    "{} values, the motion's joints have {}",
-                    mean.len(),
-                    joints.len() * 3
-                ),
-            ));
-        }
+        let posed = PosedSkeleton::new(
+            skeleton,
+            &p.motion_joints,
+            f64_column(&inputs.read("motion_stats")?, "mean")?,
+        )
+        .map_err(|e| e.in_file(&file))?;
         let mut files = BTreeMap::new();
+        files.insert(
+            SKELETON_FILE.to_string(),
+            bvh::write(&posed.skeleton).into_bytes(),
+        );
         let mut stats = BTreeMap::new();
         let (mut seconds, mut frames_out) = (0.0, 0.0);
         for (id, path) in inputs.tables("predictions") {
@@ -132,29 +136,20 @@ impl StageDef for Render {
             let duration = number(&recordings, "audio_duration_s").ok_or_else(|| {
                 InputError::at("recordings.audio_duration_s", "missing").in_file(&table)
             })?;
-            let fps_out = number(&recordings, "motion_fps").unwrap_or(skeleton.fps());
-            let placed: Vec<Placed<'_>> = sentences
-                .iter()
-                .map(|s| Placed {
-                    first: (s.start_s * p.fps).round().max(0.0) as usize,
-                    expmap: &s.expmap,
-                })
-                .collect();
-            let grid_frames = grid_frames_for(duration, p.fps);
-            let grid = fill(&placed, grid_frames, &mean, p.render.blend_s * p.fps);
-            let b = render(&skeleton, &joints, &grid, p.fps, &pose, fps_out, duration)
+            let fps_out = number(&recordings, "motion_fps").unwrap_or(posed.skeleton.fps());
+            let b = render_sentences(&posed, &sentences, p, duration, fps_out)
                 .map_err(|e| e.in_file(&table))?;
             seconds += duration;
             frames_out += b.num_frames() as f64;
             files.insert(format!("{id}.bvh"), bvh::write(&b).into_bytes());
         }
-        stats.insert("recordings".to_string(), files.len() as f64);
+        stats.insert("recordings".to_string(), (files.len() - 1) as f64);
         stats.insert("duration_s".to_string(), seconds);
         stats.insert("frames".to_string(), frames_out);
         (work.log)(&format!(
             "[{}] {} BVH files, {seconds:.1} s of motion, skeleton from {file}",
             Self::NAME,
-            files.len()
+            files.len() - 1
         ));
         let timings = BTreeMap::from([("render_s".to_string(), started.elapsed().as_secs_f64())]);
         Ok(ArtifactOutput {
@@ -215,4 +210,76 @@ fn reference(
     };
     let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
     Ok((file, b))
+}
+
+/// What a recording is rendered on: the reference skeleton holding its mean
+/// pose as its one frame (the channels the model does not drive), the
+/// motion's joints in it, and the training mean of their exp maps (the fill
+/// between sentences).
+pub struct PosedSkeleton {
+    pub skeleton: Bvh,
+    pub joints: Vec<usize>,
+    pub mean: Vec<f64>,
+}
+
+impl PosedSkeleton {
+    /// From a reference BVH (its mean over frames becomes the pose), the
+    /// motion's joint names and the motion_stats mean.
+    pub fn new(reference: Bvh, joints: &[String], mean: Vec<f64>) -> Result<Self, InputError> {
+        let indices = select_joints(&reference, joints)?;
+        if mean.len() != indices.len() * 3 {
+            return Err(InputError::at(
+                "motion_stats.mean",
+                format!(
+                    "{} values, the motion's joints have {}",
+                    mean.len(),
+                    indices.len() * 3
+                ),
+            ));
+        }
+        let motion = mean_pose(&reference);
+        let skeleton = Bvh {
+            motion,
+            ..reference
+        };
+        Ok(Self {
+            skeleton,
+            joints: indices,
+            mean,
+        })
+    }
+}
+
+/// One recording's BVH: `sentences` (predicted) placed on the frame grid of
+/// `duration` s, the gaps filled by the fill rule, at `fps_out`.
+pub fn render_sentences(
+    posed: &PosedSkeleton,
+    sentences: &[PredictedSentence],
+    p: &RenderStageParams,
+    duration: f64,
+    fps_out: f64,
+) -> Result<Bvh, InputError> {
+    let placed: Vec<Placed<'_>> = sentences
+        .iter()
+        .map(|s| Placed {
+            first: (s.start_s * p.fps).round().max(0.0) as usize,
+            expmap: &s.expmap,
+        })
+        .collect();
+    let grid = fill(
+        &placed,
+        grid_frames_for(duration, p.fps),
+        &posed.mean,
+        p.render.blend_s * p.fps,
+    );
+    let pose = posed.skeleton.frame(0).to_vec();
+    render(
+        &posed.skeleton,
+        &posed.joints,
+        &grid,
+        p.fps,
+        &pose,
+        fps_out,
+        duration,
+    )
 }

@@ -23,7 +23,8 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(227, 119, 194),
 ];
 
-fn colour(i: usize) -> RGBColor {
+/// The colour of system (or figure) `i`, the same in every picture.
+pub fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
@@ -42,12 +43,17 @@ fn render(
         f(&root).map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
+    encode_png(&rgb, size)
+}
+
+/// 8-bit RGB pixels (`size` = width, height) as PNG bytes.
+pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
-    let mut enc = png::Encoder::new(&mut out, w, h);
+    let mut enc = png::Encoder::new(&mut out, size.0, size.1);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut writer = enc.write_header().map_err(|e| e.to_string())?;
-    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
     writer.finish().map_err(|e| e.to_string())?;
     Ok(out)
 }

@@ -84,6 +84,21 @@ pub fn ingest_recording(
     src: &RecordingSource<'_>,
     params: &IngestParams,
 ) -> Result<ShardOutput, InputError> {
+    let transcript = src
+        .transcript
+        .map(|t| transcript::parse(t.path, t.bytes))
+        .transpose()?;
+    ingest_parsed(src, transcript.as_ref(), params)
+}
+
+/// [`ingest_recording`] with the transcript already parsed (or made, as
+/// `gesture synthesize` makes one from a first alignment); `src.transcript`
+/// only names its file.
+pub fn ingest_parsed(
+    src: &RecordingSource<'_>,
+    transcript: Option<&Transcript>,
+    params: &IngestParams,
+) -> Result<ShardOutput, InputError> {
     let audio = wav::probe(src.audio.bytes).map_err(|e| e.in_file(src.audio.path))?;
     let motion = src
         .motion
@@ -96,10 +111,6 @@ pub fn ingest_recording(
                 channels: b.channels_per_frame(),
             })
         })
-        .transpose()?;
-    let transcript = src
-        .transcript
-        .map(|t| transcript::parse(t.path, t.bytes))
         .transpose()?;
 
     let mut issues = Vec::new();
@@ -120,7 +131,6 @@ pub fn ingest_recording(
         ));
     }
     let time_errors = transcript
-        .as_ref()
         .map(|t| word_time_errors(t, audio_s, params.word_time_tolerance_s))
         .unwrap_or_default();
 
@@ -130,7 +140,7 @@ pub fn ingest_recording(
         &audio,
         motion.as_ref(),
         mismatch,
-        transcript.as_ref(),
+        transcript,
         &time_errors,
         split,
     )?;
@@ -145,7 +155,7 @@ pub fn ingest_recording(
     );
     stats.insert(
         "words".into(),
-        transcript.as_ref().map_or(0, |t| t.words().count()) as f64,
+        transcript.map_or(0, |t| t.words().count()) as f64,
     );
     Ok(ShardOutput::new(batch, issues, stats))
 }

@@ -169,6 +169,41 @@ pub fn segment(
     Ok(ShardOutput::new(batch, issues, stats))
 }
 
+/// Each recording of `recordings` as one sentence without words over its
+/// whole audio (`<recording>_s0000`): what `gesture synthesize` predicts
+/// from when it has the audio alone.
+pub fn unworded(
+    recordings: &RecordBatch,
+    params: &SegmentParams,
+) -> Result<ShardOutput, InputError> {
+    let grid = FrameGrid::new(params.fps);
+    let ids = string_col(recordings, "recording_id")?;
+    let splits = string_col(recordings, "split")?;
+    let durations = column::<Float64Array>(recordings, "audio_duration_s")?;
+    let mut out = Builder::new();
+    let whole = Sentence {
+        index: 0,
+        segment: 0,
+        words: Vec::new(),
+    };
+    for row in 0..recordings.num_rows() {
+        let rec = ids.value(row);
+        let span = Some((0.0, durations.value(row)));
+        out.push(
+            rec,
+            &format!("{rec}_s0000"),
+            &whole,
+            splits.value(row),
+            span,
+            &grid,
+            &[],
+        );
+    }
+    let mut stats = BTreeMap::new();
+    stats.insert("sentences".into(), recordings.num_rows() as f64);
+    Ok(ShardOutput::new(out.finish(params.fps)?, Vec::new(), stats))
+}
+
 /// One sentence's place on the frame grid, as later stages read it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SentenceFrames {

@@ -1,0 +1,721 @@
+//! `gesture synthesize`: new speech (a WAV file and, when known, its words)
+//! to a BVH with a trained build's artifacts, in memory: the same stage
+//! functions as `gesture run` (ingest, segment, align, audio and text
+//! features, predict, render), with the params each stage of that build ran
+//! with, read from its manifests.
+//!
+//! Words: a transcript file (any form ingest reads), a plain text, or none.
+//! Untimed words are first aligned as one utterance over the whole audio;
+//! their times then split them into sentences as a timed transcript's are.
+//! Without words the audio-only ablation predicts, over one sentence that
+//! spans the audio.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use arrow::record_batch::RecordBatch;
+use gesture_stages::InputError;
+use gesture_stages::align::model::AcousticModel;
+use gesture_stages::align::textgrids::to_textgrid;
+use gesture_stages::align::{self, AlignParams, Aligned, SentenceAlignment};
+use gesture_stages::dae::model::DaeModel;
+use gesture_stages::embed::Embedder;
+use gesture_stages::formats::bvh::{self, Bvh};
+use gesture_stages::formats::transcript::{self, Transcript};
+use gesture_stages::formats::{textgrid, wav};
+use gesture_stages::gesture::GestureModel;
+use gesture_stages::gesture::predict::{
+    Predictor, SmoothingParams, model_sentences, predictions_table,
+};
+use gesture_stages::lexicon::Lexicon;
+use gesture_stages::signal::audio::AudioParams;
+use gesture_stages::tables::audio_features::audio_table;
+use gesture_stages::tables::ingest::{IngestParams, RecordingSource, SourceFile, ingest_parsed};
+use gesture_stages::tables::lexicon_table::{LexiconParams, Pronouncer, words_table};
+use gesture_stages::tables::segment::{self, SegmentParams, SentenceWords, sentence_words};
+use gesture_stages::tables::text_features::{TextFeaturesParams, text_features};
+use gesture_stages::tables::word_embeddings::word_embeddings;
+use gesture_stages::text::questions::QuestionSet;
+use gesture_stages::text::vector::Vectoriser;
+use serde::de::DeserializeOwned;
+
+use crate::error::PipelineError;
+use crate::fsutil::write_atomic;
+use crate::hashes::blake3_hex;
+use crate::parquet_io;
+use crate::stages::align::Align;
+use crate::stages::align_model::{AlignModel, MODEL_FILE};
+use crate::stages::audio_features::AudioFeatures;
+use crate::stages::audio_stats::AudioStats;
+use crate::stages::dae_model::{DaeModelStage, load_model};
+use crate::stages::embedder::{EmbedderStage, load_embedder};
+use crate::stages::embedding_stats::EmbeddingStats;
+use crate::stages::gesture_model::MODELS;
+use crate::stages::ingest::Ingest;
+use crate::stages::lexicon::LexiconStage;
+use crate::stages::motion_stats::MotionStats;
+use crate::stages::predict::{Predict, load_gesture_model};
+use crate::stages::render::{
+    PosedSkeleton, Render, RenderStageParams, SKELETON_FILE, render_sentences,
+};
+use crate::stages::segment::Segment;
+use crate::stages::text_features::TextFeatures;
+use crate::stages::{StageDef, StageRef};
+
+/// The words that go with the audio.
+pub enum Words {
+    /// A transcript file: Google STT JSON, TextGrid, TSV, plain text, ...
+    Transcript(PathBuf),
+    /// A plain text (no times).
+    Text(String),
+    /// No words: the audio-only model.
+    None,
+}
+
+/// A fitted gesture model and the vectoriser of its inputs.
+struct Fitted {
+    name: &'static str,
+    model: GestureModel,
+    vectoriser: Vectoriser,
+}
+
+/// Everything a build fitted that synthesis needs, loaded once.
+pub struct Synthesizer {
+    build: PathBuf,
+    ingest: IngestParams,
+    segment: SegmentParams,
+    audio: AudioParams,
+    align: AlignParams,
+    text: TextFeaturesParams,
+    smoothing: SmoothingParams,
+    render: RenderStageParams,
+    lexicon: Lexicon,
+    acoustic: AcousticModel,
+    embedder: Embedder,
+    dae: DaeModel,
+    full: Fitted,
+    audio_only: Option<Fitted>,
+    posed: PosedSkeleton,
+}
+
+/// One synthesis: the motion and what was done to make it.
+pub struct Synthesis {
+    pub bvh: Bvh,
+    /// The model that predicted (`model` or `model_audio_only`).
+    pub model: &'static str,
+    /// The words and phones as aligned (none without words).
+    pub alignments: Vec<SentenceAlignment>,
+    pub duration_s: f64,
+    /// Things the user should know (poor transcript fit, sentences left to the mean pose).
+    pub warnings: Vec<String>,
+    /// Wall-clock seconds by phase, in order.
+    pub timings: Vec<(&'static str, f64)>,
+    /// Wall-clock seconds of the whole synthesis.
+    pub total_s: f64,
+}
+
+fn other(m: impl Into<String>) -> PipelineError {
+    PipelineError::Other(m.into())
+}
+
+/// How to make what is missing from `build`.
+fn make_hint(build: &Path, stage: &str) -> String {
+    format!(
+        "run `gesture run --until {stage} --build {}` (with the --data and --config it was built from) first",
+        build.display()
+    )
+}
+
+/// The params stage `S` of `build` ran with, from its manifest.
+fn built_params<S: StageDef>(build: &Path) -> Result<S::Params, PipelineError>
+where
+    S::Params: DeserializeOwned,
+{
+    let path = StageRef::of::<S>().manifest_in(build);
+    let text = std::fs::read(&path).map_err(|_| {
+        other(format!(
+            "{}: the build has no {} stage ({} missing); {}",
+            build.display(),
+            S::NAME,
+            path.display(),
+            make_hint(build, S::NAME)
+        ))
+    })?;
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&text).map_err(|e| PipelineError::Manifest {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+    serde_json::from_value(manifest["params"].clone()).map_err(|e| PipelineError::Manifest {
+        path,
+        message: format!("params: {e} (built by another version of gesture?)"),
+    })
+}
+
+/// A stage's artifact folder in `build`, which must exist.
+fn artifact(build: &Path, stage: StageRef) -> Result<PathBuf, PipelineError> {
+    let dir = build.join(stage.name).join(stage.output.name());
+    if !dir.is_dir() {
+        return Err(other(format!(
+            "{}: the build has no {} ({} missing); {}",
+            build.display(),
+            stage.name,
+            dir.display(),
+            make_hint(build, stage.name)
+        )));
+    }
+    Ok(dir)
+}
+
+/// The one shard of a corpus-wide table (`<stage>/<table>/all.parquet`).
+fn corpus_table(build: &Path, stage: StageRef) -> Result<RecordBatch, PipelineError> {
+    let path = build
+        .join(stage.name)
+        .join(stage.output.name())
+        .join("all.parquet");
+    if !path.is_file() {
+        return Err(other(format!(
+            "{}: the build has no {} table ({} missing); {}",
+            build.display(),
+            stage.name,
+            path.display(),
+            make_hint(build, stage.name)
+        )));
+    }
+    parquet_io::read(&path)
+}
+
+fn in_build(build: &Path, e: InputError) -> PipelineError {
+    other(format!("{}: {e}", build.display()))
+}
+
+impl Synthesizer {
+    /// Load the fitted models, statistics and params of `build`.
+    pub fn load(build: &Path) -> Result<Self, PipelineError> {
+        if !build.is_dir() {
+            return Err(other(format!(
+                "no build folder {}: train one first (`make train DATA=... BUILD=...`, or `gesture run --data DATA --build {}`)",
+                build.display(),
+                build.display()
+            )));
+        }
+        let lexicon_params: LexiconParams = built_params::<LexiconStage>(build)?;
+        if !lexicon_params.user_lexicon.is_empty() {
+            return Err(other(format!(
+                "{}: the build used a user lexicon ({}); synthesis reads CMUdict and letter-to-sound only",
+                build.display(),
+                lexicon_params.user_lexicon
+            )));
+        }
+        let lexicon = Lexicon::new(None).map_err(|e| other(e.to_string()))?;
+        let acoustic_dir = artifact(build, StageRef::of::<AlignModel>())?;
+        let acoustic = crate::align_tools::load_model(&acoustic_dir.join(MODEL_FILE))?;
+        let embedder = load_embedder(&artifact(build, StageRef::of::<EmbedderStage>())?)
+            .map_err(|e| in_build(build, e))?;
+        let dae = load_model(&artifact(build, StageRef::of::<DaeModelStage>())?)
+            .map_err(|e| in_build(build, e))?;
+        let audio_stats = corpus_table(build, StageRef::of::<AudioStats>())?;
+        let embedding_stats = corpus_table(build, StageRef::of::<EmbeddingStats>())?;
+        let fitted = |(name, stage): (&'static str, StageRef)| -> Result<Fitted, PipelineError> {
+            let model =
+                load_gesture_model(&artifact(build, stage)?).map_err(|e| in_build(build, e))?;
+            let vectoriser = Vectoriser::new(
+                &model.inputs,
+                QuestionSet::builtin(),
+                &audio_stats,
+                &embedding_stats,
+            )
+            .map_err(|e| in_build(build, e))?;
+            Ok(Fitted {
+                name,
+                model,
+                vectoriser,
+            })
+        };
+        let full = fitted(MODELS[0])?;
+        // The ablation is optional (`[model] ablations`); a broken one is an error.
+        let audio_only = {
+            let stage = MODELS[1].1;
+            let dir = build.join(stage.name).join(stage.output.name());
+            dir.is_dir().then(|| fitted(MODELS[1])).transpose()?
+        };
+        let render: RenderStageParams = built_params::<Render>(build)?;
+        let render_dir = artifact(build, StageRef::of::<Render>())?;
+        let skeleton_path = render_dir.join(SKELETON_FILE);
+        let skeleton_text = std::fs::read_to_string(&skeleton_path).map_err(|e| {
+            other(format!(
+                "{}: {e}; {}",
+                skeleton_path.display(),
+                make_hint(build, Render::NAME)
+            ))
+        })?;
+        let skeleton = bvh::parse(&skeleton_text)
+            .map_err(|e| other(e.in_file(&skeleton_path.display().to_string()).to_string()))?;
+        let mean = crate::stages::dae_model::f64_column(
+            &corpus_table(build, StageRef::of::<MotionStats>())?,
+            "mean",
+        )
+        .map_err(|e| in_build(build, e))?;
+        let posed = PosedSkeleton::new(skeleton, &render.motion_joints, mean)
+            .map_err(|e| in_build(build, e))?;
+        Ok(Self {
+            build: build.to_path_buf(),
+            ingest: built_params::<Ingest>(build)?,
+            segment: built_params::<Segment>(build)?,
+            audio: built_params::<AudioFeatures>(build)?,
+            align: built_params::<Align>(build)?,
+            text: built_params::<TextFeatures>(build)?,
+            smoothing: built_params::<Predict>(build)?,
+            render,
+            lexicon,
+            acoustic,
+            embedder,
+            dae,
+            full,
+            audio_only,
+            posed,
+        })
+    }
+
+    /// Motion for `audio` (WAV bytes; file name `audio_name`) and its `words`.
+    pub fn synthesize(
+        &self,
+        audio_name: &str,
+        audio_bytes: &[u8],
+        words: &Words,
+    ) -> Result<Synthesis, PipelineError> {
+        let started = Instant::now();
+        let mut timings = Vec::new();
+        let mut lap = |name: &'static str, t: &mut Instant| {
+            timings.push((name, t.elapsed().as_secs_f64()));
+            *t = Instant::now();
+        };
+        let mut t = Instant::now();
+        let audio_err = |e: InputError| other(e.in_file(audio_name).to_string());
+        let (samples, rate) = wav::read_mono(audio_bytes).map_err(audio_err)?;
+        let duration_s = samples.len() as f64 / f64::from(rate.max(1));
+        check_audible(&samples, duration_s, self.audio.silence_rms).map_err(audio_err)?;
+        let id = Path::new(audio_name)
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("audio")
+            .to_string();
+        let (transcript_name, transcript) = match words {
+            Words::Transcript(p) => {
+                let bytes = std::fs::read(p).map_err(PipelineError::io(p))?;
+                let name = p.display().to_string();
+                let t = transcript::parse(&name, &bytes)
+                    .map_err(|e| other(e.in_file(&name).to_string()))?;
+                (name, Some(t))
+            }
+            Words::Text(text) => {
+                let t = transcript::parse("text.txt", text.as_bytes())
+                    .map_err(|e| other(format!("--text: {e}")))?;
+                ("--text".to_string(), Some(t))
+            }
+            Words::None => (String::new(), None),
+        };
+        if let Some(t) = &transcript
+            && t.words().next().is_none()
+        {
+            return Err(other(format!(
+                "{transcript_name}: no words; leave out --transcript and --text to synthesize from the audio alone"
+            )));
+        }
+        let pron = match &transcript {
+            Some(t) => {
+                let tokens: Vec<String> = t.words().map(|w| w.word.clone()).collect();
+                let lex = words_table(&tokens, &self.lexicon)
+                    .map_err(|e| other(e.in_file(&transcript_name).to_string()))?;
+                Some(
+                    Pronouncer::from_table(&lex.batch)
+                        .map_err(|e| other(e.in_file(&transcript_name).to_string()))?,
+                )
+            }
+            None => None,
+        };
+        lap("read", &mut t);
+        let mut warnings = Vec::new();
+        // Untimed words: one alignment over the whole audio gives them times.
+        let transcript = match (transcript, &pron) {
+            (Some(untimed), Some(pron)) if untimed.words().all(|w| w.start_s.is_none()) => {
+                let timed = self.time_words(&id, untimed, &samples, rate, pron)?;
+                lap("align_untimed", &mut t);
+                Some(timed)
+            }
+            (given, _) => given,
+        };
+        let audio_blake3 = blake3_hex(audio_bytes);
+        let src = RecordingSource {
+            id: &id,
+            subset: None,
+            audio: SourceFile {
+                path: audio_name,
+                bytes: audio_bytes,
+                blake3: &audio_blake3,
+            },
+            motion: None,
+            transcript: transcript.as_ref().map(|_| SourceFile {
+                path: &transcript_name,
+                bytes: &[],
+                blake3: "",
+            }),
+        };
+        let recordings = ingest_parsed(&src, transcript.as_ref(), &self.ingest)
+            .map_err(|e| other(e.to_string()))?;
+        warnings.extend(recordings.issues.iter().map(|i| i.error.to_string()));
+        let sentences = match &transcript {
+            Some(_) => segment::segment(&recordings.batch, &self.segment),
+            None => segment::unworded(&recordings.batch, &self.segment),
+        }
+        .map_err(|e| other(e.to_string()))?;
+        warnings.extend(
+            sentences
+                .issues
+                .iter()
+                .map(|i| format!("{}: {}", i.item.as_deref().unwrap_or(&id), i.error)),
+        );
+        let sentences = sentences.batch;
+        lap("segment", &mut t);
+        let alignments = match &pron {
+            Some(pron) if transcript.is_some() => {
+                self.align_sentences(&id, &sentences, &samples, rate, pron, &mut warnings)?
+            }
+            _ => silent_alignments(&sentences)?,
+        };
+        if alignments.is_empty() {
+            return Err(other(format!(
+                "{audio_name}: no sentence of {transcript_name} could be aligned: {}",
+                warnings.join("; ")
+            )));
+        }
+        let alignment_table = align::table(&id, &alignments).map_err(|e| other(e.to_string()))?;
+        lap("align", &mut t);
+        let audio = audio_table(&sentences, &samples, rate, &self.audio)
+            .map_err(audio_err)?
+            .batch;
+        lap("audio_features", &mut t);
+        let embeddings = word_embeddings(&sentences, &self.embedder)
+            .map_err(|e| other(e.to_string()))?
+            .batch;
+        lap("word_embeddings", &mut t);
+        let text = text_features(
+            &sentences,
+            &alignment_table,
+            &embeddings,
+            &QuestionSet::builtin(),
+            &self.text,
+        )
+        .map_err(|e| other(e.to_string()))?
+        .batch;
+        lap("text_features", &mut t);
+        let fitted = match (&transcript, &self.audio_only) {
+            (Some(_), _) => &self.full,
+            (None, Some(a)) => a,
+            (None, None) => {
+                return Err(other(format!(
+                    "{}: without words synthesis needs the audio-only model, which this build has not \
+                     trained: add \"audio_only\" to [model] ablations and run `gesture run --until \
+                     model_audio_only --build {}`",
+                    self.build.display(),
+                    self.build.display()
+                )));
+            }
+        };
+        let predictor = Predictor {
+            name: fitted.name,
+            model: &fitted.model,
+            vectoriser: &fitted.vectoriser,
+        };
+        let predictions =
+            predictions_table(&text, &audio, &[predictor], &self.dae, &self.smoothing)
+                .map_err(|e| other(e.to_string()))?
+                .batch;
+        let predicted =
+            model_sentences(&predictions, fitted.name).map_err(|e| other(e.to_string()))?;
+        lap("predict", &mut t);
+        let bvh = render_sentences(
+            &self.posed,
+            &predicted,
+            &self.render,
+            duration_s,
+            self.posed.skeleton.fps(),
+        )
+        .map_err(|e| other(e.to_string()))?;
+        lap("render", &mut t);
+        poor_fit_warning(&alignments, self.align.max_transcript_cost, &mut warnings);
+        Ok(Synthesis {
+            bvh,
+            model: fitted.name,
+            alignments,
+            duration_s,
+            warnings,
+            timings,
+            total_s: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// `t` with times from one alignment of all its words over the whole audio.
+    fn time_words(
+        &self,
+        id: &str,
+        mut t: Transcript,
+        samples: &[f32],
+        rate: u32,
+        pron: &Pronouncer,
+    ) -> Result<Transcript, PipelineError> {
+        let rows = [SentenceWords {
+            sentence_id: format!("{id}_all"),
+            span: None,
+            words: t.words().map(|w| w.word.clone()).collect(),
+        }];
+        let input = align::recording_input(id, &rows, samples, rate, pron, &self.align)
+            .map_err(|e| other(e.to_string()))?;
+        let Some(s) = input.sentences.first() else {
+            return Err(other(format!(
+                "the words cannot be aligned: {}",
+                input
+                    .issues
+                    .iter()
+                    .map(|i| i.error.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )));
+        };
+        let a = align::align_sentence(&input, s, &self.acoustic).map_err(other)?;
+        let mut times: BTreeMap<i32, (f64, f64)> = BTreeMap::new();
+        for w in a
+            .words
+            .iter()
+            .filter(|w| !align::is_silence_label(&w.label))
+        {
+            if let Some(k) = w.token {
+                let e = times.entry(k).or_insert((w.start_s, w.end_s));
+                e.0 = e.0.min(w.start_s);
+                e.1 = e.1.max(w.end_s);
+            }
+        }
+        let mut k = 0;
+        for seg in &mut t.segments {
+            for w in &mut seg.words {
+                if let Some(&(a, b)) = times.get(&k) {
+                    w.start_s = Some(a);
+                    w.end_s = Some(b);
+                }
+                k += 1;
+            }
+        }
+        Ok(t)
+    }
+
+    /// Align each timed sentence; poor fits are kept with a warning, failures left out.
+    fn align_sentences(
+        &self,
+        id: &str,
+        sentences: &RecordBatch,
+        samples: &[f32],
+        rate: u32,
+        pron: &Pronouncer,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<SentenceAlignment>, PipelineError> {
+        let rows = sentence_words(sentences).map_err(|e| other(e.to_string()))?;
+        let input = align::recording_input(id, &rows, samples, rate, pron, &self.align)
+            .map_err(|e| other(e.to_string()))?;
+        warnings.extend(input.issues.iter().map(|i| {
+            format!(
+                "{}: {} (its frames take the mean pose)",
+                i.item.as_deref().unwrap_or(id),
+                i.error
+            )
+        }));
+        let mut done = Vec::new();
+        for s in &input.sentences {
+            match align::align_sentence(&input, s, &self.acoustic) {
+                Ok(a) => done.push(a),
+                Err(why) => warnings.push(format!(
+                    "{}: not aligned ({why}); its frames take the mean pose",
+                    s.sentence_id
+                )),
+            }
+        }
+        Ok(done)
+    }
+}
+
+/// One warning, as `gesture align` gives, for the sentences whose audio
+/// fits their words poorly (kept: the user asked for this file).
+fn poor_fit_warning(done: &[SentenceAlignment], max_cost: f64, warnings: &mut Vec<String>) {
+    let poor: Vec<f64> = done
+        .iter()
+        .map(|a| a.transcript_cost)
+        .filter(|&c| c > max_cost)
+        .collect();
+    if poor.is_empty() {
+        return;
+    }
+    let lo = poor.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = poor.iter().copied().fold(0.0, f64::max);
+    warnings.push(format!(
+        "{} of {} sentences fit their words poorly ({lo:.1}-{hi:.1} nats per frame below a free \
+         phone loop; align.max_transcript_cost = {max_cost}): check the transcript (a voice \
+         unlike the build's corpus scores high too)",
+        poor.len(),
+        done.len()
+    ));
+}
+
+/// What `gesture synthesize` was asked for.
+pub struct Request {
+    pub audio: PathBuf,
+    pub words: Words,
+    pub build: PathBuf,
+    pub output: PathBuf,
+    pub preview: Option<PathBuf>,
+    pub textgrid: Option<PathBuf>,
+    pub repeat: u32,
+}
+
+/// Run `gesture synthesize`: write the BVH (and the preview and TextGrid
+/// when asked); the report to print.
+pub fn command(r: &Request) -> Result<String, PipelineError> {
+    let loading = Instant::now();
+    let synthesizer = Synthesizer::load(&r.build)?;
+    let load_s = loading.elapsed().as_secs_f64();
+    let bytes = std::fs::read(&r.audio).map_err(PipelineError::io(&r.audio))?;
+    let name = r.audio.display().to_string();
+    let mut runs = Vec::new();
+    let mut last = None;
+    for _ in 0..r.repeat {
+        let s = synthesizer.synthesize(&name, &bytes, &r.words)?;
+        runs.push(s.total_s);
+        last = Some(s);
+    }
+    let s = last.expect("repeat >= 1");
+    runs.sort_by(f64::total_cmp);
+    let median = runs[runs.len() / 2];
+    write_atomic(&r.output, bvh::write(&s.bvh).as_bytes())?;
+    let mut out = format!(
+        "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
+        r.audio.display(),
+        s.duration_s,
+        r.output.display(),
+        s.bvh.num_frames(),
+        s.bvh.fps(),
+        s.model,
+        if s.model == MODELS[1].0 {
+            ": no words given, the audio-only model predicts"
+        } else {
+            ""
+        }
+    );
+    let words: usize = s
+        .alignments
+        .iter()
+        .map(|a| a.words.iter().filter(|w| w.token.is_some()).count())
+        .sum();
+    if words > 0 {
+        out += &format!(
+            "  {words} words aligned in {} sentences\n",
+            s.alignments.len()
+        );
+    }
+    if let Some(p) = &r.textgrid {
+        let tg = to_textgrid(&s.alignments, s.duration_s);
+        write_atomic(p, textgrid::write_long(&tg).as_bytes())?;
+        out += &format!("  alignment -> {}\n", p.display());
+    }
+    if let Some(p) = &r.preview {
+        let view = crate::preview::Request {
+            motions: vec![(s.model.to_string(), s.bvh.clone())],
+            audio: Some(bytes.clone()),
+            audio_path: Some(r.audio.clone()),
+            words: crate::preview::spans_of(&s.alignments),
+            ..crate::preview::Request::default()
+        };
+        out += &format!("  {}\n", crate::preview::write(&view, p)?);
+    }
+    out += &format!(
+        "  time: {median:.3} s{} ({:.0}x real time; {}), after loading the models in {load_s:.2} s\n",
+        if r.repeat > 1 {
+            format!(" (median of {})", r.repeat)
+        } else {
+            String::new()
+        },
+        s.duration_s / median.max(1e-9),
+        s.timings
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for w in &s.warnings {
+        out += &format!("  warning: {w}\n");
+    }
+    Ok(out)
+}
+
+/// An error for audio there is nothing to gesture to.
+fn check_audible(samples: &[f32], duration_s: f64, silence_rms: f64) -> Result<(), InputError> {
+    if duration_s < 0.1 {
+        return Err(InputError::new(format!(
+            "the audio lasts {duration_s:.3} s; synthesis needs at least 0.1 s"
+        )));
+    }
+    let rms = (samples
+        .iter()
+        .map(|&x| f64::from(x) * f64::from(x))
+        .sum::<f64>()
+        / samples.len() as f64)
+        .sqrt();
+    if rms < silence_rms {
+        return Err(InputError::new(format!(
+            "the audio is silent (RMS {rms:.2e}, below audio_features.silence_rms = {silence_rms}); \
+             nothing to gesture to"
+        )));
+    }
+    Ok(())
+}
+
+/// One silence phone over each sentence: the alignments of sentences without words.
+fn silent_alignments(sentences: &RecordBatch) -> Result<Vec<SentenceAlignment>, PipelineError> {
+    let frames = segment::sentence_frames(sentences).map_err(|e| other(e.to_string()))?;
+    Ok(frames
+        .iter()
+        .filter_map(|s| {
+            let (first, count) = s.frames?;
+            let (start_s, end_s) = (
+                first as f64 / s.fps,
+                (first + i64::from(count)) as f64 / s.fps,
+            );
+            Some(SentenceAlignment {
+                sentence_id: s.sentence_id.clone(),
+                words: Vec::new(),
+                phones: vec![Aligned {
+                    label: "sil".into(),
+                    start_s,
+                    end_s,
+                    word_index: None,
+                    token: None,
+                    stress: None,
+                }],
+                transcript_cost: 0.0,
+            })
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn silence_and_empty_audio_are_refused_with_the_reason() {
+        let e = check_audible(&[0.0; 16_000], 1.0, 0.001).unwrap_err();
+        assert!(e.to_string().contains("silent"), "{e}");
+        let e = check_audible(&[0.5; 10], 0.000_6, 0.001).unwrap_err();
+        assert!(e.to_string().contains("0.1 s"), "{e}");
+        let tone: Vec<f32> = (0..16_000).map(|i| (i as f32 * 0.1).sin() * 0.1).collect();
+        assert!(check_audible(&tone, 1.0, 0.001).is_ok());
+    }
+}
