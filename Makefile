@@ -35,11 +35,12 @@ lint: sysdeps
 # Python for the optional cross-checks: readers (pyarrow, DuckDB, polars,
 # bvh) for the test that reads every table as a data engineer would, and
 # numpy / scipy / scikit-learn for the test that recomputes the GENEA
-# measures as the 2020 scripts do. Optional on a developer's machine (those
+# measures as the 2020 scripts do, parselmouth (Praat) for the test that
+# compares our voicing and F0 with Praat's. Optional on a developer's machine (those
 # tests then print SKIPPED); under CI=true a failed install fails the build.
 # Pinned, so that an API change cannot break CI unannounced; the marker
 # names the list, so a changed list reinstalls.
-VENV_PACKAGES := pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 spacy==3.8.21 thinc==10.0.0
+VENV_PACKAGES := pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 spacy==3.8.21 thinc==10.0.0 praat-parselmouth==0.4.6
 VENV_MARKER   := $(VENV)/.installed-$(shell echo '$(VENV_PACKAGES)' | md5sum | cut -c1-8)
 venv: $(VENV_MARKER)
 $(VENV_MARKER):
@@ -149,6 +150,7 @@ status: build
 bench: build models venv
 	GESTURE_FIXTURES="$(FIXTURES)" $(CARGO) bench -p gesture-stages --bench motion --bench audio
 	pipeline/benches/audio_baseline.sh "$(FIXTURES)"
+	pipeline/benches/voicing.sh "$(FIXTURES)"
 	pipeline/benches/ingest.sh "$(FIXTURES)"
 	pipeline/benches/align.sh
 	pipeline/benches/dae.sh

@@ -504,6 +504,7 @@ impl GestureNet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::gradient_check::along_random_direction;
 
     fn small() -> GestureNetConfig {
         GestureNetConfig {
@@ -739,25 +740,17 @@ mod tests {
             ("out.weight", grad_of(&net.out.weight)),
         ];
         let value = |w: &Weights| f64::from(loss_of(w, &cpu).into_scalar::<f32>());
-        // Directional derivatives along a random +-1 direction per tensor:
-        // the sum over every entry lifts the signal well above f32 rounding.
+        // Directional derivatives along a random +-1 direction per tensor.
         let mut bad = Vec::new();
         let mut rng = Rng::new(5);
         for (name, analytic) in checks {
-            let d: Vec<f32> = analytic
-                .iter()
-                .map(|_| if rng.uniform() < 0.5 { -1.0 } else { 1.0 })
-                .collect();
-            let along: f64 = analytic.iter().zip(&d).map(|(g, d)| f64::from(g * d)).sum();
-            let h = 1e-2f32;
-            let shifted = |sign: f32| {
+            let (along, numeric) = along_random_direction(&analytic, &mut rng, 1e-2, |step, d| {
                 let mut w = w.clone();
-                for (v, d) in w.0.get_mut(name).unwrap().values.iter_mut().zip(&d) {
-                    *v += sign * h * d;
+                for (v, d) in w.0.get_mut(name).unwrap().values.iter_mut().zip(d) {
+                    *v += step * d;
                 }
                 value(&w)
-            };
-            let numeric = (shifted(1.0) - shifted(-1.0)) / (2.0 * f64::from(h));
+            });
             let rel = (numeric - along).abs() / along.abs().max(1e-9);
             if rel >= 2e-2 {
                 bad.push(format!(

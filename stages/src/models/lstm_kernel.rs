@@ -474,6 +474,7 @@ pub fn bidirectional_backward(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::gradient_check::along_random_direction;
     use crate::rng::Rng;
 
     #[test]
@@ -567,21 +568,14 @@ mod tests {
         let analytic = [&gf.ih, &gf.bias, &gf.hh, &gb.ih, &gb.bias, &gb.hh, &dx];
         let mut rng = Rng::new(11);
         for (which, grad) in analytic.iter().enumerate() {
-            let d: Vec<f32> = grad
-                .iter()
-                .map(|_| if rng.uniform() < 0.5 { -1.0 } else { 1.0 })
-                .collect();
-            let along: f64 = grad.iter().zip(&d).map(|(g, d)| f64::from(g * d)).sum();
-            let eps = 1e-2f32;
-            let shifted = |sign: f32| {
+            let (along, numeric) = along_random_direction(grad, &mut rng, 1e-2, |step, d| {
                 let (mut x, mut w) = (c.x.clone(), c.w.clone());
                 let target = if which == 6 { &mut x } else { &mut w[which] };
-                for (v, d) in target.iter_mut().zip(&d) {
-                    *v += sign * eps * d;
+                for (v, d) in target.iter_mut().zip(d) {
+                    *v += step * d;
                 }
                 loss(&c, &x, &w)
-            };
-            let numeric = (shifted(1.0) - shifted(-1.0)) / (2.0 * f64::from(eps));
+            });
             let rel = (numeric - along).abs() / along.abs().max(1e-6);
             assert!(
                 rel < 1e-2,

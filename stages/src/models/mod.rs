@@ -9,6 +9,8 @@ pub mod bilstm;
 pub mod dae;
 pub mod fgd;
 pub mod fused;
+#[cfg(test)]
+mod gradient_check;
 pub mod log_table;
 pub mod lstm_kernel;
 pub mod train;

@@ -43,13 +43,23 @@ pub struct AudioParams {
     pub f0_min_hz: f64,
     /// Highest F0 searched, Hz.
     pub f0_max_hz: f64,
-    /// YIN threshold on the normalised difference for a voiced frame.
+    /// YIN's absolute threshold: the period is the first dip of the
+    /// normalised difference below it.
+    pub period_threshold: f64,
+    /// A frame is voiced when the normalised difference at its period is below this.
     pub voicing_threshold: f64,
     /// Frames quieter than this RMS (full scale = 1) are unvoiced.
     pub silence_rms: f64,
+    /// Frames quieter than this fraction of the recording's loudest frame (RMS) are unvoiced.
+    pub silence_relative: f64,
     /// Regression window of the deltas, frames at 100 fps.
     pub delta_window: usize,
 }
+
+/// Voicing decision: chosen against Praat's autocorrelation tracker on the
+/// real-speech fixtures (pipeline/benches/voicing.sh, README "Audio features").
+pub const VOICING_THRESHOLD: f64 = 0.4;
+pub const SILENCE_RELATIVE: f64 = 0.03;
 
 impl Default for AudioParams {
     fn default() -> Self {
@@ -60,8 +70,10 @@ impl Default for AudioParams {
             ceplifter: 22,
             f0_min_hz: 75.0,
             f0_max_hz: 500.0,
-            voicing_threshold: 0.2,
+            period_threshold: 0.2,
+            voicing_threshold: VOICING_THRESHOLD,
             silence_rms: 1e-3,
+            silence_relative: SILENCE_RELATIVE,
             delta_window: 2,
         }
     }
@@ -219,8 +231,10 @@ pub fn features_100(samples: &[f32], rate: u32, p: &AudioParams) -> Result<Frame
         sample_rate: f64::from(p.sample_rate),
         fmin: p.f0_min_hz,
         fmax: p.f0_max_hz,
+        pick_threshold: p.period_threshold,
         threshold: p.voicing_threshold,
         silence_rms: p.silence_rms,
+        silence_relative: p.silence_relative,
         ..Default::default()
     };
     let f0 = pitch::track(&x, frames, &pp);

@@ -4,9 +4,12 @@
 //! Computed on the signal decimated to half the analysis rate (8 kHz from
 //! 16 kHz: F0 up to 500 Hz needs no more), which halves both the window and
 //! the lag range, so a quarter of the work. Frame `m` analyses the samples
-//! from `m * hop` on, like the MFCC frames. A frame is voiced when its best
-//! normalised difference is below `threshold` and its RMS above
-//! `silence_rms`.
+//! from `m * hop` on, like the MFCC frames. The period is the first dip
+//! below `pick_threshold` (YIN's absolute threshold); a frame is voiced when
+//! the normalised difference there is below `threshold`, which may be more
+//! lenient (a second, lenient threshold for the period itself would pick
+//! the octave above in weakly periodic frames), and its RMS is above both
+//! `silence_rms` and `silence_relative` times the loudest frame's.
 
 /// Parameters of the tracker.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,8 +22,14 @@ pub struct PitchParams {
     pub hop_s: f64,
     /// Integration window, s.
     pub window_s: f64,
+    /// The period is YIN's first dip below this (else the global minimum).
+    pub pick_threshold: f64,
+    /// A frame is voiced when the normalised difference at its period is below this...
     pub threshold: f64,
+    /// ...and its RMS above this...
     pub silence_rms: f64,
+    /// ...and above this fraction of the loudest frame's RMS.
+    pub silence_relative: f64,
 }
 
 impl Default for PitchParams {
@@ -31,8 +40,10 @@ impl Default for PitchParams {
             fmax: 500.0,
             hop_s: 0.01,
             window_s: 0.025,
+            pick_threshold: 0.2,
             threshold: 0.2,
             silence_rms: 1e-3,
+            silence_relative: 0.0,
         }
     }
 }
@@ -112,18 +123,25 @@ pub fn track(signal: &[f32], frames: usize, p: &PitchParams) -> Vec<Pitch> {
     let mut cmnd = vec![1.0f64; tau_max + 2];
     let mut out = Vec::with_capacity(frames);
     let mut buf = vec![0.0f32; w + tau_max + 2];
-    for m in 0..frames {
+    let rms: Vec<f64> = (0..frames)
+        .map(|m| {
+            let frame = x.get(m * hop..(m * hop + w).min(x.len())).unwrap_or(&[]);
+            (frame
+                .iter()
+                .map(|&v| f64::from(v) * f64::from(v))
+                .sum::<f64>()
+                / w as f64)
+                .sqrt()
+        })
+        .collect();
+    let loudest = rms.iter().copied().fold(0.0, f64::max);
+    let floor = p.silence_rms.max(p.silence_relative * loudest);
+    for (m, &rms) in rms.iter().enumerate() {
         let start = m * hop;
         for (i, b) in buf.iter_mut().enumerate() {
             *b = x.get(start + i).copied().unwrap_or(0.0);
         }
         let frame = &buf[..w];
-        let rms = (frame
-            .iter()
-            .map(|&v| f64::from(v) * f64::from(v))
-            .sum::<f64>()
-            / w as f64)
-            .sqrt();
         // Difference function d(tau) = sum_j (x_j - x_{j+tau})^2, summed in
         // f32 (the compiler vectorises it; 200 terms), kept in f64.
         for (tau, dt) in d.iter_mut().enumerate().skip(1) {
@@ -144,13 +162,13 @@ pub fn track(signal: &[f32], frames: usize, p: &PitchParams) -> Vec<Pitch> {
         let mut best = (tau_min..=tau_max)
             .min_by(|&a, &b| cmnd[a].total_cmp(&cmnd[b]))
             .unwrap_or(tau_min);
-        if let Some(mut t) = (tau_min..=tau_max).find(|&t| cmnd[t] < p.threshold) {
+        if let Some(mut t) = (tau_min..=tau_max).find(|&t| cmnd[t] < p.pick_threshold) {
             while t < tau_max && cmnd[t + 1] < cmnd[t] {
                 t += 1;
             }
             best = t;
         }
-        let voiced = cmnd[best] < p.threshold && rms > p.silence_rms;
+        let voiced = cmnd[best] < p.threshold && rms > floor;
         // Parabolic interpolation of the minimum.
         let (a, b, c) = (cmnd[best - 1], cmnd[best], cmnd[best + 1]);
         let denom = a - 2.0 * b + c;
@@ -192,6 +210,62 @@ mod tests {
                 assert!((e.f0 - f).abs() / f < 0.02, "{f} Hz frame {m}: {}", e.f0);
             }
         }
+    }
+
+    /// A strong second harmonic dips the normalised difference at half the
+    /// period (to about 0.35, between the two thresholds): the lenient
+    /// voicing threshold must not pick that octave.
+    #[test]
+    fn the_period_comes_from_the_strict_threshold_and_the_voicing_from_the_lenient_one() {
+        let f = 150.0;
+        let x: Vec<f32> = (0..8000)
+            .map(|i| {
+                let ph = 2.0 * std::f64::consts::PI * f * i as f64 / 16000.0;
+                (0.25 * ph.sin() + 0.6 * (2.0 * ph).sin() + 0.1 * (3.0 * ph).sin()) as f32
+            })
+            .collect();
+        let lenient = PitchParams {
+            threshold: 0.4,
+            ..PitchParams::default()
+        };
+        let both_lenient = PitchParams {
+            pick_threshold: 0.4,
+            ..lenient.clone()
+        };
+        let ours = track(&x, 40, &lenient);
+        let octave = track(&x, 40, &both_lenient);
+        for (m, p) in ours.iter().enumerate().take(38).skip(2) {
+            assert!(p.voiced, "frame {m}");
+            assert!((p.f0 - f).abs() / f < 0.02, "frame {m}: {}", p.f0);
+        }
+        assert!(
+            (2..38).any(|m| (octave[m].f0 - 2.0 * f).abs() / f < 0.04),
+            "a lenient period threshold should take the octave here, or the test shows nothing"
+        );
+    }
+
+    /// Frames far below the recording's loudest are unvoiced with a relative floor.
+    #[test]
+    fn quiet_frames_fall_below_the_relative_silence_floor() {
+        let mut x = harmonic(|_| 200.0, 0.5);
+        let quiet: Vec<f32> = harmonic(|_| 200.0, 0.5).iter().map(|v| v * 0.01).collect();
+        x.extend(quiet);
+        let p = PitchParams {
+            silence_relative: 0.03,
+            silence_rms: 0.0,
+            ..PitchParams::default()
+        };
+        let with = track(&x, 100, &p);
+        let without = track(
+            &x,
+            100,
+            &PitchParams {
+                silence_relative: 0.0,
+                ..p.clone()
+            },
+        );
+        assert!((5..45).all(|m| with[m].voiced));
+        assert!((55..95).all(|m| !with[m].voiced && without[m].voiced));
     }
 
     #[test]
