@@ -17,13 +17,12 @@ use std::time::Instant;
 use arrow::record_batch::RecordBatch;
 use gesture_stages::InputError;
 use gesture_stages::align::model::AcousticModel;
-use gesture_stages::align::textgrids::to_textgrid;
 use gesture_stages::align::{self, AlignParams, Aligned, SentenceAlignment};
 use gesture_stages::dae::model::DaeModel;
 use gesture_stages::embed::Embedder;
 use gesture_stages::formats::bvh::{self, Bvh};
 use gesture_stages::formats::transcript::{self, Transcript};
-use gesture_stages::formats::{textgrid, wav};
+use gesture_stages::formats::wav;
 use gesture_stages::gesture::GestureModel;
 use gesture_stages::gesture::predict::{
     Predictor, SmoothingParams, model_sentences, predictions_table,
@@ -38,12 +37,9 @@ use gesture_stages::tables::text_features::{TextFeaturesParams, text_features};
 use gesture_stages::tables::word_embeddings::word_embeddings;
 use gesture_stages::text::questions::QuestionSet;
 use gesture_stages::text::vector::Vectoriser;
-use serde::de::DeserializeOwned;
 
 use crate::error::PipelineError;
-use crate::fsutil::write_atomic;
 use crate::hashes::blake3_hex;
-use crate::parquet_io;
 use crate::stages::align::Align;
 use crate::stages::align_model::{AlignModel, MODEL_FILE};
 use crate::stages::audio_features::AudioFeatures;
@@ -62,6 +58,12 @@ use crate::stages::render::{
 use crate::stages::segment::Segment;
 use crate::stages::text_features::TextFeatures;
 use crate::stages::{StageDef, StageRef};
+
+mod build;
+mod command;
+
+use build::{artifact, built_params, corpus_table, in_build, missing, other, output_dir};
+pub use command::{Request, command};
 
 /// The words that go with the audio.
 pub enum Words {
@@ -115,81 +117,6 @@ pub struct Synthesis {
     pub total_s: f64,
 }
 
-fn other(m: impl Into<String>) -> PipelineError {
-    PipelineError::Other(m.into())
-}
-
-/// How to make what is missing from `build`.
-fn make_hint(build: &Path, stage: &str) -> String {
-    format!(
-        "run `gesture run --until {stage} --build {}` (with the --data and --config it was built from) first",
-        build.display()
-    )
-}
-
-/// The params stage `S` of `build` ran with, from its manifest.
-fn built_params<S: StageDef>(build: &Path) -> Result<S::Params, PipelineError>
-where
-    S::Params: DeserializeOwned,
-{
-    let path = StageRef::of::<S>().manifest_in(build);
-    let text = std::fs::read(&path).map_err(|_| {
-        other(format!(
-            "{}: the build has no {} stage ({} missing); {}",
-            build.display(),
-            S::NAME,
-            path.display(),
-            make_hint(build, S::NAME)
-        ))
-    })?;
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&text).map_err(|e| PipelineError::Manifest {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-    serde_json::from_value(manifest["params"].clone()).map_err(|e| PipelineError::Manifest {
-        path,
-        message: format!("params: {e} (built by another version of gesture?)"),
-    })
-}
-
-/// A stage's artifact folder in `build`, which must exist.
-fn artifact(build: &Path, stage: StageRef) -> Result<PathBuf, PipelineError> {
-    let dir = build.join(stage.name).join(stage.output.name());
-    if !dir.is_dir() {
-        return Err(other(format!(
-            "{}: the build has no {} ({} missing); {}",
-            build.display(),
-            stage.name,
-            dir.display(),
-            make_hint(build, stage.name)
-        )));
-    }
-    Ok(dir)
-}
-
-/// The one shard of a corpus-wide table (`<stage>/<table>/all.parquet`).
-fn corpus_table(build: &Path, stage: StageRef) -> Result<RecordBatch, PipelineError> {
-    let path = build
-        .join(stage.name)
-        .join(stage.output.name())
-        .join("all.parquet");
-    if !path.is_file() {
-        return Err(other(format!(
-            "{}: the build has no {} table ({} missing); {}",
-            build.display(),
-            stage.name,
-            path.display(),
-            make_hint(build, stage.name)
-        )));
-    }
-    parquet_io::read(&path)
-}
-
-fn in_build(build: &Path, e: InputError) -> PipelineError {
-    other(format!("{}: {e}", build.display()))
-}
-
 impl Synthesizer {
     /// Load the fitted models, statistics and params of `build`.
     pub fn load(build: &Path) -> Result<Self, PipelineError> {
@@ -236,20 +163,14 @@ impl Synthesizer {
         let full = fitted(MODELS[0])?;
         // The ablation is optional (`[model] ablations`); a broken one is an error.
         let audio_only = {
-            let stage = MODELS[1].1;
-            let dir = build.join(stage.name).join(stage.output.name());
+            let dir = output_dir(build, MODELS[1].1);
             dir.is_dir().then(|| fitted(MODELS[1])).transpose()?
         };
         let render: RenderStageParams = built_params::<Render>(build)?;
         let render_dir = artifact(build, StageRef::of::<Render>())?;
         let skeleton_path = render_dir.join(SKELETON_FILE);
-        let skeleton_text = std::fs::read_to_string(&skeleton_path).map_err(|e| {
-            other(format!(
-                "{}: {e}; {}",
-                skeleton_path.display(),
-                make_hint(build, Render::NAME)
-            ))
-        })?;
+        let skeleton_text = std::fs::read_to_string(&skeleton_path)
+            .map_err(|_| missing(build, Render::NAME, "render skeleton", &skeleton_path))?;
         let skeleton = bvh::parse(&skeleton_text)
             .map_err(|e| other(e.in_file(&skeleton_path.display().to_string()).to_string()))?;
         let mean = crate::stages::dae_model::f64_column(
@@ -563,96 +484,6 @@ fn poor_fit_warning(done: &[SentenceAlignment], max_cost: f64, warnings: &mut Ve
         poor.len(),
         done.len()
     ));
-}
-
-/// What `gesture synthesize` was asked for.
-pub struct Request {
-    pub audio: PathBuf,
-    pub words: Words,
-    pub build: PathBuf,
-    pub output: PathBuf,
-    pub preview: Option<PathBuf>,
-    pub textgrid: Option<PathBuf>,
-    pub repeat: u32,
-}
-
-/// Run `gesture synthesize`: write the BVH (and the preview and TextGrid
-/// when asked); the report to print.
-pub fn command(r: &Request) -> Result<String, PipelineError> {
-    let loading = Instant::now();
-    let synthesizer = Synthesizer::load(&r.build)?;
-    let load_s = loading.elapsed().as_secs_f64();
-    let bytes = std::fs::read(&r.audio).map_err(PipelineError::io(&r.audio))?;
-    let name = r.audio.display().to_string();
-    let mut runs = Vec::new();
-    let mut last = None;
-    for _ in 0..r.repeat {
-        let s = synthesizer.synthesize(&name, &bytes, &r.words)?;
-        runs.push(s.total_s);
-        last = Some(s);
-    }
-    let s = last.expect("repeat >= 1");
-    runs.sort_by(f64::total_cmp);
-    let median = runs[runs.len() / 2];
-    write_atomic(&r.output, bvh::write(&s.bvh).as_bytes())?;
-    let mut out = format!(
-        "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
-        r.audio.display(),
-        s.duration_s,
-        r.output.display(),
-        s.bvh.num_frames(),
-        s.bvh.fps(),
-        s.model,
-        if s.model == MODELS[1].0 {
-            ": no words given, the audio-only model predicts"
-        } else {
-            ""
-        }
-    );
-    let words: usize = s
-        .alignments
-        .iter()
-        .map(|a| a.words.iter().filter(|w| w.token.is_some()).count())
-        .sum();
-    if words > 0 {
-        out += &format!(
-            "  {words} words aligned in {} sentences\n",
-            s.alignments.len()
-        );
-    }
-    if let Some(p) = &r.textgrid {
-        let tg = to_textgrid(&s.alignments, s.duration_s);
-        write_atomic(p, textgrid::write_long(&tg).as_bytes())?;
-        out += &format!("  alignment -> {}\n", p.display());
-    }
-    if let Some(p) = &r.preview {
-        let view = crate::preview::Request {
-            motions: vec![(s.model.to_string(), s.bvh.clone())],
-            audio: Some(bytes.clone()),
-            audio_path: Some(r.audio.clone()),
-            words: crate::preview::spans_of(&s.alignments),
-            ..crate::preview::Request::default()
-        };
-        out += &format!("  {}\n", crate::preview::write(&view, p)?);
-    }
-    out += &format!(
-        "  time: {median:.3} s{} ({:.0}x real time; {}), after loading the models in {load_s:.2} s\n",
-        if r.repeat > 1 {
-            format!(" (median of {})", r.repeat)
-        } else {
-            String::new()
-        },
-        s.duration_s / median.max(1e-9),
-        s.timings
-            .iter()
-            .map(|(k, v)| format!("{k} {v:.3}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    for w in &s.warnings {
-        out += &format!("  warning: {w}\n");
-    }
-    Ok(out)
 }
 
 /// An error for audio there is nothing to gesture to.
