@@ -272,9 +272,15 @@ fn assert_tiers_tile_the_sentences(build: &Path) -> usize {
         for (w, word) in words.iter().enumerate() {
             let own: Vec<&Row> = phones.iter().filter(|p| p.3 == Some(w as i32)).collect();
             if own.is_empty() {
-                // A silence: one phone row with its label, at its times.
+                // A silence: one phone row with its label, at its times
+                // (untranscribed speech, `spn`, over an `sp` phone row).
+                let label = if word.0 == "spn" {
+                    "sp"
+                } else {
+                    word.0.as_str()
+                };
                 assert!(
-                    phones.iter().any(|p| p.0 == word.0
+                    phones.iter().any(|p| p.0 == label
                         && p.3.is_none()
                         && (p.1 - word.1).abs() <= TOL
                         && (p.2 - word.2).abs() <= TOL),
@@ -325,7 +331,8 @@ fn the_demo_corpus_aligns_from_a_flat_start_within_the_accuracy_gate() {
     println!("{report}");
     let phone = figures(&report, "phone boundaries");
     let word = figures(&report, "word boundaries");
-    // The issue's gate. Measured: phone MAE 8.4 ms, 91.1% within 20 ms; words 96.1%.
+    // The issue's gate. Measured: phone MAE 8.4 ms, 91.0% within 20 ms; words 95.9%
+    // (8.4 / 91.1 / 96.1 before issue 18's speaker adaptation and fillers).
     assert!(
         phone.mae_ms <= 12.0,
         "phone MAE {} ms\n{report}",
@@ -522,46 +529,251 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
     assert!(share >= 0.8, "{close} of {total}");
 }
 
+/// `gesture align` of every `<corpus>/Audio/*.wav` with its
+/// `Transcripts/*.json` and `model`, into `out/<name>.TextGrid`; `extra`
+/// flags go to each call. Returns the stderr of every call.
+fn align_folder(corpus: &Path, model: &Path, out: &Path, extra: &[&str]) -> String {
+    fs::create_dir_all(out).unwrap();
+    let mut wavs: Vec<PathBuf> = fs::read_dir(corpus.join("Audio"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    wavs.sort();
+    let mut err = String::new();
+    for wav in wavs {
+        let n = wav.file_stem().unwrap().to_str().unwrap().to_string();
+        let o = Command::new(BIN)
+            .arg("align")
+            .arg(&wav)
+            .arg(corpus.join(format!("Transcripts/{n}.json")))
+            .arg("-o")
+            .arg(out.join(format!("{n}.TextGrid")))
+            .arg("--model")
+            .arg(model)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_ok(&o);
+        err.push_str(&String::from_utf8_lossy(&o.stderr));
+    }
+    err
+}
+
+/// `align-eval` of a folder of TextGrids against `reference`.
+fn align_eval_textgrids(hyp: &Path, reference: &Path) -> String {
+    let o = Command::new(BIN)
+        .args(["align-eval", "--textgrids"])
+        .arg(hyp)
+        .arg("--reference")
+        .arg(reference)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// The demo corpus's acoustic model, trained into `dir/build`.
+fn demo_model(dir: &Path) -> PathBuf {
+    let corpus = demo_corpus(dir);
+    let build = dir.join("build");
+    assert_ok(&run_until_align(&corpus, &build, None));
+    build.join("align_model/acoustic_model")
+}
+
+/// `(utterance, transcript cost)` of every `score:` line of `gesture align --scores`.
+fn scores(stderr: &str) -> Vec<(String, f64)> {
+    stderr
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("score: "))
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let id = it.next().unwrap().to_string();
+            assert_eq!(it.next(), Some("transcript_cost"), "{l}");
+            (id, it.next().unwrap().parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts() {
+    let Some(fixtures) = support::fixtures("the_mismatch_cut_off_keeps_real_matched_speech") else {
+        return;
+    };
+    // Real speech with its correct transcripts beside the demo, trained on
+    // together (MFA's way): five LibriVox utterances, praatio's two, a TTS clip.
+    let dir = tempfile::tempdir().unwrap();
+    let corpus = dir.path().join("corpus");
+    fs::create_dir_all(&corpus).unwrap();
+    let link =
+        |from: PathBuf, name: &str| std::os::unix::fs::symlink(from, corpus.join(name)).unwrap();
+    for i in 1..=7 {
+        let n = format!("Recording_00{i}");
+        link(demo().join(format!("Audio/{n}.wav")), &format!("{n}.wav"));
+        link(
+            demo().join(format!("Transcripts/{n}.json")),
+            &format!("{n}.json"),
+        );
+    }
+    let lv = fixtures.join("librivox-pocketsphinx");
+    let stems: Vec<String> = ["0870", "0880", "0890", "0920", "0930"]
+        .iter()
+        .map(|u| format!("sense_and_sensibility_01_austen_64kb-{u}"))
+        .collect();
+    for s in &stems {
+        link(lv.join(format!("{s}.wav")), &format!("{s}.wav"));
+        link(lv.join(format!("{s}.txt")), &format!("{s}.txt"));
+    }
+    let praat = fixtures.join("praatio");
+    link(praat.join("bobby.wav"), "bobby.wav");
+    link(praat.join("bobby_words.TextGrid"), "bobby.TextGrid");
+    link(praat.join("mary.wav"), "mary.wav");
+    link(praat.join("mary.TextGrid"), "mary.TextGrid");
+    link(fixtures.join("dsg-tts/tts.wav"), "tts.wav");
+    link(fixtures.join("dsg-tts/tts.txt"), "tts.txt");
+    let build = dir.path().join("build");
+    let o = run_until_align(&corpus, &build, None);
+    assert_ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    // Every matched sentence is kept (the old cut-off, 2.0, dropped two
+    // LibriVox utterances at 2.3).
+    assert_eq!(align_summary(&err), (93, 0), "{err}");
+
+    let model = build.join("align_model/acoustic_model");
+    let cost = |wav: PathBuf, transcript: PathBuf| -> f64 {
+        let o = Command::new(BIN)
+            .arg("align")
+            .arg(wav)
+            .arg(transcript)
+            .arg("-o")
+            .arg(dir.path().join("x.TextGrid"))
+            .arg("--model")
+            .arg(&model)
+            .arg("--scores")
+            .output()
+            .unwrap();
+        assert_ok(&o);
+        scores(&String::from_utf8_lossy(&o.stderr))[0].1
+    };
+    let matched: Vec<f64> = stems
+        .iter()
+        .map(|s| (format!("{s}.wav"), format!("{s}.txt")))
+        .chain([
+            ("bobby.wav".to_string(), "bobby.TextGrid".to_string()),
+            ("mary.wav".into(), "mary.TextGrid".into()),
+            ("tts.wav".into(), "tts.txt".into()),
+        ])
+        .map(|(w, t)| cost(corpus.join(w), corpus.join(t)))
+        .collect();
+    // Each LibriVox utterance with the next one's text.
+    let swapped: Vec<f64> = (0..stems.len())
+        .map(|k| {
+            let other = &stems[(k + 1) % stems.len()];
+            cost(
+                corpus.join(format!("{}.wav", stems[k])),
+                corpus.join(format!("{other}.txt")),
+            )
+        })
+        .collect();
+    println!("matched: {matched:.2?}\nswapped: {swapped:.2?}");
+    // Measured: matched 1.0-2.3 nats per frame, swapped 5.0-15.1; the cut-off is 3.5.
+    let cut = gesture_stages::align::AlignParams::default().max_transcript_cost;
+    assert!(matched.iter().all(|&c| c < cut), "{matched:?}");
+    assert!(swapped.iter().all(|&c| c > cut), "{swapped:?}");
+}
+
 #[test]
 fn the_demo_model_aligns_an_unseen_voice_and_unseen_texts() {
     // data/unseen: Festival's kal_diphone voice (a male diphone voice; the
     // demo is the female SLT HTS voice) reading sentences not in the demo.
     let dir = tempfile::tempdir().unwrap();
-    let corpus = demo_corpus(dir.path());
-    let build = dir.path().join("build");
-    assert_ok(&run_until_align(&corpus, &build, None));
+    let model = demo_model(dir.path());
     let unseen = demo().join("../unseen");
-    let out = dir.path().join("unseen");
-    fs::create_dir_all(&out).unwrap();
-    for n in ["Unseen_001", "Unseen_002"] {
-        let o = Command::new(BIN)
-            .arg("align")
-            .arg(unseen.join(format!("Audio/{n}.wav")))
-            .arg(unseen.join(format!("Transcripts/{n}.json")))
-            .arg("-o")
-            .arg(out.join(format!("{n}.TextGrid")))
-            .arg("--model")
-            .arg(build.join("align_model/acoustic_model"))
-            .output()
-            .unwrap();
-        assert_ok(&o);
-        assert!(!String::from_utf8_lossy(&o.stderr).contains("not aligned"));
+    let mut reports = Vec::new();
+    for (name, flags) in [("adapted", &[][..]), ("plain", &["--no-adapt"][..])] {
+        let out = dir.path().join(name);
+        let err = align_folder(&unseen, &model, &out, flags);
+        assert!(!err.contains("not aligned"), "{err}");
+        let report = align_eval_textgrids(&out, &unseen.join("Alignments"));
+        println!("{name}:\n{report}");
+        reports.push(report);
     }
-    let o = Command::new(BIN)
-        .args(["align-eval", "--textgrids"])
-        .arg(&out)
-        .arg("--reference")
-        .arg(unseen.join("Alignments"))
+    let phone = figures(&reports[0], "phone boundaries");
+    let word = figures(&reports[0], "word boundaries");
+    let plain = figures(&reports[1], "phone boundaries");
+    // Measured, adapted (four rounds of block fMLLR): phone MAE 15.6 ms,
+    // 72.8% within 20 ms, words 98.9% within 100 ms. Unadapted: 30.4 ms,
+    // 54.5%. (The issue's target, 15 ms and 80%, is not reached yet.)
+    assert!(phone.mae_ms <= 18.0, "{}", reports[0]);
+    assert!(phone.share(20.0) >= 68.0, "{}", reports[0]);
+    assert!(word.share(100.0) >= 95.0, "{}", reports[0]);
+    assert!(plain.mae_ms >= phone.mae_ms + 8.0, "{}", reports[1]);
+}
+
+/// Build a spliced test set (`tests/spliced_corpus.py MODE`) of the demo into `out`.
+fn spliced(mode: &str, out: &Path) {
+    let o = Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/spliced_corpus.py"))
+        .arg(mode)
+        .arg(demo())
+        .arg(out)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+}
+
+/// The share (%) within `ms` of the boundaries next to a splice, from
+/// `spliced_corpus.py score`.
+fn splice_share(set: &Path, hyp: &Path, ms: u32) -> (f64, String) {
+    let o = Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/spliced_corpus.py"))
+        .arg("score")
+        .arg(set)
+        .arg(hyp)
         .output()
         .unwrap();
     assert_ok(&o);
     let report = String::from_utf8_lossy(&o.stdout).to_string();
-    println!("{report}");
-    let phone = figures(&report, "phone boundaries");
-    let word = figures(&report, "word boundaries");
-    // Measured: phone MAE 29.5 ms; words 94.5% within 100 ms, 81.3% within 50 ms.
-    assert!(phone.mae_ms <= 40.0, "{report}");
-    assert!(word.share(100.0) >= 90.0, "{report}");
+    let share = report
+        .split(';')
+        .find_map(|p| p.trim().strip_suffix(&format!("% <= {ms} ms")))
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no share within {ms} ms in {report}"));
+    (share, report)
+}
+
+#[test]
+fn long_pauses_inside_sentences_and_untranscribed_speech_keep_the_neighbouring_boundaries() {
+    // The demo with (a) 0.3-1.5 s of silence spliced between chosen words
+    // inside sentences, (b) untranscribed speech spliced in instead ("um"
+    // made of the voice's own AH and M, a repeated word, a word the
+    // transcript leaves out); the references shifted to match.
+    let dir = tempfile::tempdir().unwrap();
+    let model = demo_model(dir.path());
+    let mut shares = Vec::new();
+    for mode in ["pauses", "fillers"] {
+        let set = dir.path().join(mode);
+        spliced(mode, &set);
+        let hyp = dir.path().join(format!("{mode}-hyp"));
+        align_folder(&set, &model, &hyp, &[]);
+        let (share, report) = splice_share(&set, &hyp, 25);
+        println!("{mode}: {report}");
+        shares.push(share);
+        // The rest of each recording keeps the demo's accuracy.
+        let all = align_eval_textgrids(&hyp, &set.join("Alignments"));
+        println!("{all}");
+        if mode == "pauses" {
+            let phone = figures(&all, "phone boundaries");
+            assert!(phone.mae_ms <= 12.0 && phone.share(20.0) >= 88.0, "{all}");
+        } else {
+            let tg = fs::read_to_string(hyp.join("Recording_001.TextGrid")).unwrap();
+            assert!(tg.contains("\"spn\""), "untranscribed speech is marked");
+        }
+    }
+    // Measured: 97.9% next to pauses (85.2% with only the one-state `sp`
+    // between words); 75.4% next to untranscribed speech (35.8% without the
+    // filler).
+    assert!(shares[0] >= 95.0, "pauses: {}%", shares[0]);
+    assert!(shares[1] >= 65.0, "fillers: {}%", shares[1]);
 }
 
 #[test]

@@ -3,13 +3,19 @@
 #  1. accuracy on the demo corpus, trained from a flat start on its
 #     transcripts only, scored against its exact Festival alignments;
 #  2. the demo-trained model on an unseen voice and unseen texts (data/unseen);
-#  3. speed: training from a flat start and aligning one hour of speech made
+#     with speaker adaptation (the default) and without (--no-adapt);
+#  3. the demo with silences spliced inside sentences, and with untranscribed
+#     speech spliced in (tests/spliced_corpus.py): boundaries next to them;
+#  4. the mismatch cut-off on real speech (needs the fixtures): transcript
+#     costs of matched real utterances and of swapped transcripts;
+#  5. speed: training from a flat start and aligning one hour of speech made
 #     of 11 copies of the demo corpus (62.7 min), beside a reference measured
 #     in the same run: the audio_features stage over the same hour (one pass
 #     of MFCC + F0 over every sample, the floor for any aligner).
-#   usage: pipeline/benches/align.sh
+#   usage: pipeline/benches/align.sh [FIXTURES]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
+fixtures=${1:-${GESTURE_FIXTURES:-$root/../shared/fixtures}}
 gesture="$root/target/release/gesture"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -22,14 +28,65 @@ ln -s "$root/data/demo/Transcripts" "$demo/Transcripts"
 echo "== demo corpus (5.7 min), flat start, against data/demo/Alignments"
 "$gesture" align-eval --build "$work/demo-build" --reference "$root/data/demo/Alignments"
 
-echo "== unseen voice (kal_diphone) and texts, with the demo-trained model"
-mkdir -p "$work/unseen"
-for wav in "$root"/data/unseen/Audio/*.wav; do
-  n=$(basename "$wav" .wav)
-  "$gesture" align "$wav" "$root/data/unseen/Transcripts/$n.json" -o "$work/unseen/$n.TextGrid" \
-    --model "$work/demo-build/align_model/acoustic_model" 2>/dev/null
+model="$work/demo-build/align_model/acoustic_model"
+# align_folder CORPUS OUT [FLAGS...]: gesture align every Audio/*.wav with its Transcripts/*.json.
+align_folder() {
+  local corpus=$1 out=$2; shift 2
+  mkdir -p "$out"
+  for wav in "$corpus"/Audio/*.wav; do
+    n=$(basename "$wav" .wav)
+    "$gesture" align "$wav" "$corpus/Transcripts/$n.json" -o "$out/$n.TextGrid" --model "$model" "$@" 2>/dev/null &
+  done
+  wait
+}
+for mode in adapted plain; do
+  flags=(); [ "$mode" = plain ] && flags=(--no-adapt)
+  echo "== unseen voice (kal_diphone) and texts, with the demo-trained model, $mode"
+  align_folder "$root/data/unseen" "$work/unseen-$mode" "${flags[@]}"
+  "$gesture" align-eval --textgrids "$work/unseen-$mode" --reference "$root/data/unseen/Alignments"
 done
-"$gesture" align-eval --textgrids "$work/unseen" --reference "$root/data/unseen/Alignments"
+
+for mode in pauses fillers; do
+  echo "== demo with $mode spliced in (tests/spliced_corpus.py $mode), demo-trained model"
+  python3 "$root/tests/spliced_corpus.py" "$mode" "$root/data/demo" "$work/$mode" 2>/dev/null
+  align_folder "$work/$mode" "$work/$mode-hyp"
+  python3 "$root/tests/spliced_corpus.py" score "$work/$mode" "$work/$mode-hyp"
+  "$gesture" align-eval --textgrids "$work/$mode-hyp" --reference "$work/$mode/Alignments" | tail -2
+done
+
+echo "== mismatch cut-off on real speech (transcript cost, nats per frame)"
+if [ -d "$fixtures/librivox-pocketsphinx" ]; then
+  cal="$work/cal"
+  mkdir -p "$cal"
+  for wav in "$root"/data/demo/Audio/*.wav; do
+    n=$(basename "$wav" .wav)
+    ln -s "$wav" "$cal/$n.wav"; ln -s "$root/data/demo/Transcripts/$n.json" "$cal/$n.json"
+  done
+  lv="$fixtures/librivox-pocketsphinx/sense_and_sensibility_01_austen_64kb"
+  stems="0870 0880 0890 0920 0930"
+  for u in $stems; do ln -s "$lv-$u.wav" "$cal/lv-$u.wav"; ln -s "$lv-$u.txt" "$cal/lv-$u.txt"; done
+  ln -s "$fixtures/praatio/bobby.wav" "$cal/bobby.wav"; ln -s "$fixtures/praatio/bobby_words.TextGrid" "$cal/bobby.TextGrid"
+  ln -s "$fixtures/praatio/mary.wav" "$cal/mary.wav"; ln -s "$fixtures/praatio/mary.TextGrid" "$cal/mary.TextGrid"
+  ln -s "$fixtures/dsg-tts/tts.wav" "$cal/tts.wav"; ln -s "$fixtures/dsg-tts/tts.txt" "$cal/tts.txt"
+  "$gesture" run --data "$cal" --build "$work/cal-build" --until align_model >/dev/null 2>&1
+  costs() {
+    "$gesture" align "$1" "$2" -o "$work/cal.TextGrid" --model "$work/cal-build/align_model/acoustic_model" --scores 2>&1 \
+      | sed -n 's/.*transcript_cost \([0-9.]*\).*/\1/p'
+  }
+  cost() { costs "$@" | head -1; }
+  matched=""; for u in $stems; do matched+=" $(cost "$cal/lv-$u.wav" "$cal/lv-$u.txt")"; done
+  matched+=" $(cost "$cal/bobby.wav" "$cal/bobby.TextGrid") $(cost "$cal/mary.wav" "$cal/mary.TextGrid") $(cost "$cal/tts.wav" "$cal/tts.txt")"
+  demo=$(for wav in "$root"/data/demo/Audio/*.wav; do costs "$wav" "$root/data/demo/Transcripts/$(basename "$wav" .wav).json"; done | sort -n | tail -1)
+  set -- $stems
+  swapped=""; for u in $stems; do v=$(echo $stems | tr ' ' '\n' | grep -A1 "^$u$" | tail -1); [ "$v" = "$u" ] && v=$1; swapped+=" $(cost "$cal/lv-$u.wav" "$cal/lv-$v.txt")"; done
+  echo "model trained on the demo + the real utterances (MFA's way)"
+  echo "matched real speech (5 LibriVox, praatio bobby and mary, a TTS clip):$matched"
+  echo "demo transcript segments, highest: $demo"
+  echo "LibriVox audio with the next utterance's text:$swapped"
+  echo "cut-off: align.max_transcript_cost = $(sed -n 's/^max_transcript_cost = //p' "$root/data/gesture.toml")"
+else
+  echo "SKIPPED: no fixtures at $fixtures"
+fi
 
 hour="$work/hour"
 mkdir -p "$hour/Audio" "$hour/Transcripts"

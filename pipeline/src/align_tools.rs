@@ -43,7 +43,9 @@ pub fn load_model(path: &Path) -> Result<AcousticModel, PipelineError> {
 
 /// Align one audio file to its transcript with `model`, writing a TextGrid.
 /// Timed transcripts are aligned segment by segment (Google STT results);
-/// untimed ones (plain text) as one utterance over the whole audio.
+/// untimed ones (plain text) as one utterance over the whole audio. The
+/// message says what was aligned; with `scores`, one line per utterance
+/// with its transcript cost and untranscribed speech.
 pub fn align_file(
     audio: &Path,
     transcript_path: &Path,
@@ -51,6 +53,7 @@ pub fn align_file(
     model: &AcousticModel,
     user_lexicon: Option<&Path>,
     params: &AlignParams,
+    scores: bool,
 ) -> Result<String, PipelineError> {
     let bytes = std::fs::read(audio).map_err(PipelineError::io(audio))?;
     let (samples, rate) = wav::read_mono(&bytes).map_err(|e| input_error(audio, e))?;
@@ -99,8 +102,12 @@ pub fn align_file(
     let mut done = Vec::new();
     let mut problems = Vec::new();
     let mut warnings = Vec::new();
-    for s in &input.sentences {
-        match align::align_sentence(&input, s, model) {
+    for (s, result) in input
+        .sentences
+        .iter()
+        .zip(align::align_recording(&input, model, params))
+    {
+        match result {
             Ok(a) => {
                 // Kept (the user asked for this file), but said.
                 if a.transcript_cost > params.max_transcript_cost {
@@ -135,6 +142,15 @@ pub fn align_file(
         done.len(),
         output.display()
     );
+    if scores {
+        for a in &done {
+            let _ = write!(
+                msg,
+                "\n  score: {} transcript_cost {:.3} nats/frame, untranscribed {:.2} s",
+                a.sentence_id, a.transcript_cost, a.untranscribed_s
+            );
+        }
+    }
     for p in problems {
         let _ = write!(msg, "\n  not aligned: {p}");
     }

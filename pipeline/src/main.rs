@@ -303,8 +303,13 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             train_on,
             build,
             lexicon,
+            no_adapt,
+            scores,
         } => {
-            let config = Config::layered(None, train_on.as_deref())?;
+            let mut config = Config::layered(None, train_on.as_deref())?;
+            if no_adapt {
+                config.align.adapt_passes = 0;
+            }
             let model_dir = match (model, train_on) {
                 (Some(m), _) => m,
                 (None, Some(data)) => {
@@ -340,7 +345,8 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     &output,
                     &model,
                     lexicon.as_deref(),
-                    &config.align
+                    &config.align,
+                    scores
                 )?
             );
             Ok(0)

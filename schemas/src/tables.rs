@@ -471,7 +471,7 @@ pub const LEXICON: TableDef = TableDef {
 
 pub const ALIGNMENTS: TableDef = TableDef {
     name: "alignments",
-    version: 1,
+    version: 2,
     status: TableStatus::Stable,
     stage: "align",
     grain: "one row per aligned word or phone, silences included",
@@ -494,7 +494,7 @@ pub const ALIGNMENTS: TableDef = TableDef {
             utf8,
             false,
             "",
-            "Normalised word or stress-free phone; sil (leading/trailing silence) and sp (pause between words) in both tiers",
+            "Normalised word or stress-free phone; silences in both tiers: sil (leading/trailing silence, or a long pause between words) and sp (a short pause); spn in the word tier: untranscribed speech between words (a filler, a repetition, a word the transcript leaves out), over one sp phone row",
         ),
         col(
             "start_s",

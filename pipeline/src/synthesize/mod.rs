@@ -393,7 +393,7 @@ impl Synthesizer {
         }];
         let input = align::recording_input(id, &rows, samples, rate, pron, &self.align)
             .map_err(|e| other(e.to_string()))?;
-        let Some(s) = input.sentences.first() else {
+        if input.sentences.is_empty() {
             return Err(other(format!(
                 "the words cannot be aligned: {}",
                 input
@@ -403,8 +403,18 @@ impl Synthesizer {
                     .collect::<Vec<_>>()
                     .join("; ")
             )));
+        }
+        // This pass only places the sentence breaks (at the pauses), which
+        // one round of adaptation does as well as four (data/unseen's final
+        // phone MAE, 15.7 ms, either way) at a third of the time; each
+        // sentence is then aligned, fully adapted, in its own window.
+        let breaks = AlignParams {
+            adapt_passes: self.align.adapt_passes.min(1),
+            ..self.align.clone()
         };
-        let a = align::align_sentence(&input, s, &self.acoustic).map_err(other)?;
+        let a = align::align_recording(&input, &self.acoustic, &breaks)
+            .remove(0)
+            .map_err(other)?;
         let mut times: BTreeMap<i32, (f64, f64)> = BTreeMap::new();
         for w in a
             .words
@@ -451,8 +461,9 @@ impl Synthesizer {
             )
         }));
         let mut done = Vec::new();
-        for s in &input.sentences {
-            match align::align_sentence(&input, s, &self.acoustic) {
+        let results = align::align_recording(&input, &self.acoustic, &self.align);
+        for (s, result) in input.sentences.iter().zip(results) {
+            match result {
                 Ok(a) => done.push(a),
                 Err(why) => warnings.push(format!(
                     "{}: not aligned ({why}); its frames take the mean pose",
@@ -531,6 +542,7 @@ fn silent_alignments(sentences: &RecordBatch) -> Result<Vec<SentenceAlignment>, 
                     stress: None,
                 }],
                 transcript_cost: 0.0,
+                untranscribed_s: 0.0,
             })
         })
         .collect())

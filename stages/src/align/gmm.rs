@@ -84,6 +84,14 @@ impl DiagGmm {
         }
     }
 
+    /// The components' posteriors given `x`, in `scratch`.
+    pub fn posteriors<'a>(&self, x: &[f32], scratch: &'a mut Vec<f32>) -> &'a [f32] {
+        self.component_logliks(x, scratch);
+        let total = log_sum_exp(scratch);
+        scratch.iter_mut().for_each(|l| *l = (*l - total).exp());
+        scratch
+    }
+
     /// log p(x).
     pub fn loglik(&self, x: &[f32], scratch: &mut Vec<f32>) -> f32 {
         self.component_logliks(x, scratch);

@@ -12,6 +12,7 @@
 
 pub mod checkpoint;
 pub mod features;
+pub mod fmllr;
 pub mod gmm;
 pub mod graph;
 pub mod model;
@@ -27,6 +28,7 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, Float64Array, Int32Array, StringArray};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::ALIGNMENTS;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{InputError, Issue};
@@ -39,7 +41,12 @@ use model::AcousticModel;
 use train::{TrainParams, Utterance};
 
 /// Code version of the align stage; bump when its output changes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
+
+/// Default rounds of speaker adaptation.
+pub const ADAPT_PASSES: usize = 4;
+/// Row-update sweeps per fMLLR estimate.
+const FMLLR_SWEEPS: usize = 3;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -54,6 +61,10 @@ pub struct AlignParams {
     /// per 10 ms frame below a free phone loop on the same audio (the best
     /// any transcript could do) is dropped as a transcript/audio mismatch.
     pub max_transcript_cost: f64,
+    /// Speaker adaptation: rounds of fMLLR estimation, each followed by a
+    /// realignment of the recording (one speaker per recording, as in
+    /// GENEA); 0 aligns once with the model as it is ([`fmllr`]).
+    pub adapt_passes: usize,
     pub train: TrainParams,
 }
 
@@ -62,7 +73,8 @@ impl Default for AlignParams {
         Self {
             pad_s: 1.0,
             import_textgrids: String::new(),
-            max_transcript_cost: 2.0,
+            max_transcript_cost: 3.5,
+            adapt_passes: ADAPT_PASSES,
             train: TrainParams::default(),
         }
     }
@@ -98,15 +110,20 @@ impl RecordingInput {
     }
 
     fn utterance<'a>(&'a self, s: &SentenceInput) -> Utterance<'a> {
-        Utterance {
-            features: self.features.slice(s.frames.clone()),
-            words: s
-                .prons
-                .iter()
-                .map(|p| p.iter().map(|(ph, _)| ph.clone()).collect())
-                .collect(),
-            pause_after: s.pause_after.clone(),
-        }
+        utterance_in(&self.features, s)
+    }
+}
+
+/// `s` over `features` (the recording's, or their adapted form).
+fn utterance_in<'a>(features: &'a Features, s: &SentenceInput) -> Utterance<'a> {
+    Utterance {
+        features: features.slice(s.frames.clone()),
+        words: s
+            .prons
+            .iter()
+            .map(|p| p.iter().map(|(ph, _)| ph.clone()).collect())
+            .collect(),
+        pause_after: s.pause_after.clone(),
     }
 }
 
@@ -265,20 +282,90 @@ pub struct SentenceAlignment {
     /// Free phone loop minus forced alignment log-likelihood, per frame
     /// (>= 0; large when the transcript does not fit the audio).
     pub transcript_cost: f64,
+    /// Seconds of untranscribed speech (the filler) between its words.
+    pub untranscribed_s: f64,
 }
 
-/// Align one sentence with `model`; Err says why it could not be aligned.
-pub fn align_sentence(
+/// Every sentence of `input` aligned, in order, after `p.adapt_passes`
+/// rounds of speaker adaptation: align, estimate an fMLLR transform of the
+/// recording's features from every aligned frame (the filler's left out;
+/// silence kept, which measured better on `data/unseen`: 18.9 ms phone MAE
+/// after two rounds of full transforms against 22.4 ms from speech frames
+/// only), align again on
+/// the transformed features. A round that cannot change the transform (too
+/// little audio, [`fmllr::DIAG_MIN_FRAMES`]) ends the adaptation.
+pub fn align_recording(
     input: &RecordingInput,
+    model: &AcousticModel,
+    p: &AlignParams,
+) -> Vec<Result<SentenceAlignment, String>> {
+    // Sentences in parallel, collected in order: the same result at any
+    // thread count.
+    let pass = |features: &Features, scored: bool| -> Vec<Result<StatePath, String>> {
+        input
+            .sentences
+            .par_iter()
+            .map(|s| align_path(features, s, model, scored))
+            .collect()
+    };
+    let mut transform = fmllr::Transform::identity();
+    let mut now = input.features.clone();
+    for round in 0..=p.adapt_passes {
+        let last = round == p.adapt_passes;
+        let results = pass(&now, last);
+        if last {
+            return results
+                .into_iter()
+                .map(|r| r.map(|p| p.alignment))
+                .collect();
+        }
+        let mut stats = fmllr::Stats::default();
+        for (s, r) in input.sentences.iter().zip(&results) {
+            let Ok(path) = r else { continue };
+            for (f, &state) in path.states.iter().enumerate() {
+                if state != model.filler_state() {
+                    let t = s.frames.start + f;
+                    stats.add(model.gmm(state), input.features.frame(t), now.frame(t));
+                }
+            }
+        }
+        let next = stats.estimate(&transform, FMLLR_SWEEPS);
+        if next == transform {
+            // Nothing to adapt: the alignment stands, scored.
+            return pass(&now, true)
+                .into_iter()
+                .map(|r| r.map(|p| p.alignment))
+                .collect();
+        }
+        transform = next;
+        now = Features {
+            data: transform.apply(&input.features.data),
+        };
+    }
+    unreachable!("the last round returns")
+}
+
+/// A sentence's alignment and the HMM state of each of its frames.
+struct StatePath {
+    alignment: SentenceAlignment,
+    states: Vec<usize>,
+}
+
+/// One sentence aligned over `features`, with the state of every frame;
+/// `scored`: with its transcript cost (one more Viterbi pass, through the
+/// free phone loop), else 0.
+fn align_path(
+    features: &Features,
     s: &SentenceInput,
     model: &AcousticModel,
-) -> Result<SentenceAlignment, String> {
-    let utt = input.utterance(s);
-    let Some((g, path)) = train::align_one(model, &utt) else {
+    scored: bool,
+) -> Result<StatePath, String> {
+    let utt = utterance_in(features, s);
+    let Some((g, path)) = train::align_one(model, &utt, true) else {
         return Err(format!(
             "too short for its phone string: {} frames of 10 ms for at least {} HMM states",
             utt.frames(),
-            graph::build(model, &utt.words).min_frames
+            graph::build(model, &utt.words, false).min_frames
         ));
     };
     let t0 = s.frames.start;
@@ -287,6 +374,7 @@ pub fn align_sentence(
     let mut words: Vec<Aligned> = Vec::new();
     let mut last_w: Option<usize> = None;
     let mut f = 0;
+    let mut filler_frames = 0;
     while f < path.nodes.len() {
         let slot_id = g.nodes[path.nodes[f]].slot;
         let mut e = f + 1;
@@ -296,6 +384,9 @@ pub fn align_sentence(
         let slot = &g.slots[slot_id];
         let (start_s, end_s) = (time(f), time(e));
         let label = PHONES[slot.phone].to_string();
+        if slot.filler {
+            filler_frames += e - f;
+        }
         match slot.word {
             Some(w) => {
                 if last_w != Some(w) {
@@ -331,20 +422,37 @@ pub fn align_sentence(
                     token: None,
                     stress: None,
                 };
-                words.push(silence.clone());
+                // Untranscribed speech: `spn` (MFA's spoken noise) in the
+                // word tier; a pause (`sp`) to the phone features.
+                let word_label = if slot.filler {
+                    FILLER_LABEL
+                } else {
+                    &silence.label
+                };
+                words.push(Aligned {
+                    label: word_label.to_string(),
+                    ..silence.clone()
+                });
                 phones.push(silence);
             }
         }
         f = e;
     }
-    let free = viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
-        .map_or(path.log_lik, |p| p.log_lik);
-    Ok(SentenceAlignment {
+    let free = if scored {
+        viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
+            .map_or(path.log_lik, |p| p.log_lik)
+    } else {
+        path.log_lik
+    };
+    let states = path.nodes.iter().map(|&n| g.nodes[n].state).collect();
+    let alignment = SentenceAlignment {
         sentence_id: s.sentence_id.clone(),
         words,
         phones,
         transcript_cost: (free - path.log_lik).max(0.0) / path.nodes.len() as f64,
-    })
+        untranscribed_s: filler_frames as f64 * FRAME_S,
+    };
+    Ok(StatePath { alignment, states })
 }
 
 /// Align every sentence of one recording: the `alignments` shard, with a
@@ -356,8 +464,8 @@ pub fn alignments_table(
 ) -> Result<ShardOutput, InputError> {
     let mut issues = input.issues.clone();
     let mut done = Vec::new();
-    for s in &input.sentences {
-        match align_sentence(input, s, model) {
+    for (s, result) in input.sentences.iter().zip(align_recording(input, model, p)) {
+        match result {
             Ok(a) => {
                 if a.transcript_cost > p.max_transcript_cost {
                     issues.push(Issue::dropped(
@@ -463,6 +571,7 @@ pub fn from_table(batch: &RecordBatch) -> Result<Vec<SentenceAlignment>, InputEr
                 words: Vec::new(),
                 phones: Vec::new(),
                 transcript_cost: 0.0,
+                untranscribed_s: 0.0,
             });
         }
         let s = out.last_mut().expect("pushed above");
@@ -488,7 +597,11 @@ pub fn from_table(batch: &RecordBatch) -> Result<Vec<SentenceAlignment>, InputEr
     Ok(out)
 }
 
-/// Whether an `alignments` label is a silence row (`sil` or `sp`).
+/// Word-tier label of untranscribed speech (the filler between words).
+pub const FILLER_LABEL: &str = "spn";
+
+/// Whether an `alignments` label is a row without a transcript word:
+/// silence (`sil`, `sp`) or untranscribed speech (`spn`, word tier only).
 pub fn is_silence_label(label: &str) -> bool {
-    label == "sil" || label == "sp"
+    label == "sil" || label == "sp" || label == FILLER_LABEL
 }

@@ -82,7 +82,25 @@ pub struct AcousticModel {
     #[serde(default)]
     pub tree: Option<ContextTree>,
     pub training: TrainingInfo,
+    /// The garbage state's density, pooled from the speech states (see
+    /// [`AcousticModel::with_filler`]); derived, not saved. Its state index
+    /// is [`AcousticModel::filler_state`], one past `states`.
+    #[serde(skip)]
+    pub filler: Option<DiagGmm>,
 }
+
+/// Self-loop probability of the filler state (a mean stay of 10 frames).
+pub const FILLER_SELF_LOOP: f32 = 0.9;
+/// Log-likelihood the filler gives up per frame, nats. The pooled density
+/// fits any speech about as well as its best state, so without a price a
+/// voice unlike the model's would spill into it. Measured on the spliced
+/// test sets (`tests/spliced_corpus.py`) with the demo-trained model,
+/// boundaries within 25 ms next to inserted speech / next to inserted
+/// pauses / unseen-voice phone MAE: 0 nats 76.9% / 93.2% / 43.7 ms,
+/// 4: 78.1 / 95.0 / 31.6, 8: 77.5 / 96.2 / 30.9, 12: 75.7 / 96.7 / 29.2,
+/// 10 (chosen): 75.7 / 96.7 / 30.4, 16: 72.2 / 97.0 / 29.3; no filler:
+/// 35.8 / 96.7 / 29.6.
+pub const FILLER_PENALTY: f32 = 10.0;
 
 impl AcousticModel {
     /// The topology with every state set to `init`.
@@ -114,7 +132,46 @@ impl AcousticModel {
             states: vec![init.clone(); next],
             tree: None,
             training: TrainingInfo::default(),
+            filler: None,
         }
+    }
+
+    /// The model with its filler density: every component of every speech
+    /// state (silence left out), each state weighing the same, scaled down
+    /// by [`FILLER_PENALTY`] (a density that integrates to less than one).
+    pub fn with_filler(mut self) -> Self {
+        let sil = &self.phone_states[sil_phone()];
+        let speech: Vec<&DiagGmm> = (0..self.states.len())
+            .filter(|s| !sil.contains(s))
+            .map(|s| &self.states[s])
+            .collect();
+        let share = (-FILLER_PENALTY).exp() / speech.len().max(1) as f32;
+        let (mut w, mut m, mut v) = (Vec::new(), Vec::new(), Vec::new());
+        for g in &speech {
+            w.extend(g.weights.iter().map(|x| x * share));
+            m.extend_from_slice(&g.means);
+            v.extend_from_slice(&g.vars);
+        }
+        self.filler = (!w.is_empty()).then(|| DiagGmm::new(w, m, v));
+        self
+    }
+
+    /// The filler's state index (one past the model's states).
+    pub fn filler_state(&self) -> usize {
+        self.states.len()
+    }
+
+    /// The output density of state `s`, the filler's included.
+    pub fn gmm(&self, s: usize) -> &DiagGmm {
+        match (s == self.states.len(), &self.filler) {
+            (true, Some(f)) => f,
+            _ => &self.states[s],
+        }
+    }
+
+    /// Self-loop probability of state `s`, the filler's included.
+    pub fn self_loop_of(&self, s: usize) -> f32 {
+        self.self_loop.get(s).copied().unwrap_or(FILLER_SELF_LOOP)
     }
 
     /// The states of `phone` between contexts `left` and `right` (phone
@@ -191,7 +248,7 @@ impl AcousticModel {
             return Err("model is inconsistent (state indices, GMM sizes or variances)".into());
         }
         m.states.iter_mut().for_each(DiagGmm::refresh);
-        Ok(self)
+        Ok(self.with_filler())
     }
 }
 
@@ -207,7 +264,8 @@ mod tests {
         let sil = &m.phone_states[sil_phone()];
         assert_eq!(m.phone_states[sp_phone()], vec![sil[2]]);
         let back = AcousticModel::from_json(&m.to_json()).unwrap();
-        assert_eq!(back, m);
+        assert_eq!(back, m.clone().with_filler());
+        assert_eq!(back.filler.as_ref().unwrap().components(), 39 * 3);
         let mut old = m.clone();
         old.format = 0;
         assert!(

@@ -9,7 +9,8 @@ use std::collections::BTreeMap;
 use arrow::record_batch::RecordBatch;
 
 use super::{
-    AlignParams, Aligned, SentenceAlignment, is_silence_label, score, table, timed_rows, window,
+    AlignParams, Aligned, FILLER_LABEL, SentenceAlignment, is_silence_label, score, table,
+    timed_rows, window,
 };
 use crate::error::{InputError, Issue};
 use crate::formats::textgrid::{self, Interval, TextGrid, Tier, TierKind};
@@ -18,7 +19,8 @@ use crate::tables::lexicon_table::Pronouncer;
 use crate::tables::segment::sentence_words;
 
 /// A recording's alignments as a TextGrid with tiers `words` and `phones`
-/// (silences as empty intervals in `words`, as MFA writes them).
+/// (silences as empty intervals in `words`, as MFA writes them, and
+/// untranscribed speech as `spn`).
 pub fn to_textgrid(sentences: &[SentenceAlignment], duration_s: f64) -> TextGrid {
     let tier = |name: &str, pick: &dyn Fn(&SentenceAlignment) -> &Vec<Aligned>, blank_sil: bool| {
         let mut intervals: Vec<Interval> = Vec::new();
@@ -32,7 +34,8 @@ pub fn to_textgrid(sentences: &[SentenceAlignment], duration_s: f64) -> TextGrid
                         text: String::new(),
                     });
                 }
-                let silent = a.token.is_none() && a.word_index.is_none();
+                // Untranscribed speech keeps its `spn` (MFA's label).
+                let silent = a.token.is_none() && a.word_index.is_none() && a.label != FILLER_LABEL;
                 intervals.push(Interval {
                     xmin: a.start_s,
                     xmax: a.end_s,
@@ -220,6 +223,7 @@ pub fn import_textgrid(
             words,
             phones,
             transcript_cost: 0.0,
+            untranscribed_s: 0.0,
         });
     }
     for r in rows.iter().filter(|r| r.span.is_none()) {

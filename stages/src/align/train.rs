@@ -180,9 +180,14 @@ fn equal_alignment(model: &AcousticModel, utt: &Utterance<'_>) -> Option<StateAl
     )
 }
 
-/// Viterbi path of `utt` through its own graph.
-pub fn align_one(model: &AcousticModel, utt: &Utterance<'_>) -> Option<(Graph, Path)> {
-    let g = build(model, &utt.words);
+/// Viterbi path of `utt` through its own graph (with fillers between words
+/// when `fillers`; training aligns without).
+pub fn align_one(
+    model: &AcousticModel,
+    utt: &Utterance<'_>,
+    fillers: bool,
+) -> Option<(Graph, Path)> {
+    let g = build(model, &utt.words, fillers);
     let p = viterbi(&g, model, utt.features)?;
     Some((g, p))
 }
@@ -275,7 +280,7 @@ fn estimate(
         if it > 0 && r.realign.contains(&it) {
             let fresh: Vec<Option<StateAlignment>> = utts
                 .par_iter()
-                .map(|u| align_one(model, u).map(|(g, path)| state_alignment(&g, &path)))
+                .map(|u| align_one(model, u, false).map(|(g, path)| state_alignment(&g, &path)))
                 .collect();
             // An utterance the model cannot fit keeps its previous alignment.
             for (old, new) in alis.iter_mut().zip(fresh) {
@@ -387,7 +392,7 @@ pub fn train_resumable(
         estimate(&mut ck, utts, &rounds, p, &floor, on_round);
         iterations += p.triphone_iterations;
     }
-    let mut model = ck.model;
+    let mut model = ck.model.with_filler();
     model.training = TrainingInfo {
         key: String::new(),
         utterances: ck.alignments.iter().filter(|a| a.is_some()).count(),
@@ -407,7 +412,8 @@ fn triphone_start(
     p: &TrainParams,
     floor: &[f64],
 ) -> (AcousticModel, Vec<Option<StateAlignment>>) {
-    let paths: Vec<Option<(Graph, Path)>> = utts.par_iter().map(|u| align_one(mono, u)).collect();
+    let paths: Vec<Option<(Graph, Path)>> =
+        utts.par_iter().map(|u| align_one(mono, u, false)).collect();
     // (phone, k, left, right) of every frame; None for silences.
     let key = |g: &Graph, n: usize| {
         let node = &g.nodes[n];

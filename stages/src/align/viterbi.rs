@@ -14,7 +14,7 @@ pub struct Path {
 /// Log-likelihood of every frame under every state the graph uses:
 /// `(per-state column of each node, frames x used states)`.
 fn emissions(graph: &Graph, model: &AcousticModel, feats: &[f32]) -> (Vec<usize>, Vec<f32>) {
-    let mut local = vec![usize::MAX; model.num_states()];
+    let mut local = vec![usize::MAX; model.num_states() + 1];
     let mut used = Vec::new();
     for n in &graph.nodes {
         if local[n.state] == usize::MAX {
@@ -27,10 +27,7 @@ fn emissions(graph: &Graph, model: &AcousticModel, feats: &[f32]) -> (Vec<usize>
     let mut scratch = Vec::new();
     for t in 0..frames {
         let x = &feats[t * DIMS..(t + 1) * DIMS];
-        out.extend(
-            used.iter()
-                .map(|&s| model.states[s].loglik(x, &mut scratch)),
-        );
+        out.extend(used.iter().map(|&s| model.gmm(s).loglik(x, &mut scratch)));
     }
     let columns = graph.nodes.iter().map(|n| local[n.state]).collect();
     (columns, out)
@@ -131,7 +128,7 @@ mod tests {
             seq.extend([s; 2]);
         }
         let feats: Vec<f32> = seq.iter().flat_map(|&s| [s as f32; DIMS]).collect();
-        let g = build(&m, &[vec![vec![0]], vec![vec![7], vec![5]]]);
+        let g = build(&m, &[vec![vec![0]], vec![vec![7], vec![5]]], false);
         let p = viterbi(&g, &m, &feats).unwrap();
         let states: Vec<usize> = p.nodes.iter().map(|&i| g.nodes[i].state).collect();
         assert_eq!(states, seq);
@@ -143,7 +140,7 @@ mod tests {
     #[test]
     fn too_few_frames_is_none() {
         let m = model();
-        let g = build(&m, &[vec![vec![0, 1, 2]]]);
+        let g = build(&m, &[vec![vec![0, 1, 2]]], false);
         assert!(viterbi(&g, &m, &vec![0.0; 8 * DIMS]).is_none());
         assert!(viterbi(&g, &m, &vec![0.0; 9 * DIMS]).is_some());
     }
