@@ -5,10 +5,13 @@
 //!
 //! Each sentence is aligned over its transcript span widened by `pad_s` on
 //! both sides (at most half way to the neighbouring sentences), through the
-//! graph optional `sil`, words with their pronunciations, optional `sp`
-//! between words, optional `sil` ([`graph`]). Times are on the 10 ms frame
-//! grid of [`features`]; silences are explicit rows (`sil`, `sp`).
-//! Alignments to and from Praat TextGrids are in [`textgrids`].
+//! graph optional `sil`, words with their pronunciations, between words an
+//! optional pause (`sp` or `sil`) and an optional filler for untranscribed
+//! speech, optional `sil` ([`graph`]). A recording is one speaker: its
+//! alignment is adapted to it by fMLLR ([`align_recording`], [`fmllr`]).
+//! Times are on the 10 ms frame grid of [`features`]; silences are explicit
+//! rows (`sil`, `sp`), untranscribed speech a `spn` word row. Alignments to
+//! and from Praat TextGrids are in [`textgrids`].
 
 pub mod checkpoint;
 pub mod features;
