@@ -675,7 +675,7 @@ fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts(
         })
         .collect();
     println!("matched: {matched:.2?}\nswapped: {swapped:.2?}");
-    // Measured: matched 1.0-2.3 nats per frame, swapped 5.0-15.1; the cut-off is 3.5.
+    // Measured: matched 1.0-2.3 nats per frame, swapped 4.7-15.0; the cut-off is 3.5.
     let cut = gesture_stages::align::AlignParams::default().max_transcript_cost;
     assert!(matched.iter().all(|&c| c < cut), "{matched:?}");
     assert!(swapped.iter().all(|&c| c > cut), "{swapped:?}");
@@ -700,11 +700,12 @@ fn the_demo_model_aligns_an_unseen_voice_and_unseen_texts() {
     let phone = figures(&reports[0], "phone boundaries");
     let word = figures(&reports[0], "word boundaries");
     let plain = figures(&reports[1], "phone boundaries");
-    // Measured, adapted (four rounds of block fMLLR): phone MAE 15.6 ms,
-    // 72.8% within 20 ms, words 98.9% within 100 ms. Unadapted: 30.4 ms,
-    // 54.5%. (The target, 15 ms and 80%, is not reached yet.)
-    assert!(phone.mae_ms <= 18.0, "{}", reports[0]);
-    assert!(phone.share(20.0) >= 68.0, "{}", reports[0]);
+    // Measured, adapted (four rounds of block fMLLR, one of MLLR means):
+    // phone MAE 14.4 ms, 74.7% within 20 ms, words 100% within 100 ms.
+    // Unadapted: 30.4 ms, 54.5%. (The 80% within 20 ms is not
+    // reached: see the README, "Real speech".)
+    assert!(phone.mae_ms <= 15.0, "{}", reports[0]);
+    assert!(phone.share(20.0) >= 73.0, "{}", reports[0]);
     assert!(word.share(100.0) >= 95.0, "{}", reports[0]);
     assert!(plain.mae_ms >= phone.mae_ms + 8.0, "{}", reports[1]);
 }

@@ -3,7 +3,9 @@
 #  1. accuracy on the demo corpus, trained from a flat start on its
 #     transcripts only, scored against its exact Festival alignments;
 #  2. the demo-trained model on an unseen voice and unseen texts (data/unseen);
-#     with speaker adaptation (the default) and without (--no-adapt);
+#     with speaker adaptation (the default) and without (--no-adapt); and
+#     where both references put fricative-vowel boundaries against the
+#     acoustic onset (tests/boundary_landmarks.py);
 #  3. the demo with silences spliced inside sentences, and with untranscribed
 #     speech spliced in (tests/spliced_corpus.py): boundaries next to them;
 #  4. the mismatch cut-off on real speech (needs the fixtures): transcript
@@ -45,6 +47,16 @@ for mode in adapted plain; do
   align_folder "$root/data/unseen" "$work/unseen-$mode" "${flags[@]}"
   "$gesture" align-eval --textgrids "$work/unseen-$mode" --reference "$root/data/unseen/Alignments"
 done
+
+# The references' labelling convention, against a landmark that needs no
+# labels (tests/boundary_landmarks.py; numpy from the voicing bench's venv).
+venv=$HOME/.cache/gesture-bench/praat-venv
+[ -x "$venv/bin/python" ] || { python3 -m venv "$venv" &&
+  "$venv/bin/pip" install --quiet --disable-pip-version-check praat-parselmouth==0.4.6 numpy scipy pyarrow==26.0.1; }
+echo "== fricative-vowel boundaries against the low-band energy onset"
+align_folder "$root/data/demo" "$work/demo-hyp"
+"$venv/bin/python" "$root/tests/boundary_landmarks.py" demo "$root/data/demo/Audio" "$root/data/demo/Alignments" "$work/demo-hyp"
+"$venv/bin/python" "$root/tests/boundary_landmarks.py" unseen "$root/data/unseen/Audio" "$root/data/unseen/Alignments" "$work/unseen-adapted"
 
 for mode in pauses fillers; do
   echo "== demo with $mode spliced in (tests/spliced_corpus.py $mode), demo-trained model"

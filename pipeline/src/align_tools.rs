@@ -99,28 +99,18 @@ pub fn align_file(
     };
     let input = align::recording_input(stem, &rows, &samples, rate, &pron, params)
         .map_err(|e| input_error(audio, e))?;
-    let mut done = Vec::new();
-    let mut problems = Vec::new();
-    let mut warnings = Vec::new();
-    for (s, result) in input
-        .sentences
+    let sorted = align::Sorted::new(&input, align::align_recording(&input, model, params));
+    // Poor fits are kept (the user asked for this file), but said.
+    let warnings: Vec<String> = sorted
+        .poor_fit_warning(params.max_transcript_cost)
+        .into_iter()
+        .collect();
+    let mut problems: Vec<String> = sorted
+        .failed
         .iter()
-        .zip(align::align_recording(&input, model, params))
-    {
-        match result {
-            Ok(a) => {
-                // Kept (the user asked for this file), but said.
-                if a.transcript_cost > params.max_transcript_cost {
-                    warnings.push(format!(
-                        "{}: the audio fits the transcript poorly ({:.2} nats per frame below a free phone loop; align.max_transcript_cost = {}); check the transcript",
-                        s.sentence_id, a.transcript_cost, params.max_transcript_cost
-                    ));
-                }
-                done.push(a);
-            }
-            Err(why) => problems.push(format!("{}: {why}", s.sentence_id)),
-        }
-    }
+        .map(|(id, why)| format!("{id}: {why}"))
+        .collect();
+    let done = sorted.aligned;
     problems.extend(input.issues.iter().map(|i| i.error.to_string()));
     if done.is_empty() {
         return Err(PipelineError::Other(format!(

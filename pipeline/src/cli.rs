@@ -240,7 +240,7 @@ pub enum Command {
         /// Extra pronunciations (CMUdict format) that replace CMUdict's.
         #[arg(long, value_name = "FILE")]
         lexicon: Option<PathBuf>,
-        /// Align once with the model as it is: no adaptation to the file's speaker (fMLLR).
+        /// Align once with the model as it is: no adaptation to the file's speaker (fMLLR, MLLR).
         #[arg(long)]
         no_adapt: bool,
         /// Print each utterance's transcript cost (nats per frame below a free phone loop) and its seconds of untranscribed speech.

@@ -309,6 +309,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             let mut config = Config::layered(None, train_on.as_deref())?;
             if no_adapt {
                 config.align.adapt_passes = 0;
+                config.align.mean_adapt_passes = 0;
             }
             let model_dir = match (model, train_on) {
                 (Some(m), _) => m,

@@ -365,7 +365,6 @@ impl Synthesizer {
         )
         .map_err(|e| other(e.to_string()))?;
         lap("render", &mut t);
-        poor_fit_warning(&alignments, self.align.max_transcript_cost, &mut warnings);
         Ok(Synthesis {
             bvh,
             model: fitted.name,
@@ -410,6 +409,7 @@ impl Synthesizer {
         // sentence is then aligned, fully adapted, in its own window.
         let breaks = AlignParams {
             adapt_passes: self.align.adapt_passes.min(1),
+            mean_adapt_passes: 0,
             ..self.align.clone()
         };
         let a = align::align_recording(&input, &self.acoustic, &breaks)
@@ -460,41 +460,16 @@ impl Synthesizer {
                 i.error
             )
         }));
-        let mut done = Vec::new();
         let results = align::align_recording(&input, &self.acoustic, &self.align);
-        for (s, result) in input.sentences.iter().zip(results) {
-            match result {
-                Ok(a) => done.push(a),
-                Err(why) => warnings.push(format!(
-                    "{}: not aligned ({why}); its frames take the mean pose",
-                    s.sentence_id
-                )),
-            }
-        }
-        Ok(done)
+        let sorted = align::Sorted::new(&input, results);
+        warnings.extend(
+            sorted.failed.iter().map(|(id, why)| {
+                format!("{id}: not aligned ({why}); its frames take the mean pose")
+            }),
+        );
+        warnings.extend(sorted.poor_fit_warning(self.align.max_transcript_cost));
+        Ok(sorted.aligned)
     }
-}
-
-/// One warning, as `gesture align` gives, for the sentences whose audio
-/// fits their words poorly (kept: the user asked for this file).
-fn poor_fit_warning(done: &[SentenceAlignment], max_cost: f64, warnings: &mut Vec<String>) {
-    let poor: Vec<f64> = done
-        .iter()
-        .map(|a| a.transcript_cost)
-        .filter(|&c| c > max_cost)
-        .collect();
-    if poor.is_empty() {
-        return;
-    }
-    let lo = poor.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = poor.iter().copied().fold(0.0, f64::max);
-    warnings.push(format!(
-        "{} of {} sentences fit their words poorly ({lo:.1}-{hi:.1} nats per frame below a free \
-         phone loop; align.max_transcript_cost = {max_cost}): check the transcript (a voice \
-         unlike the build's corpus scores high too)",
-        poor.len(),
-        done.len()
-    ));
 }
 
 /// An error for audio there is nothing to gesture to.

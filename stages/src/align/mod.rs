@@ -8,7 +8,8 @@
 //! graph optional `sil`, words with their pronunciations, between words an
 //! optional pause (`sp` or `sil`) and an optional filler for untranscribed
 //! speech, optional `sil` ([`graph`]). A recording is one speaker: its
-//! alignment is adapted to it by fMLLR ([`align_recording`], [`fmllr`]).
+//! alignment is adapted to it by fMLLR, then MLLR of the means
+//! ([`recording`], [`fmllr`], [`mllr`]).
 //! Times are on the 10 ms frame grid of [`features`]; silences are explicit
 //! rows (`sil`, `sp`), untranscribed speech a `spn` word row. Alignments to
 //! and from Praat TextGrids are in [`textgrids`].
@@ -18,7 +19,9 @@ pub mod features;
 pub mod fmllr;
 pub mod gmm;
 pub mod graph;
+pub mod mllr;
 pub mod model;
+pub mod recording;
 pub mod score;
 pub mod textgrids;
 pub mod train;
@@ -31,11 +34,9 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, Float64Array, Int32Array, StringArray};
 use arrow::record_batch::RecordBatch;
 use gesture_schemas::ALIGNMENTS;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{InputError, Issue};
-use crate::lexicon::PHONES;
 use crate::output::ShardOutput;
 use crate::tables::lexicon_table::{PhonePron, Pronouncer};
 use crate::tables::segment::SentenceWords;
@@ -43,13 +44,10 @@ use features::{FRAME_S, Features};
 use model::AcousticModel;
 use train::{TrainParams, Utterance};
 
-/// Code version of the align stage; bump when its output changes.
-pub const VERSION: u32 = 2;
+pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording};
 
-/// Default rounds of speaker adaptation.
-pub const ADAPT_PASSES: usize = 4;
-/// Row-update sweeps per fMLLR estimate.
-const FMLLR_SWEEPS: usize = 3;
+/// Code version of the align stage; bump when its output changes.
+pub const VERSION: u32 = 3;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -68,6 +66,9 @@ pub struct AlignParams {
     /// realignment of the recording (one speaker per recording, as in
     /// GENEA); 0 aligns once with the model as it is ([`fmllr`]).
     pub adapt_passes: usize,
+    /// Then rounds of MLLR adaptation of the model's means (silence and
+    /// speech apart), each followed by a realignment ([`mllr`]).
+    pub mean_adapt_passes: usize,
     pub train: TrainParams,
 }
 
@@ -78,6 +79,7 @@ impl Default for AlignParams {
             import_textgrids: String::new(),
             max_transcript_cost: 3.5,
             adapt_passes: ADAPT_PASSES,
+            mean_adapt_passes: MEAN_ADAPT_PASSES,
             train: TrainParams::default(),
         }
     }
@@ -289,175 +291,6 @@ pub struct SentenceAlignment {
     pub untranscribed_s: f64,
 }
 
-/// Every sentence of `input` aligned, in order, after `p.adapt_passes`
-/// rounds of speaker adaptation: align, estimate an fMLLR transform of the
-/// recording's features from every aligned frame (the filler's left out;
-/// silence kept, which measured better on `data/unseen`: 18.9 ms phone MAE
-/// after two rounds of full transforms against 22.4 ms from speech frames
-/// only), align again on
-/// the transformed features. A round that cannot change the transform (too
-/// little audio, [`fmllr::DIAG_MIN_FRAMES`]) ends the adaptation.
-pub fn align_recording(
-    input: &RecordingInput,
-    model: &AcousticModel,
-    p: &AlignParams,
-) -> Vec<Result<SentenceAlignment, String>> {
-    // Sentences in parallel, collected in order: the same result at any
-    // thread count.
-    let pass = |features: &Features, scored: bool| -> Vec<Result<StatePath, String>> {
-        input
-            .sentences
-            .par_iter()
-            .map(|s| align_path(features, s, model, scored))
-            .collect()
-    };
-    let mut transform = fmllr::Transform::identity();
-    let mut now = input.features.clone();
-    for round in 0..=p.adapt_passes {
-        let last = round == p.adapt_passes;
-        let results = pass(&now, last);
-        if last {
-            return results
-                .into_iter()
-                .map(|r| r.map(|p| p.alignment))
-                .collect();
-        }
-        let mut stats = fmllr::Stats::default();
-        for (s, r) in input.sentences.iter().zip(&results) {
-            let Ok(path) = r else { continue };
-            for (f, &state) in path.states.iter().enumerate() {
-                if state != model.filler_state() {
-                    let t = s.frames.start + f;
-                    stats.add(model.gmm(state), input.features.frame(t), now.frame(t));
-                }
-            }
-        }
-        let next = stats.estimate(&transform, FMLLR_SWEEPS);
-        if next == transform {
-            // Nothing to adapt: the alignment stands, scored.
-            return pass(&now, true)
-                .into_iter()
-                .map(|r| r.map(|p| p.alignment))
-                .collect();
-        }
-        transform = next;
-        now = Features {
-            data: transform.apply(&input.features.data),
-        };
-    }
-    unreachable!("the last round returns")
-}
-
-/// A sentence's alignment and the HMM state of each of its frames.
-struct StatePath {
-    alignment: SentenceAlignment,
-    states: Vec<usize>,
-}
-
-/// One sentence aligned over `features`, with the state of every frame;
-/// `scored`: with its transcript cost (one more Viterbi pass, through the
-/// free phone loop), else 0.
-fn align_path(
-    features: &Features,
-    s: &SentenceInput,
-    model: &AcousticModel,
-    scored: bool,
-) -> Result<StatePath, String> {
-    let utt = utterance_in(features, s);
-    let Some((g, path)) = train::align_one(model, &utt, true) else {
-        return Err(format!(
-            "too short for its phone string: {} frames of 10 ms for at least {} HMM states",
-            utt.frames(),
-            graph::build(model, &utt.words, false).min_frames
-        ));
-    };
-    let t0 = s.frames.start;
-    let time = |f: usize| ((t0 + f) as f64 * FRAME_S * 1e6).round() / 1e6;
-    let mut phones: Vec<Aligned> = Vec::new();
-    let mut words: Vec<Aligned> = Vec::new();
-    let mut last_w: Option<usize> = None;
-    let mut f = 0;
-    let mut filler_frames = 0;
-    while f < path.nodes.len() {
-        let slot_id = g.nodes[path.nodes[f]].slot;
-        let mut e = f + 1;
-        while e < path.nodes.len() && g.nodes[path.nodes[e]].slot == slot_id {
-            e += 1;
-        }
-        let slot = &g.slots[slot_id];
-        let (start_s, end_s) = (time(f), time(e));
-        let label = PHONES[slot.phone].to_string();
-        if slot.filler {
-            filler_frames += e - f;
-        }
-        match slot.word {
-            Some(w) => {
-                if last_w != Some(w) {
-                    words.push(Aligned {
-                        label: s.words[w].0.clone(),
-                        start_s,
-                        end_s,
-                        word_index: None,
-                        token: Some(s.words[w].1 as i32),
-                        stress: None,
-                    });
-                    last_w = Some(w);
-                }
-                let wi = words.len() - 1;
-                words[wi].end_s = end_s;
-                let stress = s.prons[w][slot.pron].1[slot.position];
-                phones.push(Aligned {
-                    label,
-                    start_s,
-                    end_s,
-                    word_index: Some(wi as i32),
-                    token: None,
-                    stress: (stress >= 0).then_some(i32::from(stress)),
-                });
-            }
-            None => {
-                last_w = None;
-                let silence = Aligned {
-                    label,
-                    start_s,
-                    end_s,
-                    word_index: None,
-                    token: None,
-                    stress: None,
-                };
-                // Untranscribed speech: `spn` (MFA's spoken noise) in the
-                // word tier; a pause (`sp`) to the phone features.
-                let word_label = if slot.filler {
-                    FILLER_LABEL
-                } else {
-                    &silence.label
-                };
-                words.push(Aligned {
-                    label: word_label.to_string(),
-                    ..silence.clone()
-                });
-                phones.push(silence);
-            }
-        }
-        f = e;
-    }
-    let free = if scored {
-        viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
-            .map_or(path.log_lik, |p| p.log_lik)
-    } else {
-        path.log_lik
-    };
-    let states = path.nodes.iter().map(|&n| g.nodes[n].state).collect();
-    let alignment = SentenceAlignment {
-        sentence_id: s.sentence_id.clone(),
-        words,
-        phones,
-        transcript_cost: (free - path.log_lik).max(0.0) / path.nodes.len() as f64,
-        untranscribed_s: filler_frames as f64 * FRAME_S,
-    };
-    Ok(StatePath { alignment, states })
-}
-
 /// Align every sentence of one recording: the `alignments` shard, with a
 /// `dropped` issue for each sentence that could not be aligned.
 pub fn alignments_table(
@@ -466,25 +299,18 @@ pub fn alignments_table(
     p: &AlignParams,
 ) -> Result<ShardOutput, InputError> {
     let mut issues = input.issues.clone();
+    let sorted = Sorted::new(input, align_recording(input, model, p));
     let mut done = Vec::new();
-    for (s, result) in input.sentences.iter().zip(align_recording(input, model, p)) {
-        match result {
-            Ok(a) => {
-                if a.transcript_cost > p.max_transcript_cost {
-                    issues.push(Issue::dropped(
-                        &s.sentence_id,
-                        InputError::new(format!(
-                            "audio does not match the transcript: the alignment scores {:.2} nats \
-                             per frame below a free phone loop (align.max_transcript_cost = {})",
-                            a.transcript_cost, p.max_transcript_cost
-                        )),
-                    ));
-                } else {
-                    done.push(a);
-                }
-            }
-            Err(why) => issues.push(Issue::dropped(&s.sentence_id, InputError::new(why))),
+    for a in sorted.aligned {
+        if a.transcript_cost > p.max_transcript_cost {
+            let why = recording::mismatch_message(&a, p.max_transcript_cost);
+            issues.push(Issue::dropped(&a.sentence_id, InputError::new(why)));
+        } else {
+            done.push(a);
         }
+    }
+    for (id, why) in sorted.failed {
+        issues.push(Issue::dropped(&id, InputError::new(why)));
     }
     let mut stats = BTreeMap::new();
     stats.insert("sentences".into(), done.len() as f64);
