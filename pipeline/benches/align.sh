@@ -9,7 +9,8 @@
 #  3. the demo with silences spliced inside sentences, and with untranscribed
 #     speech spliced in (tests/spliced_corpus.py): boundaries next to them;
 #  4. the mismatch cut-off on real speech (needs the fixtures): transcript
-#     costs of matched real utterances and of swapped transcripts;
+#     costs of matched real utterances and of swapped transcripts, and of
+#     ZEGGS's segments with pocketsphinx's transcript and with other words;
 #  5. speed: training from a flat start and aligning one hour of speech made
 #     of 11 copies of the demo corpus (62.7 min), beside a reference measured
 #     in the same run: the audio_features stage over the same hour (one pass
@@ -96,6 +97,31 @@ if [ -d "$fixtures/librivox-pocketsphinx" ]; then
   echo "demo transcript segments, highest: $demo"
   echo "LibriVox audio with the next utterance's text:$swapped"
   echo "cut-off: align.max_transcript_cost = $(sed -n 's/^max_transcript_cost = //p' "$root/data/gesture.toml")"
+
+  # ZEGGS: spontaneous, expressive, no transcript; pocketsphinx's (uncorrected)
+  # and its twin with other words at the same times (tests/asr_transcript.py).
+  psvenv=$HOME/.cache/gesture-bench/pocketsphinx-venv
+  [ -x "$psvenv/bin/python" ] || { python3 -m venv "$psvenv" &&
+    "$psvenv/bin/pip" install --quiet --disable-pip-version-check pocketsphinx==5.1.1; }
+  zg="$work/zeggs"
+  mkdir -p "$zg/Audio" "$zg/Transcripts"
+  "$psvenv/bin/python" "$root/tests/asr_transcript.py" "$fixtures/zeggs-067/067_Speech_2_x_1_0.wav" \
+    "$root/data/demo/texts.txt" "$work/zeggs-asr" >/dev/null
+  for wav in "$root"/data/demo/Audio/*.wav; do
+    n=$(basename "$wav" .wav)
+    ln -s "$wav" "$zg/Audio/$n.wav"; ln -s "$root/data/demo/Transcripts/$n.json" "$zg/Transcripts/$n.json"
+  done
+  ln -s "$fixtures/zeggs-067/067_Speech_2_x_1_0.wav" "$zg/Audio/zeggs.wav"
+  cp "$work/zeggs-asr/067_Speech_2_x_1_0.json" "$zg/Transcripts/zeggs.json"
+  "$gesture" run --data "$zg" --build "$work/zeggs-build" --until align_model >/dev/null 2>&1
+  zcosts() {
+    "$gesture" align "$fixtures/zeggs-067/067_Speech_2_x_1_0.wav" "$1" -o "$work/zeggs.TextGrid" \
+      --model "$work/zeggs-build/align_model/acoustic_model" --scores 2>&1 \
+      | sed -n 's/.*transcript_cost \([0-9.]*\).*/\1/p' | tr '\n' ' '
+  }
+  echo "model trained on the demo + ZEGGS with pocketsphinx's transcript"
+  echo "ZEGGS segments, pocketsphinx's words: $(zcosts "$work/zeggs-asr/067_Speech_2_x_1_0.json")"
+  echo "ZEGGS segments, other words at the same times: $(zcosts "$work/zeggs-asr/067_Speech_2_x_1_0_other_words.json")"
 else
   echo "SKIPPED: no fixtures at $fixtures"
 fi

@@ -44,6 +44,7 @@ use super::{
 };
 use crate::config::Config;
 use crate::error::PipelineError;
+use crate::evaluate::{PREVIEW_SENTENCES, SUMMARY_FILE, preview_section, summary_text};
 use crate::parquet_io;
 
 pub struct Evaluate;
@@ -500,106 +501,4 @@ impl StageDef for Evaluate {
             .fold(0.0, |a, (_, v)| a + v);
         format!("{sentences} sentences scored; FGD {}", parts.join(", "))
     }
-}
-
-/// Sentences the report shows as animations (natural motion beside each model's).
-const PREVIEW_SENTENCES: usize = 2;
-
-/// One GIF per preview sentence (`preview_<sentence>.gif`) and the report's
-/// section showing them.
-fn preview_section(
-    previews: &[(String, Vec<(String, gesture_stages::formats::bvh::Bvh)>)],
-    fps: f64,
-    files: &mut BTreeMap<String, Vec<u8>>,
-    problems: &mut Vec<String>,
-) -> String {
-    use gesture_stages::preview::{Motion, PreviewParams, Scene, gif};
-    if previews.is_empty() {
-        return String::new();
-    }
-    let mut out = String::from(
-        "\n## Previews\n\nStick figures (front and side views) of natural motion and each \
-         model's prediction for the first sentences of the split, at the frame grid's rate \
-         (`gesture preview` draws any BVH files the same way).\n\n",
-    );
-    for (sentence, motions) in previews {
-        let scene = Scene {
-            motions: motions
-                .iter()
-                .map(|(name, bvh)| Motion { name, bvh })
-                .collect(),
-            words: &[],
-            loudness: None,
-        };
-        let params = PreviewParams {
-            fps: fps.min(20.0),
-            ..PreviewParams::default()
-        };
-        match gif(&scene, &params) {
-            Ok((bytes, _)) => {
-                let name = format!("preview_{sentence}.gif");
-                let labels: Vec<&str> = motions.iter().map(|(n, _)| n.as_str()).collect();
-                out.push_str(&format!(
-                    "{sentence} ({}):\n\n![{sentence}]({name})\n\n",
-                    labels.join(", ")
-                ));
-                files.insert(name, bytes);
-            }
-            Err(e) => problems.push(format!("preview of {sentence}: {e}")),
-        }
-    }
-    out
-}
-
-/// The evaluation's few headline figures, as `make demo` prints them.
-pub const SUMMARY_FILE: &str = "summary.txt";
-
-/// Five lines: per measure, the full model against the controls and the
-/// ablations, on the test split (the dev split's FGD last).
-fn summary_text(stats: &BTreeMap<String, f64>, splits: &[String]) -> String {
-    let split = splits
-        .iter()
-        .find(|s| *s == "test")
-        .or(splits.last())
-        .map_or("test", String::as_str);
-    let line = |label: &str, key: &str, split: &str, digits: usize, note: &str| {
-        let prefix = format!("{key}_{split}_");
-        let mut parts: Vec<(String, f64)> = stats
-            .iter()
-            .filter_map(|(k, v)| k.strip_prefix(&prefix).map(|n| (n.to_string(), *v)))
-            .filter(|(n, _)| n != "dae_reconstruction" && (key == "beat" || n != "natural"))
-            .collect();
-        // The model first, then the others by name.
-        parts.sort_by_key(|(n, _)| (n != "model", n.clone()));
-        let values: Vec<String> = parts
-            .iter()
-            .map(|(n, v)| format!("{n} {v:.digits$}"))
-            .collect();
-        format!(
-            "{label:<18}{}{note}\n",
-            if values.is_empty() {
-                "not scored".to_string()
-            } else {
-                values.join(" | ")
-            }
-        )
-    };
-    let sentences = stats
-        .get(&format!("sentences_{split}"))
-        .copied()
-        .unwrap_or(0.0);
-    let mut out = format!("{split} split, {sentences} sentences:\n");
-    out += &line("  FGD", "fgd", split, 2, " (lower is better)");
-    out += &line("  code MSE", "code_mse", split, 4, " (lower is better)");
-    out += &line(
-        "  beat timing",
-        "beat",
-        split,
-        3,
-        " (1: on the beats, 0.5: unrelated)",
-    );
-    if let Some(dev) = splits.iter().find(|s| s.as_str() != split) {
-        out += &line(&format!("  FGD, {dev}"), "fgd", dev, 2, "");
-    }
-    out
 }
