@@ -51,9 +51,7 @@ done
 
 # The references' labelling convention, against a landmark that needs no
 # labels (tests/boundary_landmarks.py; numpy from the voicing bench's venv).
-venv=$HOME/.cache/gesture-bench/praat-venv
-[ -x "$venv/bin/python" ] || { python3 -m venv "$venv" &&
-  "$venv/bin/pip" install --quiet --disable-pip-version-check praat-parselmouth==0.4.6 numpy scipy pyarrow==26.0.1; }
+source "$root/pipeline/benches/praat_venv.sh"
 echo "== fricative-vowel boundaries against the low-band energy onset"
 align_folder "$root/data/demo" "$work/demo-hyp"
 "$venv/bin/python" "$root/tests/boundary_landmarks.py" demo "$root/data/demo/Audio" "$root/data/demo/Alignments" "$work/demo-hyp"

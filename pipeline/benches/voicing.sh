@@ -10,9 +10,7 @@
 set -euo pipefail
 fx=$(cd "${1:-../shared/fixtures}" && pwd)
 root=$(cd "$(dirname "$0")/../.." && pwd)
-venv=$HOME/.cache/gesture-bench/praat-venv
-[ -x "$venv/bin/python" ] || { python3 -m venv "$venv" &&
-  "$venv/bin/pip" install --quiet --disable-pip-version-check praat-parselmouth==0.4.6 numpy scipy pyarrow==26.0.1; }
+source "$root/pipeline/benches/praat_venv.sh"
 wavs=("$fx/trinity-audio/audio3_20sec.wav" "$fx/zeggs-067/067_Speech_2_x_1_0.wav" "$fx"/librivox-pocketsphinx/*.wav)
 before=$(mktemp --suffix=.toml)
 trap 'rm -f "$before"' EXIT

@@ -31,10 +31,10 @@ use super::gmm::DiagGmm;
 /// Extended feature size (`[x; 1]`).
 const EXT: usize = DIMS + 1;
 /// Entries a row may have: its stream's 13 columns and the offset.
-const LOCAL: usize = NUM_CEPS + 1;
+pub(super) const LOCAL: usize = NUM_CEPS + 1;
 
 /// The columns (of `[A b]`) row `i` may use: its stream's, then the offset.
-fn row_columns(i: usize) -> [usize; LOCAL] {
+pub(super) fn row_columns(i: usize) -> [usize; LOCAL] {
     let first = i / NUM_CEPS * NUM_CEPS;
     std::array::from_fn(|k| if k < NUM_CEPS { first + k } else { DIMS })
 }

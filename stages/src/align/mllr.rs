@@ -22,17 +22,9 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::features::{DIMS, NUM_CEPS};
+use super::fmllr::{LOCAL, row_columns};
 use super::gmm::DiagGmm;
 use super::model::AcousticModel;
-
-/// Entries a row may have: its stream's 13 columns and the offset.
-const LOCAL: usize = NUM_CEPS + 1;
-
-/// The stream columns of row `i` (then the offset).
-fn stream(i: usize) -> std::ops::Range<usize> {
-    let first = i / NUM_CEPS * NUM_CEPS;
-    first..first + NUM_CEPS
-}
 
 /// Frames a class needs for a block transform; below, only an offset.
 pub const BLOCK_MIN_FRAMES: f64 = 1000.0;
@@ -40,7 +32,8 @@ pub const BLOCK_MIN_FRAMES: f64 = 1000.0;
 pub const BIAS_MIN_FRAMES: f64 = 100.0;
 
 /// One regression class's mean transform, row-major `DIMS x LOCAL` over
-/// [`stream`] and the offset.
+/// the row's stream and the offset (the fMLLR transform's layout,
+/// [`row_columns`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeanTransform {
     w: Vec<f64>,
@@ -56,16 +49,20 @@ impl MeanTransform {
     }
 
     fn apply(&self, mean: &mut [f32]) {
-        let old: Vec<f64> = mean.iter().map(|&v| f64::from(v)).collect();
+        let old = mean.to_vec();
         for i in 0..DIMS {
             let row = &self.w[i * LOCAL..(i + 1) * LOCAL];
-            let mut acc = row[NUM_CEPS];
-            for (k, j) in stream(i).enumerate() {
-                acc += row[k] * old[j];
-            }
+            let xi = extended(&old, i);
+            // The offset first, then the stream's columns in order.
+            let acc = (0..NUM_CEPS).fold(row[NUM_CEPS], |acc, k| acc + row[k] * xi[k]);
             mean[i] = acc as f32;
         }
     }
+}
+
+/// `[mu; 1]` over row `i`'s columns ([`row_columns`]).
+fn extended(mu: &[f32], i: usize) -> [f64; LOCAL] {
+    row_columns(i).map(|col| if col < DIMS { f64::from(mu[col]) } else { 1.0 })
 }
 
 /// The statistics of one regression class.
@@ -102,13 +99,7 @@ impl Stats {
             let mu = &gmm.means[m * DIMS..(m + 1) * DIMS];
             for i in 0..DIMS {
                 let w = p / f64::from(gmm.vars[m * DIMS + i]);
-                let xi: [f64; LOCAL] = std::array::from_fn(|k| {
-                    if k < NUM_CEPS {
-                        f64::from(mu[stream(i).start + k])
-                    } else {
-                        1.0
-                    }
-                });
+                let xi = extended(mu, i);
                 let g = &mut self.g[i * LOCAL * LOCAL..(i + 1) * LOCAL * LOCAL];
                 for r in 0..LOCAL {
                     let s = w * xi[r];
