@@ -15,8 +15,9 @@ use arrow::array::{
 use arrow::record_batch::RecordBatch;
 use gesture_pipeline::parquet_io;
 use gesture_stages::formats::textgrid;
+use gesture_stages::text::layout::{Group, layout};
 use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::{Group, Vectoriser, layout};
+use gesture_stages::text::vector::Vectoriser;
 use gesture_test_support as support;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");

@@ -179,8 +179,8 @@ fn short_type(t: &arrow::datatypes::DataType) -> String {
 /// The model's input vector under `config`: one line per dimension (index,
 /// group, name), then the width of each group.
 pub fn layout(config: &crate::config::Config) -> String {
+    use gesture_stages::text::layout::{Group, layout};
     use gesture_stages::text::questions::QuestionSet;
-    use gesture_stages::text::vector::{Group, layout};
     let dims = layout(
         &config.model.inputs,
         &QuestionSet::builtin(),

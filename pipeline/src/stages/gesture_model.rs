@@ -20,8 +20,9 @@ use gesture_stages::gesture::inputs::{extend, recording_rows};
 use gesture_stages::gesture::windows::Sequences;
 use gesture_stages::gesture::{self, Ablation, FitData, FitError, GestureParams};
 use gesture_stages::models::train::{Checkpoint, TrainError};
+use gesture_stages::text::layout::Group;
 use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::{Group, Vectoriser};
+use gesture_stages::text::vector::Vectoriser;
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;

@@ -19,6 +19,8 @@
 // Index loops over rows and columns of small matrices read clearer here.
 #![allow(clippy::needless_range_loop)]
 
+use std::collections::BTreeMap;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::features::{DIMS, NUM_CEPS};
@@ -33,7 +35,7 @@ pub const BIAS_MIN_FRAMES: f64 = 100.0;
 
 /// One regression class's mean transform, row-major `DIMS x LOCAL` over
 /// the row's stream and the offset (the fMLLR transform's layout,
-/// [`row_columns`]).
+/// `fmllr::row_columns`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeanTransform {
     w: Vec<f64>,
@@ -65,68 +67,88 @@ fn extended(mu: &[f32], i: usize) -> [f64; LOCAL] {
     row_columns(i).map(|col| if col < DIMS { f64::from(mu[col]) } else { 1.0 })
 }
 
-/// The statistics of one regression class.
-#[derive(Debug, Clone)]
+/// The statistics of one regression class, kept per Gaussian (its
+/// occupancy and the sum of its posterior-weighted frames) so that `G_i`
+/// and `k_i` are built once per Gaussian in [`Stats::estimate`], not once
+/// per frame.
+#[derive(Debug, Clone, Default)]
 pub struct Stats {
     pub frames: f64,
-    g: Vec<f64>,
-    k: Vec<f64>,
+    /// State -> (occupancy per component, posterior-weighted frame sums,
+    /// `components x DIMS`). Ordered, so sums run in the same order at any
+    /// thread count.
+    per_state: BTreeMap<usize, (Vec<f64>, Vec<f64>)>,
     scratch: Vec<f32>,
 }
 
-impl Default for Stats {
-    fn default() -> Self {
-        Self {
-            frames: 0.0,
-            g: vec![0.0; DIMS * LOCAL * LOCAL],
-            k: vec![0.0; DIMS * LOCAL],
-            scratch: Vec::new(),
-        }
-    }
-}
-
 impl Stats {
-    /// Add frame `x` (the features the model scores) aligned to `gmm`, the
-    /// unadapted state; `now` is the state as last adapted (posteriors).
-    pub fn add(&mut self, gmm: &DiagGmm, now: &DiagGmm, x: &[f32]) {
+    /// Add frame `x` (the features the model scores) aligned to `state`;
+    /// `now` is that state as last adapted (for the posteriors).
+    pub fn add(&mut self, state: usize, now: &DiagGmm, x: &[f32]) {
         self.frames += 1.0;
         let post = now.posteriors(x, &mut self.scratch);
+        let (occ, sums) = self
+            .per_state
+            .entry(state)
+            .or_insert_with(|| (vec![0.0; post.len()], vec![0.0; post.len() * DIMS]));
         for (m, &p) in post.iter().enumerate() {
             if p < 1e-5 {
                 continue;
             }
             let p = f64::from(p);
-            let mu = &gmm.means[m * DIMS..(m + 1) * DIMS];
-            for i in 0..DIMS {
-                let w = p / f64::from(gmm.vars[m * DIMS + i]);
-                let xi = extended(mu, i);
-                let g = &mut self.g[i * LOCAL * LOCAL..(i + 1) * LOCAL * LOCAL];
-                for r in 0..LOCAL {
-                    let s = w * xi[r];
-                    for c in r..LOCAL {
-                        g[r * LOCAL + c] += s * xi[c];
-                    }
-                }
-                let xo = w * f64::from(x[i]);
-                for r in 0..LOCAL {
-                    self.k[i * LOCAL + r] += xo * xi[r];
-                }
+            occ[m] += p;
+            for (s, &v) in sums[m * DIMS..(m + 1) * DIMS].iter_mut().zip(x) {
+                *s += p * f64::from(v);
             }
         }
     }
 
-    /// The class's transform: a block one with enough frames, an offset
-    /// with fewer, identity with almost none.
-    pub fn estimate(&self) -> MeanTransform {
+    /// `G_i` (upper triangle) and `k_i` of every row, from the unadapted
+    /// `states`' means and variances.
+    fn rows(&self, states: &[DiagGmm]) -> (Vec<f64>, Vec<f64>) {
+        let mut g = vec![0.0; DIMS * LOCAL * LOCAL];
+        let mut k = vec![0.0; DIMS * LOCAL];
+        for (&state, (occ, sums)) in &self.per_state {
+            let gmm = &states[state];
+            for (m, &gamma) in occ.iter().enumerate() {
+                if gamma == 0.0 {
+                    continue;
+                }
+                let mu = &gmm.means[m * DIMS..(m + 1) * DIMS];
+                for i in 0..DIMS {
+                    let inv_var = 1.0 / f64::from(gmm.vars[m * DIMS + i]);
+                    let xi = extended(mu, i);
+                    let gi = &mut g[i * LOCAL * LOCAL..(i + 1) * LOCAL * LOCAL];
+                    for r in 0..LOCAL {
+                        let s = gamma * inv_var * xi[r];
+                        for c in r..LOCAL {
+                            gi[r * LOCAL + c] += s * xi[c];
+                        }
+                    }
+                    let xo = inv_var * sums[m * DIMS + i];
+                    for r in 0..LOCAL {
+                        k[i * LOCAL + r] += xo * xi[r];
+                    }
+                }
+            }
+        }
+        (g, k)
+    }
+
+    /// The class's transform of the unadapted `states` (indexed as in
+    /// [`Stats::add`]): a block one with enough frames, an offset with
+    /// fewer, identity with almost none.
+    pub fn estimate(&self, states: &[DiagGmm]) -> MeanTransform {
         let mut t = MeanTransform::identity();
         if self.frames < BIAS_MIN_FRAMES {
             return t;
         }
         let blocks = self.frames >= BLOCK_MIN_FRAMES;
+        let (g_all, k_all) = self.rows(states);
         for i in 0..DIMS {
-            let g = &self.g[i * LOCAL * LOCAL..(i + 1) * LOCAL * LOCAL];
+            let g = &g_all[i * LOCAL * LOCAL..(i + 1) * LOCAL * LOCAL];
             let sym = |r: usize, c: usize| g[r.min(c) * LOCAL + r.max(c)];
-            let k = |r: usize| self.k[i * LOCAL + r];
+            let k = |r: usize| k_all[i * LOCAL + r];
             // A block needs means that span the stream (G positive
             // definite); else the offset alone.
             let block = blocks
@@ -209,9 +231,9 @@ mod tests {
     fn adapted_error(gmm: &DiagGmm, frames: &[f32], truth: impl Fn(usize, &[f32]) -> f32) -> f64 {
         let mut stats = Stats::default();
         for x in frames.chunks_exact(DIMS) {
-            stats.add(gmm, gmm, x);
+            stats.add(0, gmm, x);
         }
-        let t = stats.estimate();
+        let t = stats.estimate(std::slice::from_ref(gmm));
         let mut err = 0.0;
         for m in gmm.means.chunks_exact(DIMS) {
             let mut adapted = m.to_vec();
@@ -253,8 +275,8 @@ mod tests {
         // 50 frames: nothing.
         let mut few = Stats::default();
         for x in frames.chunks_exact(DIMS).take(50) {
-            few.add(&gmm, &gmm, x);
+            few.add(0, &gmm, x);
         }
-        assert_eq!(few.estimate(), MeanTransform::identity());
+        assert_eq!(few.estimate(&[gmm]), MeanTransform::identity());
     }
 }

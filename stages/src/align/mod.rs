@@ -47,7 +47,7 @@ use train::{TrainParams, Utterance};
 pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording};
 
 /// Code version of the align stage; bump when its output changes.
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -89,9 +89,9 @@ pub fn align_recording(
         for _ in 0..p.mean_adapt_passes {
             let mut stats = vec![mllr::Stats::default(); mllr::CLASSES];
             for (t, state) in aligned_frames(&results) {
-                stats[class_of[state]].add(model.gmm(state), adapted.gmm(state), now.frame(t));
+                stats[class_of[state]].add(state, adapted.gmm(state), now.frame(t));
             }
-            let transforms: Vec<_> = stats.iter().map(mllr::Stats::estimate).collect();
+            let transforms: Vec<_> = stats.iter().map(|s| s.estimate(&model.states)).collect();
             adapted = Cow::Owned(mllr::adapt(model, &class_of, &transforms));
             results = pass(&adapted, &now);
         }

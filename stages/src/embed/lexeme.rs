@@ -58,7 +58,7 @@ const BASE_NORMS: &[(&str, &str)] = &[
 ];
 
 /// A lexeme's NORM: the model's `lexeme_norm` table (keyed by string id),
-/// then [`BASE_NORMS`], then the lower-cased string, in spaCy's order.
+/// then `BASE_NORMS`, then the lower-cased string, in spaCy's order.
 #[derive(Debug, Clone, Default)]
 pub struct Norms {
     /// From `vocab/lookups.bin`: string id of the word -> its norm.

@@ -33,7 +33,7 @@ fn derivative_norms(p: &Positions, order: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Mean over frames, per joint, of [`derivative_norms`]: the 2020 scripts'
+/// Mean over frames, per joint, of `derivative_norms`: the 2020 scripts'
 /// average acceleration (order 2) and jerk (order 3) of each joint.
 pub fn mean_derivative_norm(p: &Positions, order: usize) -> Vec<f64> {
     derivative_norms(p, order)
@@ -51,7 +51,7 @@ pub fn speeds(p: &Positions) -> Vec<Vec<f64>> {
     derivative_norms(p, 1)
 }
 
-/// numpy's `histogram(x, bins=edges)`: bin i counts edges[i] <= x < edges[i+1],
+/// numpy's `histogram(x, bins=edges)`: bin i counts `edges[i] <= x < edges[i+1]`,
 /// the last bin also x == its right edge; values outside are dropped.
 pub fn histogram(values: &[f64], edges: &[f64]) -> Vec<u64> {
     let mut h = vec![0u64; edges.len().saturating_sub(1)];

@@ -19,7 +19,7 @@ use crate::models::bilstm::{GestureNetConfig, LstmImpl, NormStats};
 use crate::models::train::{self, Checkpoint, Hooks, LogRow, PhaseSpec, TrainError, TrainParams};
 use crate::models::weights::Weights;
 use crate::rng::{Rng, seed_of};
-use crate::text::vector::Group;
+use crate::text::layout::Group;
 use task::{GestureTask, norm_stats, predict_rows, predict_targets};
 use windows::Sequences;
 

@@ -12,6 +12,11 @@ use crate::eval::plots::colour;
 
 /// Pixels per second of timeline (the strip shows more time when wider).
 const STRIP_PX_PER_S: f64 = 170.0;
+/// Rows of word labels in the timeline, their spacing, and the least gap
+/// between two labels on one row.
+const LABEL_ROWS: usize = 2;
+const LABEL_ROW_PX: i32 = 16;
+const LABEL_GAP_PX: i32 = 4;
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
@@ -129,6 +134,10 @@ fn strip(root: &Area<'_>, layout: &Layout, scene: &Scene<'_>, t: f64) -> DrawRes
             ))?;
         }
     }
+    // Labels start at their word's start; one that would run into the
+    // label before it goes on the row above, so short neighbouring words
+    // ("the river") stay readable.
+    let mut row_ends = [i32::MIN; LABEL_ROWS];
     for word in scene.words {
         if word.end_s < t - half || word.start_s > t + half {
             continue;
@@ -144,10 +153,19 @@ fn strip(root: &Area<'_>, layout: &Layout, scene: &Scene<'_>, t: f64) -> DrawRes
             vec![(a, baseline), (b.max(a + 1), baseline)],
             colour.stroke_width(3),
         ))?;
+        let style = text(14, &colour, Pos::new(HPos::Left, VPos::Bottom));
+        let width = root
+            .estimate_text_size(&word.label, &style)
+            .map_or(0, |(w, _)| w as i32);
+        let row = (0..LABEL_ROWS)
+            .find(|&r| a >= row_ends[r] + LABEL_GAP_PX)
+            .unwrap_or_else(|| (0..LABEL_ROWS).min_by_key(|&r| row_ends[r]).unwrap_or(0));
+        // A label cut by the left edge is drawn from the edge.
+        row_ends[row] = a.max(0) + width;
         root.draw(&Text::new(
             word.label.clone(),
-            (a, baseline - 4),
-            text(14, &colour, Pos::new(HPos::Left, VPos::Bottom)),
+            (a, baseline - 4 - LABEL_ROW_PX * row as i32),
+            style,
         ))?;
     }
     root.draw(&PathElement::new(

@@ -124,3 +124,60 @@ fn quantised_colours_come_back_close() {
     assert_eq!(idx[0], 255);
     assert_eq!(idx[1], 216);
 }
+
+#[test]
+fn a_label_that_would_run_into_the_one_before_goes_on_the_row_above() {
+    let a = waving(40);
+    let w = vec![
+        WordSpan {
+            label: "the".into(),
+            start_s: 1.0,
+            end_s: 1.06,
+        },
+        WordSpan {
+            label: "river".into(),
+            start_s: 1.06,
+            end_s: 1.4,
+        },
+    ];
+    let scene = Scene {
+        motions: vec![Motion {
+            name: "one",
+            bvh: &a,
+        }],
+        words: &w,
+        loudness: None,
+    };
+    let p = PreviewParams {
+        start_s: 1.5,
+        end_s: Some(1.55),
+        ..PreviewParams::default()
+    };
+    let mut shot = None;
+    frames(&scene, &p, &mut |rgb, size| {
+        shot = Some((rgb.to_vec(), size));
+        Ok(())
+    })
+    .unwrap();
+    let (rgb, (width, _)) = shot.unwrap();
+    // The strip starts under the title (30) and the view (220); its word
+    // line lies 14 px above its bottom (64 px down).
+    let (top, baseline) = (250, 250 + 64 - 14);
+    let x_of = |s: f64| ((s - 1.5) * 170.0 + f64::from(width) / 2.0) as usize;
+    // The lowest dark (text) pixel above the word line in columns `xs`.
+    let lowest_ink = |xs: std::ops::Range<usize>| {
+        (top..baseline - 2)
+            .filter(|&y| {
+                xs.clone().any(|x| {
+                    let i = (y * width as usize + x) * 3;
+                    rgb[i..i + 3].iter().all(|&c| c < 140)
+                })
+            })
+            .max()
+    };
+    // "the" is about 15 px wide: its first letter, and "river" past its end.
+    let the = lowest_ink(x_of(1.0)..x_of(1.0) + 4).expect("'the' is drawn");
+    let river = lowest_ink(x_of(1.0) + 20..x_of(1.0) + 30).expect("'river' is drawn");
+    assert!(the >= baseline - 8, "'the' sits on the first row: {the}");
+    assert!(river <= baseline - 18, "'river' moved up a row: {river}");
+}
