@@ -770,8 +770,8 @@ fn long_pauses_inside_sentences_and_untranscribed_speech_keep_the_neighbouring_b
             assert!(tg.contains("\"spn\""), "untranscribed speech is marked");
         }
     }
-    // Measured: 97.9% next to pauses (85.2% with only the one-state `sp`
-    // between words); 75.4% next to untranscribed speech (35.8% without the
+    // Measured: 97.6% next to pauses (85.2% with only the one-state `sp`
+    // between words); 75.1% next to untranscribed speech (35.8% without the
     // filler).
     assert!(shares[0] >= 95.0, "pauses: {}%", shares[0]);
     assert!(shares[1] >= 65.0, "fillers: {}%", shares[1]);
