@@ -35,7 +35,6 @@ pub enum Group {
 }
 
 impl Group {
-    /// Every group, in vector order (the paper's Table 1, then audio).
     /// The paper's vector (Table 1 and the audio): 412 values per frame.
     pub const PAPER: [Group; 7] = [
         Group::Phone,
@@ -47,6 +46,7 @@ impl Group {
         Group::Audio,
     ];
 
+    /// Every group, in vector order (the paper's Table 1 with stress, then audio).
     pub const ALL: [Group; 8] = [
         Group::Phone,
         Group::FramePosition,
