@@ -146,7 +146,7 @@ fn read_alignments(build: &Path) -> BTreeMap<String, (Vec<Row>, Vec<Row>)> {
     files.sort();
     assert!(!files.is_empty(), "no alignments shards");
     for f in files {
-        let b = gesture_pipeline::parquet_io::read(&f).unwrap();
+        let b = gesture_pipeline::engine::parquet_io::read(&f).unwrap();
         let col = |n: &str| b.column_by_name(n).unwrap_or_else(|| panic!("{n}"));
         let text = |n: &str| col(n).as_any().downcast_ref::<StringArray>().unwrap();
         let int = |n: &str| col(n).as_any().downcast_ref::<Int32Array>().unwrap();
@@ -197,7 +197,7 @@ fn sentence_spans(build: &Path) -> BTreeMap<String, (f64, f64)> {
         if p.extension().is_none_or(|x| x != "parquet") {
             continue;
         }
-        let b = gesture_pipeline::parquet_io::read(&p).unwrap();
+        let b = gesture_pipeline::engine::parquet_io::read(&p).unwrap();
         let col = |n: &str| b.column_by_name(n).unwrap().as_any();
         let sid = col("sentence_id").downcast_ref::<StringArray>().unwrap();
         let start = col("start_s").downcast_ref::<Float64Array>().unwrap();

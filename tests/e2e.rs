@@ -56,7 +56,7 @@ impl Corpus {
         // the tests check the machinery; `make demo` trains the paper's.
         // Without the spaCy model (`make models`), the word embeddings are
         // zeros here; tests/embed.rs checks the model itself.
-        let model = gesture_pipeline::embeddings::spacy_model_dir(&Default::default());
+        let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
         let provider = if model.join("config.cfg").is_file() {
             "spacy"
         } else {
@@ -237,9 +237,10 @@ fn rows(build: &Path, stage: &str, table: &str) -> u64 {
 /// The failures table of a stage, as rows of column -> value ("" for null).
 fn read_failures(build: &Path, stage: &str) -> Vec<BTreeMap<String, String>> {
     use arrow::array::{Array, StringArray};
-    let b =
-        gesture_pipeline::parquet_io::read(&build.join(stage).join("_failures/failures.parquet"))
-            .unwrap();
+    let b = gesture_pipeline::engine::parquet_io::read(
+        &build.join(stage).join("_failures/failures.parquet"),
+    )
+    .unwrap();
     (0..b.num_rows())
         .map(|r| {
             b.schema()
@@ -354,9 +355,10 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
     let b = c.build();
     // Every generated recording has motion covering its sentences: one motion row per sentence frame.
     for id in &c.generated {
-        let s =
-            gesture_pipeline::parquet_io::read(&b.join(format!("segment/sentences/{id}.parquet")))
-                .unwrap();
+        let s = gesture_pipeline::engine::parquet_io::read(
+            &b.join(format!("segment/sentences/{id}.parquet")),
+        )
+        .unwrap();
         let counts = s
             .column_by_name("frame_count")
             .unwrap()
@@ -365,8 +367,10 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
             .unwrap()
             .clone();
         let want: i64 = counts.values().iter().map(|&n| i64::from(n)).sum();
-        let m = gesture_pipeline::parquet_io::read(&b.join(format!("motion/motion/{id}.parquet")))
-            .unwrap();
+        let m = gesture_pipeline::engine::parquet_io::read(
+            &b.join(format!("motion/motion/{id}.parquet")),
+        )
+        .unwrap();
         assert_eq!(m.num_rows() as i64, want, "{id}");
         let (e, width) = gesture_stages::tables::motion_table::expmap_rows(&m).unwrap();
         assert_eq!(width, 45, "{id}");
@@ -376,13 +380,15 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
             "{id}"
         );
     }
-    let stats =
-        gesture_pipeline::parquet_io::read(&b.join("motion_stats/motion_stats/all.parquet"))
-            .unwrap();
+    let stats = gesture_pipeline::engine::parquet_io::read(
+        &b.join("motion_stats/motion_stats/all.parquet"),
+    )
+    .unwrap();
     assert_eq!(stats.num_rows(), 45);
-    let info =
-        gesture_pipeline::parquet_io::file_info(&b.join("motion/motion/Recording_002.parquet"))
-            .unwrap();
+    let info = gesture_pipeline::engine::parquet_io::file_info(
+        &b.join("motion/motion/Recording_002.parquet"),
+    )
+    .unwrap();
     let joints = info
         .key_values
         .iter()
@@ -416,13 +422,14 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
     assert_eq!(aligned as u64, sentences, "{err}");
     // The DAE encodes every motion frame (40-D codes, finite reconstruction errors)...
     for id in &c.generated {
-        let codes = gesture_pipeline::parquet_io::read(
+        let codes = gesture_pipeline::engine::parquet_io::read(
             &b.join(format!("dae_codes/dae_codes/{id}.parquet")),
         )
         .unwrap();
-        let motion =
-            gesture_pipeline::parquet_io::read(&b.join(format!("motion/motion/{id}.parquet")))
-                .unwrap();
+        let motion = gesture_pipeline::engine::parquet_io::read(
+            &b.join(format!("motion/motion/{id}.parquet")),
+        )
+        .unwrap();
         assert_eq!(codes.num_rows(), motion.num_rows(), "{id}");
         let (code, width) = gesture_stages::columns::float_list(&codes, "code", "code").unwrap();
         assert_eq!(width, 40);
@@ -481,7 +488,8 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         ids.iter().filter(|s| *s == Some(sentence)).count()
     };
     let m =
-        gesture_pipeline::parquet_io::read(&b.join("motion/motion/Recording_002.parquet")).unwrap();
+        gesture_pipeline::engine::parquet_io::read(&b.join("motion/motion/Recording_002.parquet"))
+            .unwrap();
     // 20 fps codes rendered at the skeleton's 60 fps.
     let want = frames(&m) * 3;
     assert!(
@@ -1070,7 +1078,7 @@ fn bad_files_are_failures_naming_the_file_and_the_rest_completes() {
 #[test]
 fn a_second_run_on_the_same_build_folder_is_refused_clearly() {
     let c = Corpus::new("a_second_run_on_the_same_build_folder_is_refused_clearly");
-    let _held = gesture_pipeline::lock::BuildLock::acquire(&c.build(), false).unwrap();
+    let _held = gesture_pipeline::engine::lock::BuildLock::acquire(&c.build(), false).unwrap();
     let o = c.run(&[]);
     assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
     assert!(
@@ -1280,7 +1288,7 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
         .flatten()
     {
         if e.path().extension().is_some_and(|x| x == "parquet") {
-            let b = gesture_pipeline::parquet_io::read(&e.path()).unwrap();
+            let b = gesture_pipeline::engine::parquet_io::read(&e.path()).unwrap();
             let d = b
                 .column_by_name("duration_mismatch_s")
                 .unwrap()
@@ -1446,7 +1454,10 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
             &audio,
             rate,
             &ends,
-            gesture_stages::rng::seed_of(&name, gesture_pipeline::tools::DEMO_MOTION_SEED),
+            gesture_stages::rng::seed_of(
+                &name,
+                gesture_pipeline::commands::tools::DEMO_MOTION_SEED,
+            ),
         )
         .unwrap();
         assert_eq!(
@@ -1650,7 +1661,7 @@ fn audio_features_cli_writes_a_table_and_names_bad_files() {
         "-o",
         out.to_str().unwrap(),
     ]));
-    let b = gesture_pipeline::parquet_io::read(&out).unwrap();
+    let b = gesture_pipeline::engine::parquet_io::read(&out).unwrap();
     assert_eq!(b.num_rows(), 120, "6 s at 20 fps");
     assert_ok(&c.gesture(&[
         "audio-features",
@@ -1662,7 +1673,9 @@ fn audio_features_cli_writes_a_table_and_names_bad_files() {
     ]));
     // python_speech_features framing: 1 + ceil((96000 - 400) / 160).
     assert_eq!(
-        gesture_pipeline::parquet_io::read(&out).unwrap().num_rows(),
+        gesture_pipeline::engine::parquet_io::read(&out)
+            .unwrap()
+            .num_rows(),
         599
     );
     let full = support::wav_bytes(1.0, 16000, 1);
@@ -1861,7 +1874,7 @@ fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_an
 
     // Every input a stage plans belongs to one of its declared upstreams.
     let config = gesture_pipeline::Config::layered(None, Some(&c.data())).unwrap();
-    let hashes = gesture_pipeline::hashes::FileHashes::open(&c.build());
+    let hashes = gesture_pipeline::engine::hashes::FileHashes::open(&c.build());
     let ctx = gesture_pipeline::stages::Ctx {
         data_dir: c.data(),
         build_dir: c.build(),

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use arrow::array::{Array, BooleanArray, Float32Array, ListArray, StringArray};
-use gesture_pipeline::embeddings::{load_spacy, spacy_model_dir};
-use gesture_pipeline::stages::inputs::read_shard;
+use gesture_pipeline::commands::embeddings::{load_spacy, spacy_model_dir};
+use gesture_pipeline::engine::inputs::read_shard;
 use gesture_stages::embed::WIDTH;
 use gesture_test_support as support;
 

@@ -346,7 +346,7 @@ fn the_frechet_distance_matches_scipys_sqrtm_formula() {
     let Some(py) = support::python_with(t, &["numpy", "scipy"]) else {
         return;
     };
-    use gesture_pipeline::evaluate::npy;
+    use gesture_pipeline::commands::evaluate::npy;
     use gesture_stages::eval::frechet::frechet_distance;
     let dir = tempfile::tempdir().unwrap();
     let mut rng = gesture_stages::rng::Rng::new(11);
@@ -395,7 +395,7 @@ fn the_frechet_distance_matches_scipys_sqrtm_formula() {
 
 /// Rows of a pipeline metrics.parquet as (split, system, sequence, metric) -> value.
 fn split_metrics(file: &Path) -> std::collections::BTreeMap<(String, String, String, String), f64> {
-    let b = gesture_pipeline::parquet_io::read(file).unwrap();
+    let b = gesture_pipeline::engine::parquet_io::read(file).unwrap();
     let s = |name: &str| {
         b.column_by_name(name)
             .unwrap()

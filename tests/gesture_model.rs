@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use arrow::array::{Array, Float64Array, StringArray};
-use gesture_pipeline::parquet_io;
+use gesture_pipeline::engine::parquet_io;
 use gesture_test_support as support;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");
@@ -74,7 +74,7 @@ fn get(m: &[(String, String, String, f64)], split: &str, system: &str, metric: &
 fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     let test = "the_demo_preset_trains_predicts_renders_and_beats_the_controls";
     let (dir, data) = support::demo_with_motion(Path::new(BIN));
-    let model = gesture_pipeline::embeddings::spacy_model_dir(&Default::default());
+    let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
     let config = dir.path().join("c.toml");
     if model.join("config.cfg").is_file() {
         fs::write(&config, "").unwrap();
@@ -377,7 +377,7 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
         "-o".as_ref(),
         mp4.as_os_str(),
     ]);
-    if gesture_pipeline::preview::has_ffmpeg() {
+    if gesture_pipeline::commands::preview::has_ffmpeg() {
         assert!(o.status.success(), "{}", stderr(&o));
         let probe = Command::new("ffprobe")
             .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])

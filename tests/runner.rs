@@ -13,18 +13,19 @@ use std::sync::{Arc, Mutex};
 use arrow::array::{Array, StringArray};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
-use gesture_pipeline::config::Config;
-use gesture_pipeline::graph::{Graph, Selection};
-use gesture_pipeline::hashes::FileHashes;
-use gesture_pipeline::progress::Progress;
-use gesture_pipeline::runner::{self, StageReport};
+use gesture_pipeline::PipelineError;
+use gesture_pipeline::engine::config::Config;
+use gesture_pipeline::engine::graph::{Graph, Selection};
+use gesture_pipeline::engine::hashes::FileHashes;
+use gesture_pipeline::engine::parquet_io;
+use gesture_pipeline::engine::progress::Progress;
+use gesture_pipeline::engine::runner::{self, StageReport};
 use gesture_pipeline::stages::plan::{all_shards, per_upstream_shard, upstream_manifest};
 use gesture_pipeline::stages::registry::pipeline;
 use gesture_pipeline::stages::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef, corpus_fingerprint, with_params,
 };
-use gesture_pipeline::{PipelineError, parquet_io};
 use gesture_schemas::{TableDef, TableStatus};
 use gesture_stages::{InputError, ShardOutput};
 

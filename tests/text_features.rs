@@ -13,7 +13,7 @@ use arrow::array::{
     Array, BooleanArray, Float64Array, Int32Array, Int64Array, ListArray, StringArray,
 };
 use arrow::record_batch::RecordBatch;
-use gesture_pipeline::parquet_io;
+use gesture_pipeline::engine::parquet_io;
 use gesture_stages::formats::textgrid;
 use gesture_stages::text::layout::{Group, layout};
 use gesture_stages::text::questions::QuestionSet;
@@ -37,7 +37,7 @@ struct Demo {
 impl Demo {
     fn new(test: &str) -> Self {
         let (dir, data) = support::demo_with_motion(Path::new(BIN));
-        let model = gesture_pipeline::embeddings::spacy_model_dir(&Default::default());
+        let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
         let provider = if model.join("config.cfg").is_file() {
             "spacy"
         } else {

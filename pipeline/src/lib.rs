@@ -1,28 +1,18 @@
-//! The gesture pipeline: stage graph, fingerprints, manifests, atomic
-//! writes, rayon scheduling, progress, and the commands of the `gesture` CLI.
+//! The gesture pipeline: the stage graph and the engine that runs it, and
+//! the commands of the `gesture` CLI.
+//!
+//! | folder | owns | may use |
+//! |---|---|---|
+//! | [`engine`] | the graph, keys and fingerprints, manifests, atomic writes, the build lock, the runner (scheduling, resume, fits), status, progress, the config | [`error`] |
+//! | [`stages`] | the graph's nodes: one adapter per stage (what it reads, how its shards are planned and made), the registry | [`engine`] |
+//! | [`commands`] | the CLI's tools beside `run`: synthesis, previews, inspection, the aligner's and the evaluation's tools | [`engine`], [`stages`] |
+//!
+//! The binary (`main.rs`, `cli.rs`) parses arguments and dispatches to these.
 
-pub mod align_tools;
-pub mod config;
-pub mod dae_eval;
-pub mod embeddings;
+pub mod commands;
+pub mod engine;
 pub mod error;
-pub mod evaluate;
-pub mod failures;
-pub mod faults;
-pub mod fsutil;
-pub mod graph;
-pub mod hashes;
-pub mod inspect;
-pub mod lock;
-pub mod manifest;
-pub mod parquet_io;
-pub mod preview;
-pub mod progress;
-pub mod runner;
 pub mod stages;
-pub mod status;
-pub mod synthesize;
-pub mod tools;
 
-pub use config::Config;
+pub use engine::config::Config;
 pub use error::PipelineError;

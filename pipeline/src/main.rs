@@ -6,19 +6,23 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Parser;
-use gesture_pipeline::config::Config;
-use gesture_pipeline::fsutil::absolute;
-use gesture_pipeline::graph::Selection;
-use gesture_pipeline::hashes::FileHashes;
-use gesture_pipeline::progress::Progress;
-use gesture_pipeline::runner;
+use gesture_pipeline::PipelineError;
+use gesture_pipeline::commands::{inspect, preview, synthesize, tools};
+use gesture_pipeline::engine::config::Config;
+use gesture_pipeline::engine::fsutil::absolute;
+use gesture_pipeline::engine::graph::Selection;
+use gesture_pipeline::engine::hashes::FileHashes;
+use gesture_pipeline::engine::progress::Progress;
+use gesture_pipeline::engine::runner;
+use gesture_pipeline::engine::status;
 use gesture_pipeline::stages::Ctx;
 use gesture_pipeline::stages::registry::pipeline;
-use gesture_pipeline::{PipelineError, inspect, preview, status, synthesize, tools};
 use gesture_stages::preview::PreviewParams;
 
 mod cli;
+mod report;
 use cli::{Cli, Command, Paths};
+use report::print_run_summary;
 
 /// Exit status of a run that finished but left failed shards.
 const EXIT_FAILED_SHARDS: u8 = 1;
@@ -185,7 +189,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
         } => {
             let config = Config::load(config.as_deref())?;
             let dir = model.unwrap_or_else(|| {
-                gesture_pipeline::embeddings::spacy_model_dir(&config.embeddings)
+                gesture_pipeline::commands::embeddings::spacy_model_dir(&config.embeddings)
             });
             let texts = match (text, file) {
                 (Some(t), _) => vec![t],
@@ -197,8 +201,11 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     .collect(),
                 (None, None) => anyhow::bail!("give --text or --file"),
             };
-            let report =
-                gesture_pipeline::embeddings::embed_texts(&dir, &texts, output.as_deref())?;
+            let report = gesture_pipeline::commands::embeddings::embed_texts(
+                &dir,
+                &texts,
+                output.as_deref(),
+            )?;
             if output.is_some() {
                 eprintln!("{report}");
             } else {
@@ -239,7 +246,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     .map(String::from)
                     .to_vec()
             });
-            let job = gesture_pipeline::evaluate::Evaluation {
+            let job = gesture_pipeline::commands::evaluate::Evaluation {
                 reference,
                 systems,
                 out: output,
@@ -253,7 +260,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 fgd_stride,
                 plots: !no_plots,
             };
-            print!("{}", gesture_pipeline::evaluate::evaluate(&job)?);
+            print!("{}", gesture_pipeline::commands::evaluate::evaluate(&job)?);
             Ok(0)
         }
         Command::DaeEval {
@@ -263,7 +270,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             json,
         } => {
             let dir = dae.unwrap_or_else(|| gesture_pipeline::stages::dae_model::model_dir(&build));
-            let report = gesture_pipeline::dae_eval::evaluate(&build, &dir, &split)?;
+            let report = gesture_pipeline::commands::dae_eval::evaluate(&build, &dir, &split)?;
             println!(
                 "{}",
                 if json {
@@ -337,10 +344,10 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     "give --model PATH (e.g. build/align_model/acoustic_model, trained by `gesture run --until align_model`) or --train-on DATA"
                 ),
             };
-            let model = gesture_pipeline::align_tools::load_model(&model_dir)?;
+            let model = gesture_pipeline::commands::align_tools::load_model(&model_dir)?;
             eprintln!(
                 "{}",
-                gesture_pipeline::align_tools::align_file(
+                gesture_pipeline::commands::align_tools::align_file(
                     &audio,
                     &transcript,
                     &output,
@@ -357,7 +364,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             textgrids,
             reference,
         } => {
-            use gesture_pipeline::align_tools::{Hypothesis, align_eval};
+            use gesture_pipeline::commands::align_tools::{Hypothesis, align_eval};
             let dir = build.join("align").join("alignments");
             let hyp = match &textgrids {
                 Some(t) => Hypothesis::TextGrids(t),
@@ -455,78 +462,8 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             Ok(0)
         }
         Command::Schema { table, markdown } => {
-            if markdown {
-                print!("{}", gesture_schemas::tables_markdown());
-                return Ok(0);
-            }
-            match table {
-                Some(name) => {
-                    let t = gesture_schemas::table(&name).ok_or_else(|| {
-                        let names: Vec<&str> = gesture_schemas::all_tables()
-                            .iter()
-                            .map(|t| t.name)
-                            .collect();
-                        anyhow::anyhow!("unknown table '{name}'; tables: {}", names.join(", "))
-                    })?;
-                    print!("{}", gesture_schemas::table_markdown(t));
-                }
-                None => {
-                    for t in gesture_schemas::all_tables() {
-                        let draft = if t.status == gesture_schemas::TableStatus::Draft {
-                            " (draft)"
-                        } else {
-                            ""
-                        };
-                        println!(
-                            "{:<15} v{}  {:<8} {}{draft}",
-                            t.name, t.version, t.stage, t.grain
-                        );
-                    }
-                    println!(
-                        "\n`gesture schema TABLE` prints a table's columns; `gesture schema --markdown` the whole format."
-                    );
-                }
-            }
+            report::print_schema(table, markdown)?;
             Ok(0)
         }
-    }
-}
-
-fn print_run_summary(ctx: &Ctx<'_>, reports: &[runner::StageReport]) -> u8 {
-    for r in reports {
-        eprintln!("[{}] {}", r.stage, r.summary);
-    }
-    if reports.iter().all(|r| r.ran == 0 && r.removed == 0) {
-        eprintln!("Nothing to do: every selected stage is up to date.");
-    }
-    let mut failed = 0;
-    for r in reports {
-        if r.issues.is_empty() {
-            continue;
-        }
-        let count = |sev: &str| r.issues.iter().filter(|i| i.severity == sev).count();
-        eprintln!(
-            "[{}] {} failed, {} dropped, {} warnings: see {}",
-            r.stage,
-            count("error"),
-            count("dropped"),
-            count("warning"),
-            ctx.build_dir.join(&r.stage).join("_failures").display()
-        );
-        for i in &r.issues {
-            let item = i
-                .item
-                .as_deref()
-                .map(|s| format!(" {s}"))
-                .unwrap_or_default();
-            eprintln!("  {:<7} {}{item}: {}", i.severity, i.shard, i.message);
-        }
-        failed += r.failed.len();
-    }
-    if failed > 0 {
-        eprintln!("{failed} shard(s) failed; the other recordings are complete.");
-        EXIT_FAILED_SHARDS
-    } else {
-        0
     }
 }

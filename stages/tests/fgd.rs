@@ -3,7 +3,7 @@
 //! distance 0 from itself and farther from a still pose than from a lightly
 //! perturbed copy; bad input gets clear errors.
 
-use gesture_stages::eval::fgd::{FgdFitError, FgdModel, FgdParams, fgd, fit};
+use gesture_stages::eval::fgd::{FgdModel, FgdParams, FitError, fgd, fit};
 use gesture_stages::eval::positions::{GENEA2020_JOINTS, Positions, positions};
 use gesture_stages::formats::bvh;
 use gesture_stages::models::train::{Checkpoint, Hooks};
@@ -80,7 +80,7 @@ fn the_encoder_is_deterministic_resumable_and_ranks_perturbations() {
     };
     assert!(matches!(
         fit(&train, &small(), None, &mut killed),
-        Err(FgdFitError::Train(_))
+        Err(FitError::Train(_))
     ));
     let ck = Checkpoint::from_bytes(&killed.checkpoints[0]).unwrap();
     let (resumed, _) = fit(&train, &small(), Some(ck), &mut Keep::default()).unwrap();

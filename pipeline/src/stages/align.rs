@@ -17,7 +17,7 @@ use super::lexicon::LexiconStage;
 use super::plan::{per_recording, upstream_manifest};
 use super::segment::Segment;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct Align;

@@ -20,7 +20,6 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::ingest::Ingest;
-use super::inputs::read_shard;
 use super::lexicon::LexiconStage;
 use super::plan::{add_corpus_shard, per_recording, recording_audio};
 use super::segment::Segment;
@@ -28,7 +27,8 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef,
 };
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::inputs::read_shard;
 use crate::error::PipelineError;
 
 pub struct AlignModel;

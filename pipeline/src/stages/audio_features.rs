@@ -12,7 +12,7 @@ use super::ingest::Ingest;
 use super::plan::{per_recording, recording_audio};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct AudioFeatures;

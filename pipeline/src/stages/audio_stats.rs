@@ -11,7 +11,7 @@ use super::ingest::Ingest;
 use super::motion_stats::stats_summary;
 use super::plan::train_split;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct AudioStats;

@@ -8,12 +8,14 @@ use gesture_schemas::DAE_CODES;
 use gesture_stages::dae::{self, codes};
 use gesture_stages::{InputError, ShardOutput};
 
-use super::dae_model::{DaeModelStage, load_model};
+use super::dae_model::DaeModelStage;
 use super::motion::Motion;
 use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fit::ModelArtifact;
 use crate::error::PipelineError;
+use gesture_stages::dae::model::DaeModel;
 
 pub struct DaeCodes;
 
@@ -50,7 +52,7 @@ impl StageDef for DaeCodes {
                 "no DAE model: dae_model failed; see `gesture status`",
             ));
         }
-        let model = load_model(shard.inputs.artifact_dir(MODEL_INPUT)?)?;
+        let model = DaeModel::load(shard.inputs.artifact_dir(MODEL_INPUT)?)?;
         model.check_joints(joints, "motion")?;
         let file = format!("motion/{}.parquet", shard.id);
         codes::codes_table(&shard.inputs.read("motion")?, &model).map_err(|e| e.in_file(&file))

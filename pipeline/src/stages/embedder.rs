@@ -24,8 +24,8 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef,
 };
-use crate::config::Config;
-use crate::embeddings::{load_spacy, spacy_model_dir};
+use crate::commands::embeddings::{load_spacy, spacy_model_dir};
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct EmbedderStage;

@@ -11,7 +11,7 @@ use super::ingest::Ingest;
 use super::plan::train_split;
 use super::word_embeddings::WordEmbeddings;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct EmbeddingStats;

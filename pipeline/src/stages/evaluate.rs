@@ -32,6 +32,9 @@ use serde::Serialize;
 
 use super::dae_model::{DaeModelStage, f64_column};
 use super::eval_data::{RecordingMotion, Render, ids};
+use super::evaluate_report::{
+    PREVIEW_SENTENCES, SUMMARY_FILE, plots, preview_section, summary_text,
+};
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -42,10 +45,12 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef, corpus_fingerprint,
 };
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fit::ModelArtifact;
+use crate::engine::parquet_io;
 use crate::error::PipelineError;
-use crate::evaluate::{PREVIEW_SENTENCES, SUMMARY_FILE, preview_section, summary_text};
-use crate::parquet_io;
+use gesture_stages::dae::model::DaeModel;
+use gesture_stages::eval::fgd::FgdModel;
 
 pub struct Evaluate;
 
@@ -262,14 +267,14 @@ impl StageDef for Evaluate {
         }
         let mut problems = Vec::new();
         let dae = match inputs.artifact_dir("dae") {
-            Ok(d) => Some(super::dae_model::load_model(d)?),
+            Ok(d) => Some(DaeModel::load(d)?),
             Err(_) => {
                 problems.push("dae_reconstruction: no DAE model (dae_model not built)".to_string());
                 None
             }
         };
         let encoder = match inputs.artifact_dir("fgd") {
-            Ok(d) => Some(super::fgd_model::load_model(d)?),
+            Ok(d) => Some(FgdModel::load(d)?),
             Err(_) => {
                 problems.push("FGD: no encoder (fgd_model not built or failed)".to_string());
                 None
@@ -433,8 +438,13 @@ impl StageDef for Evaluate {
                 params.fps,
                 e.joints.join(", ")
             );
-            let text =
-                crate::evaluate::report(split, &header, &scored, encoder.as_ref(), e.fgd_stride);
+            let text = super::evaluate_report::report(
+                split,
+                &header,
+                &scored,
+                encoder.as_ref(),
+                e.fgd_stride,
+            );
             report.push_str(&format!("\n#{text}"));
             let table = extras.markdown();
             if !table.is_empty() {
@@ -447,7 +457,7 @@ impl StageDef for Evaluate {
                      unrelated motion or none).\n\n{table}"
                 ));
             }
-            let p = crate::evaluate::plots(&scored, &e.joints, split);
+            let p = plots(&scored, &e.joints, split);
             report.push_str(&p.markdown);
             problems.extend(p.problems);
             files.extend(p.files);

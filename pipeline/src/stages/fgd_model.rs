@@ -10,11 +10,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gesture_stages::InputError;
-use gesture_stages::eval::fgd::{self, FgdFitError, FgdModel, FgdParams};
-use gesture_stages::models::train::{Checkpoint, TrainError};
+use gesture_stages::eval::fgd::{self, FgdModel, FgdParams};
 use serde::Serialize;
 
-use super::dae_model::{CHECKPOINT, FitHooks, model_files};
 use super::eval_data::{RecordingMotion, Render, ids};
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -23,7 +21,8 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef,
 };
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
 
 pub struct FgdModelStage;
@@ -56,10 +55,10 @@ pub fn model_dir(build: &Path) -> PathBuf {
     build.join(FgdModelStage::NAME).join(FGD_ARTIFACT.name)
 }
 
-/// Load an FGD encoder artifact folder.
-pub fn load_model(dir: &Path) -> Result<FgdModel, InputError> {
-    let (config, weights) = super::dae_model::model_bytes(dir)?;
-    FgdModel::from_files(&config, &weights).map_err(|e| e.in_file(&dir.display().to_string()))
+impl ModelArtifact for FgdModel {
+    fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError> {
+        FgdModel::from_files(config, weights)
+    }
 }
 
 impl StageDef for FgdModelStage {
@@ -135,27 +134,13 @@ impl StageDef for FgdModelStage {
             train.len()
         ));
         let list: Vec<_> = train.iter().collect();
-        let resume = work
-            .load(CHECKPOINT)
-            .and_then(|b| Checkpoint::from_bytes(&b).ok());
-        if let Some(ck) = &resume {
-            (work.log)(&format!(
-                "[{}] resuming from the checkpoint after epoch {}",
-                Self::NAME,
-                ck.epochs_done
-            ));
-        }
-        let mut hooks = FitHooks::new(work, Self::NAME, "fgd");
-        let fitted = match fgd::fit(&list, &params.fgd, resume, &mut hooks) {
-            Err(FgdFitError::Train(e @ TrainError::Checkpoint(_))) => {
-                (work.log)(&format!("[{}] {e}; training from the start", Self::NAME));
-                fgd::fit(&list, &params.fgd, None, &mut hooks)
-            }
-            other => other,
+        let who = Trainer {
+            stage: Self::NAME,
+            model: "fgd",
+            what: "the FGD encoder",
         };
-        let (model, log) = fitted.map_err(|e| match e {
-            FgdFitError::Input(e) => e,
-            FgdFitError::Train(e) => InputError::new(format!("training the FGD encoder: {e}")),
+        let (model, log) = train_resumable(work, who, None, |resume, hooks| {
+            fgd::fit(&list, &params.fgd, resume, hooks)
         })?;
         let config = serde_json::json!({
             "model": model,
@@ -164,7 +149,6 @@ impl StageDef for FgdModelStage {
             "train_frames": frames,
             "train_windows": windows,
         });
-        let files = model_files(&config, &model.weights, "fgd", &log)?;
         let mut stats = BTreeMap::from([
             ("train_frames".to_string(), frames as f64),
             ("train_windows".to_string(), windows as f64),
@@ -173,13 +157,7 @@ impl StageDef for FgdModelStage {
         if let Some(last) = log.last() {
             stats.insert("train_loss".to_string(), last.train_loss);
         }
-        let timings = BTreeMap::from([("training_s".to_string(), started.elapsed().as_secs_f64())]);
-        Ok(ArtifactOutput {
-            files,
-            issues: Vec::new(),
-            stats,
-            timings,
-        })
+        model_artifact(&config, &model.weights, "fgd", &log, stats, started)
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

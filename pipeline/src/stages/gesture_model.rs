@@ -18,8 +18,7 @@ use std::marker::PhantomData;
 use gesture_stages::InputError;
 use gesture_stages::gesture::inputs::{extend, recording_rows};
 use gesture_stages::gesture::windows::Sequences;
-use gesture_stages::gesture::{self, Ablation, FitData, FitError, GestureParams};
-use gesture_stages::models::train::{Checkpoint, TrainError};
+use gesture_stages::gesture::{self, Ablation, FitData, GestureModel, GestureParams};
 use gesture_stages::text::layout::Group;
 use gesture_stages::text::questions::QuestionSet;
 use gesture_stages::text::vector::Vectoriser;
@@ -27,7 +26,6 @@ use gesture_stages::text::vector::Vectoriser;
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
 use super::dae_codes::DaeCodes;
-use super::dae_model::{CHECKPOINT, FitHooks, model_files};
 use super::embedding_stats::EmbeddingStats;
 use super::ingest::Ingest;
 use super::plan::{add_corpus_shard, add_split};
@@ -36,7 +34,8 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef,
 };
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
 use serde::Serialize;
 
@@ -184,7 +183,7 @@ fn split_rows(
         let (Some(a), Some(c)) = (audio.get(id), codes.get(id)) else {
             continue;
         };
-        let read = super::inputs::read_shard;
+        let read = crate::engine::inputs::read_shard;
         let rows = recording_rows(v, &read(text)?, &read(a)?, Some(&read(c)?))
             .map_err(|e| e.in_file(&format!("text_features/{id}.parquet")))?;
         let codes = rows.codes.expect("codes were given");
@@ -196,6 +195,12 @@ fn split_rows(
         without += rows.without_codes;
     }
     Ok((x, y, without))
+}
+
+impl ModelArtifact for GestureModel {
+    fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError> {
+        GestureModel::from_files(config, weights)
+    }
 }
 
 impl<V: Variant> StageDef for GestureModelStage<V> {
@@ -266,16 +271,6 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         let (train_x, train_codes, dropped) = split_rows(&shard.inputs, &v, "")?;
         let (dev_x, dev_codes, _) = split_rows(&shard.inputs, &v, "dev_")?;
         let (train_frames, dev_frames) = (train_x.rows(), dev_x.rows());
-        let resume = work
-            .load(CHECKPOINT)
-            .and_then(|b| Checkpoint::from_bytes(&b).ok());
-        if let Some(ck) = &resume {
-            (work.log)(&format!(
-                "[{}] resuming from the checkpoint after epoch {}",
-                Self::NAME,
-                ck.epochs_done
-            ));
-        }
         (work.log)(&format!(
             "[{}] training on {train_frames} frames ({dev_frames} dev), {} inputs per frame",
             Self::NAME,
@@ -287,17 +282,13 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
             dev_x: dev_x.clone(),
             dev_codes: dev_codes.clone(),
         };
-        let mut hooks = FitHooks::new(work, Self::NAME, "model");
-        let fitted = match gesture::fit(data(), params, resume, &mut hooks) {
-            Err(FitError::Train(e @ TrainError::Checkpoint(_))) => {
-                (work.log)(&format!("[{}] {e}; training from the start", Self::NAME));
-                gesture::fit(data(), params, None, &mut hooks)
-            }
-            other => other,
+        let who = Trainer {
+            stage: Self::NAME,
+            model: "model",
+            what: "the gesture model",
         };
-        let (model, log) = fitted.map_err(|e| match e {
-            FitError::Input(e) => e,
-            FitError::Train(e) => InputError::new(format!("training the gesture model: {e}")),
+        let (model, log) = train_resumable(work, who, None, |resume, hooks| {
+            gesture::fit(data(), params, resume, hooks)
         })?;
         let fingerprints = shard.inputs.fingerprints();
         let config = serde_json::json!({
@@ -309,7 +300,6 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
             "train_frames": train_frames,
             "dev_frames": dev_frames,
         });
-        let files = model_files(&config, &model.weights, "gesture", &log)?;
         let mut stats = BTreeMap::from([
             ("train_frames".to_string(), train_frames as f64),
             ("epochs".to_string(), log.len() as f64),
@@ -322,13 +312,7 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         if let Some(v) = model.dev_mean_baseline {
             stats.insert("dev_mean_baseline".to_string(), v);
         }
-        let timings = BTreeMap::from([("training_s".to_string(), started.elapsed().as_secs_f64())]);
-        Ok(ArtifactOutput {
-            files,
-            issues: Vec::new(),
-            stats,
-            timings,
-        })
+        model_artifact(&config, &model.weights, "gesture", &log, stats, started)
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

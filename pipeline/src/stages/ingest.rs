@@ -9,11 +9,11 @@ use rayon::prelude::*;
 
 use super::plan::SPLIT_LABEL;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, corpus_fingerprint};
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fsutil::list_files;
+use crate::engine::hashes::blake3_hex;
+use crate::engine::manifest::IssueRecord;
 use crate::error::PipelineError;
-use crate::fsutil::list_files;
-use crate::hashes::blake3_hex;
-use crate::manifest::IssueRecord;
 
 pub struct Ingest;
 

@@ -11,7 +11,7 @@ use gesture_stages::{InputError, ShardOutput};
 use super::plan::all_shards;
 use super::segment::Segment;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct LexiconStage;

@@ -13,7 +13,7 @@ use super::ingest::Ingest;
 use super::plan::{corpus_file, per_recording};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct Motion;

@@ -10,7 +10,7 @@ use super::ingest::Ingest;
 use super::motion::Motion;
 use super::plan::train_split;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct MotionStats;

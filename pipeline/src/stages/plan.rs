@@ -8,10 +8,10 @@ use arrow::record_batch::RecordBatch;
 use gesture_stages::InputError;
 
 use super::{Ctx, Inputs, Plan, PlannedShard, StageRef};
+use crate::engine::hashes::blake3_hex;
+use crate::engine::manifest::{Manifest, ShardEntry};
+use crate::engine::parquet_io;
 use crate::error::PipelineError;
-use crate::hashes::blake3_hex;
-use crate::manifest::{Manifest, ShardEntry};
-use crate::parquet_io;
 
 /// The label ingest puts on each recordings shard: the recording's split.
 pub const SPLIT_LABEL: &str = "split";

@@ -4,7 +4,6 @@
 //! recordings without motion too).
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use gesture_schemas::PREDICTIONS;
 use gesture_stages::gesture::GestureModel;
@@ -13,26 +12,22 @@ use gesture_stages::{InputError, ShardOutput};
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
-use super::dae_model::{DaeModelStage, load_model, model_bytes};
+use super::dae_model::DaeModelStage;
 use super::embedding_stats::EmbeddingStats;
 use super::gesture_model::{MODELS, vectoriser_of};
 use super::plan::{add_artifact_to_all, add_corpus_shard, per_shard_of_all};
 use super::text_features::TextFeatures;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
+use crate::engine::fit::ModelArtifact;
 use crate::error::PipelineError;
+use gesture_stages::dae::model::DaeModel;
 
 pub struct Predict;
 
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
 const DAE: StageRef = StageRef::of::<DaeModelStage>();
-
-/// A fitted gesture model from its artifact folder.
-pub fn load_gesture_model(dir: &Path) -> Result<GestureModel, InputError> {
-    let (config, weights) = model_bytes(dir)?;
-    GestureModel::from_files(&config, &weights).map_err(|e| e.in_file(&dir.display().to_string()))
-}
 
 impl StageDef for Predict {
     type Params = SmoothingParams;
@@ -81,13 +76,13 @@ impl StageDef for Predict {
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
         let inputs = &shard.inputs;
-        let dae = load_model(inputs.artifact_dir("dae").map_err(|_| {
+        let dae = DaeModel::load(inputs.artifact_dir("dae").map_err(|_| {
             InputError::new("no DAE model: run `gesture run --until dae_model` first")
         })?)?;
         let mut models = Vec::new();
         for (name, _) in MODELS {
             if let Ok(dir) = inputs.artifact_dir(name) {
-                let m = load_gesture_model(dir)?;
+                let m = GestureModel::load(dir)?;
                 let v = vectoriser_of(inputs, &m.inputs)?;
                 models.push((name, m, v));
             }

@@ -23,8 +23,8 @@ use super::render::Render;
 use super::segment::Segment;
 use super::text_features::TextFeatures;
 use super::word_embeddings::WordEmbeddings;
-use crate::config::Config;
-use crate::graph::Graph;
+use crate::engine::config::Config;
+use crate::engine::graph::Graph;
 
 /// The pipeline's stage graph with the params `config` gives each stage.
 pub fn pipeline(config: &Config) -> Graph {

@@ -31,7 +31,7 @@ use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef, corpus_fingerprint,
 };
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct Render;
@@ -129,7 +129,8 @@ impl StageDef for Render {
         let (mut seconds, mut frames_out) = (0.0, 0.0);
         for (id, path) in inputs.tables("predictions") {
             let table = format!("predictions/{id}.parquet");
-            let predictions = super::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
+            let predictions =
+                crate::engine::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
             let sentences =
                 model_sentences(&predictions, MODELS[0].0).map_err(|e| e.in_file(&table))?;
             let recordings = inputs.read(&format!("recordings/{id}"))?;
@@ -189,7 +190,7 @@ fn reference(
         // Every recordings shard is an input (they name and hash the BVH files).
         let mut found = None;
         for (_, path) in inputs.tables("recordings") {
-            let recordings = super::inputs::read_shard(path)?;
+            let recordings = crate::engine::inputs::read_shard(path)?;
             let split = recordings
                 .column_by_name("split")
                 .and_then(|c| c.as_any().downcast_ref::<StringArray>())

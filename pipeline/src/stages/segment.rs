@@ -9,7 +9,7 @@ use gesture_stages::{InputError, ShardOutput};
 use super::ingest::Ingest;
 use super::plan::per_upstream_shard;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct Segment;

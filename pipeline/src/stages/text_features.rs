@@ -13,7 +13,7 @@ use super::plan::per_shard_of_all;
 use super::segment::Segment;
 use super::word_embeddings::WordEmbeddings;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct TextFeatures;

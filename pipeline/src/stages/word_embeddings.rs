@@ -11,7 +11,7 @@ use super::embedder::{EmbedderStage, load_embedder};
 use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
-use crate::config::Config;
+use crate::engine::config::Config;
 use crate::error::PipelineError;
 
 pub struct WordEmbeddings;

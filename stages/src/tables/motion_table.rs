@@ -35,8 +35,7 @@ use crate::tables::segment::sentence_frames;
 /// when the output of either stage changes for the same input.
 pub const VERSION: u32 = 1;
 
-/// Parquet metadata key listing the joints of `expmap`, comma-separated.
-pub const JOINTS_KEY: &str = "gesture.joints";
+pub use gesture_motion::motion::JOINTS_KEY;
 
 /// Stage `motion`: the frames of every sentence of one recording, from its
 /// parsed BVH (None: the recording has no motion, and gets no rows).

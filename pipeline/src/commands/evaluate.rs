@@ -1,0 +1,210 @@
+//! `gesture evaluate`: the GENEA 2020 objective measures on folders of BVH
+//! files (natural motion and any number of systems, matched by file stem),
+//! written as a `metrics` table, a `report.md` and PNG plots; and the report
+//! pieces only the `evaluate` stage writes (preview GIFs, `summary.txt`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use gesture_stages::eval::fgd::FgdModel;
+use gesture_stages::eval::metrics_table;
+use gesture_stages::eval::positions::{Positions, positions};
+use gesture_stages::eval::score::{ScoreParams, Sequences, score};
+use rayon::prelude::*;
+
+use crate::commands::tools::{input_error, read_bvh};
+use crate::engine::fit::ModelArtifact;
+use crate::engine::fsutil::write_atomic;
+use crate::engine::parquet_io;
+use crate::error::PipelineError;
+use crate::stages::evaluate_report::{plots, report};
+
+/// What to score and how.
+pub struct Evaluation {
+    pub reference: PathBuf,
+    /// (name, folder) of each system.
+    pub systems: Vec<(String, PathBuf)>,
+    pub out: PathBuf,
+    pub fps: f64,
+    pub joints: Vec<String>,
+    /// Joints whose speeds make the histogram (default: both wrists).
+    pub speed_joints: Vec<String>,
+    /// Speed histogram range, cm/s, 1 cm/s bins (the 2020 scripts: 59).
+    pub max_speed: f64,
+    /// The Hellinger distance on the 2020 script's histogram (per-bin wrist share).
+    pub genea2020: bool,
+    /// An FGD encoder artifact folder (`<build>/fgd_model/fgd`): adds the FGD.
+    pub fgd_encoder: Option<PathBuf>,
+    /// Frames between the FGD's window starts (0: half a window).
+    pub fgd_stride: usize,
+    /// Write the PNG plots.
+    pub plots: bool,
+    /// Also write each sequence's positions as `<out>/positions/<system>/<stem>.npy`
+    /// (frames x joints x 3, float64, cm): the 2020 scripts' input format.
+    pub save_positions: bool,
+}
+
+/// A float64 array of `shape` (C order) in NumPy's .npy format (version 1.0).
+pub fn npy(shape: &[usize], values: &[f64]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let trailing = if shape.len() == 1 { "," } else { "" };
+    let mut header = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}{trailing}), }}",
+        dims.join(", ")
+    );
+    // Magic (6) + version (2) + length (2) + header + newline, padded to 64 bytes.
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    for v in values {
+        out.extend(v.to_le_bytes());
+    }
+    out
+}
+
+/// The BVH files of `dir` by stem.
+fn bvh_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> {
+    let mut out = BTreeMap::new();
+    for e in std::fs::read_dir(dir).map_err(PipelineError::io(dir))? {
+        let p = e.map_err(PipelineError::io(dir))?.path();
+        if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
+            && let Some(stem) = p.file_stem().and_then(|s| s.to_str())
+        {
+            out.insert(stem.to_string(), p.clone());
+        }
+    }
+    if out.is_empty() {
+        return Err(PipelineError::Other(format!(
+            "{}: no .bvh files",
+            dir.display()
+        )));
+    }
+    Ok(out)
+}
+
+/// One system's positions by sequence, and the files that could not be read.
+struct Loaded {
+    sequences: Sequences,
+    problems: Vec<String>,
+}
+
+fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, PipelineError> {
+    let files = bvh_files(dir)?;
+    let mut out = Loaded {
+        sequences: BTreeMap::new(),
+        problems: Vec::new(),
+    };
+    // Parsing and forward kinematics dominate the command's time: one file
+    // per task; the results go in in stem order whatever the thread count.
+    let read: Vec<(&String, Result<Positions, String>)> = stems
+        .par_iter()
+        .map(|stem| {
+            let Some(path) = files.get(stem) else {
+                return (stem, Err(format!("{}: no {stem}.bvh", dir.display())));
+            };
+            let p = read_bvh(path)
+                .and_then(|b| positions(&b, &e.joints, e.fps).map_err(|x| input_error(path, x)))
+                .map_err(|x| x.to_string())
+                .and_then(|p| {
+                    if p.frames() >= 4 {
+                        Ok(p)
+                    } else {
+                        Err(format!("{}: fewer than 4 frames", path.display()))
+                    }
+                });
+            (stem, p)
+        })
+        .collect();
+    for (stem, p) in read {
+        match p {
+            Ok(p) => {
+                out.sequences.insert(stem.clone(), p);
+            }
+            Err(x) => out.problems.push(x),
+        }
+    }
+    Ok(out)
+}
+
+/// Score every system against the reference; write `metrics.parquet`,
+/// `report.md` and the plots into `e.out`; returns the report.
+pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
+    let stems: Vec<String> = bvh_files(&e.reference)?.into_keys().collect();
+    let natural = load(&e.reference, &stems, e)?;
+    if natural.sequences.is_empty() {
+        return Err(PipelineError::Other(format!(
+            "no natural motion could be scored:\n  {}",
+            natural.problems.join("\n  ")
+        )));
+    }
+    let encoder = e
+        .fgd_encoder
+        .as_deref()
+        .map(|d| FgdModel::load(d).map_err(|x| input_error(d, x)))
+        .transpose()?;
+    let mut loaded = Vec::new();
+    let mut problems = natural.problems.clone();
+    for (name, dir) in &e.systems {
+        let l = load(dir, &stems, e)?;
+        problems.extend(l.problems.iter().cloned());
+        loaded.push((name.clone(), l.sequences));
+    }
+    let mut systems: Vec<(String, &Sequences)> = vec![("natural".to_string(), &natural.sequences)];
+    systems.extend(loaded.iter().map(|(n, s)| (n.clone(), s)));
+    if e.save_positions {
+        for (name, seqs) in &systems {
+            let dir = e.out.join("positions").join(name);
+            std::fs::create_dir_all(&dir).map_err(PipelineError::io(&dir))?;
+            for (stem, p) in seqs.iter() {
+                let shape = [p.frames(), p.joints.len(), 3];
+                write_atomic(&dir.join(format!("{stem}.npy")), &npy(&shape, &p.values))?;
+            }
+        }
+    }
+    let params = ScoreParams {
+        speed_joints: e.speed_joints.clone(),
+        max_speed: e.max_speed,
+        genea2020: e.genea2020,
+        fgd_stride: e.fgd_stride,
+    };
+    let no_groups = BTreeMap::new();
+    let mut scored = score(
+        &natural.sequences,
+        &systems,
+        &no_groups,
+        &params,
+        encoder.as_ref(),
+        None,
+    )
+    .map_err(|x| PipelineError::Other(x.to_string()))?;
+    problems.append(&mut scored.problems);
+    scored.problems = problems;
+    let header = format!("fps {}, joints {}", e.fps, e.joints.join(", "));
+    let mut text = report(
+        "Objective evaluation",
+        &header,
+        &scored,
+        encoder.as_ref(),
+        e.fgd_stride,
+    );
+    std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
+    if e.plots {
+        let p = plots(&scored, &e.joints, "");
+        text.push_str(&p.markdown);
+        for t in p.problems {
+            text.push_str(&format!("\n- {t}\n"));
+        }
+        for (name, bytes) in p.files {
+            write_atomic(&e.out.join(name), &bytes)?;
+        }
+    }
+    let bytes = parquet_io::encode(&metrics_table(&scored.rows), &[])
+        .map_err(|x| PipelineError::Other(format!("writing metrics: {x}")))?;
+    write_atomic(&e.out.join("metrics.parquet"), &bytes)?;
+    write_atomic(&e.out.join("report.md"), text.as_bytes())?;
+    Ok(text)
+}

@@ -1,0 +1,104 @@
+//! `gesture synthesize` at the command line: load the build once, synthesize
+//! (N times for a benchmark), write the BVH and what else was asked for
+//! atomically, and report.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use gesture_stages::align::textgrids::to_textgrid;
+use gesture_stages::formats::{bvh, textgrid};
+
+use super::{Synthesizer, Words};
+use crate::engine::fsutil::write_atomic;
+use crate::error::PipelineError;
+use crate::stages::gesture_model::MODELS;
+
+/// What `gesture synthesize` was asked for.
+pub struct Request {
+    pub audio: PathBuf,
+    pub words: Words,
+    pub build: PathBuf,
+    pub output: PathBuf,
+    pub preview: Option<PathBuf>,
+    pub textgrid: Option<PathBuf>,
+    pub repeat: u32,
+}
+
+/// Run `gesture synthesize`: write the BVH (and the preview and TextGrid
+/// when asked); the report to print.
+pub fn command(r: &Request) -> Result<String, PipelineError> {
+    let loading = Instant::now();
+    let synthesizer = Synthesizer::load(&r.build)?;
+    let load_s = loading.elapsed().as_secs_f64();
+    let bytes = std::fs::read(&r.audio).map_err(PipelineError::io(&r.audio))?;
+    let name = r.audio.display().to_string();
+    let mut runs = Vec::new();
+    let mut last = None;
+    for _ in 0..r.repeat {
+        let s = synthesizer.synthesize(&name, &bytes, &r.words)?;
+        runs.push(s.total_s);
+        last = Some(s);
+    }
+    let s = last.expect("repeat >= 1");
+    runs.sort_by(f64::total_cmp);
+    let median = runs[runs.len() / 2];
+    write_atomic(&r.output, bvh::write(&s.bvh).as_bytes())?;
+    let mut out = format!(
+        "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
+        r.audio.display(),
+        s.duration_s,
+        r.output.display(),
+        s.bvh.num_frames(),
+        s.bvh.fps(),
+        s.model,
+        if s.model == MODELS[1].0 {
+            ": no words given, the audio-only model predicts"
+        } else {
+            ""
+        }
+    );
+    let words: usize = s
+        .alignments
+        .iter()
+        .map(|a| a.words.iter().filter(|w| w.token.is_some()).count())
+        .sum();
+    if words > 0 {
+        out += &format!(
+            "  {words} words aligned in {} sentences\n",
+            s.alignments.len()
+        );
+    }
+    if let Some(p) = &r.textgrid {
+        let tg = to_textgrid(&s.alignments, s.duration_s);
+        write_atomic(p, textgrid::write_long(&tg).as_bytes())?;
+        out += &format!("  alignment -> {}\n", p.display());
+    }
+    if let Some(p) = &r.preview {
+        let view = crate::commands::preview::Request {
+            motions: vec![(s.model.to_string(), s.bvh.clone())],
+            audio: Some(bytes.clone()),
+            audio_path: Some(r.audio.clone()),
+            words: crate::commands::preview::spans_of(&s.alignments),
+            ..crate::commands::preview::Request::default()
+        };
+        out += &format!("  {}\n", crate::commands::preview::write(&view, p)?);
+    }
+    out += &format!(
+        "  time: {median:.3} s{} ({:.0}x real time; {}), after loading the models in {load_s:.2} s\n",
+        if r.repeat > 1 {
+            format!(" (median of {})", r.repeat)
+        } else {
+            String::new()
+        },
+        s.duration_s / median.max(1e-9),
+        s.timings
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for w in &s.warnings {
+        out += &format!("  warning: {w}\n");
+    }
+    Ok(out)
+}

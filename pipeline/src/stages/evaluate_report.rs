@@ -1,0 +1,206 @@
+//! The evaluation's report pieces, shared by the `evaluate` stage and the
+//! `gesture evaluate` command: the markdown text, the plots, the preview
+//! animations and the headline summary.
+
+use std::collections::BTreeMap;
+
+use gesture_stages::eval::fgd::{FgdModel, scoring_stride};
+use gesture_stages::eval::plots as plot;
+use gesture_stages::eval::score::{Scored, report_table};
+
+/// The report's text: the table, the notes on the measures, what was left out.
+/// `fgd_stride`: the FGD windows' stride as configured (0: half a window).
+pub fn report(
+    title: &str,
+    header: &str,
+    scored: &Scored,
+    encoder: Option<&FgdModel>,
+    fgd_stride: usize,
+) -> String {
+    let mut r = format!(
+        "# {title}\n\nGENEA numerical measures (positions in cm, hip-centred). AJ, AA, CCA: \
+         mean +- population std over sequences; Hellinger: distance of the wrists' speed \
+         histogram (1 cm/s bins) to natural motion's.\n\n{header}\n\n"
+    );
+    r.push_str(&report_table(&scored.systems));
+    if let Some(m) = encoder {
+        r.push_str(&format!(
+            "\nFGD: Frechet distance of the embeddings of {}-frame windows (every {} frames) \
+             by this build's FGD encoder, trained on the training split's natural motion; \
+             FGD (raw): the same distance between the flattened normalised windows. These \
+             values compare systems scored with the same encoder only: the published GENEA \
+             FGD tables came from an encoder whose weights were never released, so they are \
+             not comparable with these.\n",
+            m.config.window,
+            scoring_stride(m.config.window, fgd_stride)
+        ));
+    }
+    if !scored.problems.is_empty() {
+        r.push_str("\nLeft out:\n\n");
+        for p in &scored.problems {
+            r.push_str(&format!("- {p}\n"));
+        }
+    }
+    r
+}
+
+/// The plots of a scoring: files, the report lines that show them, and the
+/// plots that could not be drawn.
+pub struct Plots {
+    /// (file name, PNG bytes).
+    pub files: Vec<(String, Vec<u8>)>,
+    pub markdown: String,
+    pub problems: Vec<String>,
+}
+
+/// Draw the plots of a scoring; `suffix` (a split) tags titles and file names.
+pub fn plots(scored: &Scored, joints: &[String], suffix: &str) -> Plots {
+    let mut files = Vec::new();
+    let mut md = String::new();
+    let mut problems = Vec::new();
+    let split = if suffix.is_empty() {
+        String::new()
+    } else {
+        format!(" ({suffix})")
+    };
+    let tag = if suffix.is_empty() {
+        String::new()
+    } else {
+        format!("_{suffix}")
+    };
+    let mut add = |name: String, what: &str, png: Result<Vec<u8>, String>| match png {
+        Ok(bytes) => {
+            md.push_str(&format!("\n![{what}]({name})\n"));
+            files.push((name, bytes));
+        }
+        Err(e) => problems.push(format!("plot {name}: {e}")),
+    };
+    let title = format!("Wrist speed histograms{split}");
+    add(
+        format!("speed_histograms{tag}.png"),
+        &title,
+        plot::speed_histograms(&scored.systems, &title),
+    );
+    let title = format!("Mean jerk per joint{split}");
+    add(
+        format!("joint_jerk{tag}.png"),
+        &title,
+        plot::joint_jerk(&scored.systems, joints, &title),
+    );
+    if scored.systems.iter().any(|s| matches!(s.fgd, Some(Ok(_)))) {
+        let title = format!("FGD per system{split}");
+        add(
+            format!("fgd{tag}.png"),
+            &title,
+            plot::fgd_bars(&scored.systems, &title),
+        );
+    }
+    Plots {
+        files,
+        markdown: md,
+        problems,
+    }
+}
+
+/// Sentences the `evaluate` stage's report shows as animations (natural
+/// motion beside each model's).
+pub const PREVIEW_SENTENCES: usize = 2;
+
+/// One GIF per preview sentence (`preview_<sentence>.gif`) and the report's
+/// section showing them.
+pub fn preview_section(
+    previews: &[(String, Vec<(String, gesture_stages::formats::bvh::Bvh)>)],
+    fps: f64,
+    files: &mut BTreeMap<String, Vec<u8>>,
+    problems: &mut Vec<String>,
+) -> String {
+    use gesture_stages::preview::{Motion, PreviewParams, Scene, gif};
+    if previews.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\n## Previews\n\nStick figures (front and side views) of natural motion and each \
+         model's prediction for the first sentences of the split, at the frame grid's rate \
+         (`gesture preview` draws any BVH files the same way).\n\n",
+    );
+    for (sentence, motions) in previews {
+        let scene = Scene {
+            motions: motions
+                .iter()
+                .map(|(name, bvh)| Motion { name, bvh })
+                .collect(),
+            words: &[],
+            loudness: None,
+        };
+        let params = PreviewParams {
+            fps: fps.min(20.0),
+            ..PreviewParams::default()
+        };
+        match gif(&scene, &params) {
+            Ok((bytes, _)) => {
+                let name = format!("preview_{sentence}.gif");
+                let labels: Vec<&str> = motions.iter().map(|(n, _)| n.as_str()).collect();
+                out.push_str(&format!(
+                    "{sentence} ({}):\n\n![{sentence}]({name})\n\n",
+                    labels.join(", ")
+                ));
+                files.insert(name, bytes);
+            }
+            Err(e) => problems.push(format!("preview of {sentence}: {e}")),
+        }
+    }
+    out
+}
+
+/// The evaluation's few headline figures, as `make demo` prints them.
+pub const SUMMARY_FILE: &str = "summary.txt";
+
+/// Five lines: per measure, the full model against the controls and the
+/// ablations, on the test split (the dev split's FGD last).
+pub fn summary_text(stats: &BTreeMap<String, f64>, splits: &[String]) -> String {
+    let split = splits
+        .iter()
+        .find(|s| *s == "test")
+        .or(splits.last())
+        .map_or("test", String::as_str);
+    let line = |label: &str, key: &str, split: &str, digits: usize, note: &str| {
+        let prefix = format!("{key}_{split}_");
+        let mut parts: Vec<(String, f64)> = stats
+            .iter()
+            .filter_map(|(k, v)| k.strip_prefix(&prefix).map(|n| (n.to_string(), *v)))
+            .filter(|(n, _)| n != "dae_reconstruction" && (key == "beat" || n != "natural"))
+            .collect();
+        // The model first, then the others by name.
+        parts.sort_by_key(|(n, _)| (n != "model", n.clone()));
+        let values: Vec<String> = parts
+            .iter()
+            .map(|(n, v)| format!("{n} {v:.digits$}"))
+            .collect();
+        format!(
+            "{label:<18}{}{note}\n",
+            if values.is_empty() {
+                "not scored".to_string()
+            } else {
+                values.join(" | ")
+            }
+        )
+    };
+    let sentences = stats
+        .get(&format!("sentences_{split}"))
+        .copied()
+        .unwrap_or(0.0);
+    let mut out = format!("{split} split, {sentences} sentences:\n");
+    out += &line("  FGD", "fgd", split, 2, " (lower is better)");
+    out += &line("  code MSE", "code_mse", split, 4, " (lower is better)");
+    out += &line(
+        "  beat timing",
+        "beat",
+        split,
+        3,
+        " (1: on the beats, 0.5: unrelated)",
+    );
+    if let Some(dev) = splits.iter().find(|s| s.as_str() != split) {
+        out += &line(&format!("  FGD, {dev}"), "fgd", dev, 2, "");
+    }
+    out
+}

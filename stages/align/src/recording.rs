@@ -1,0 +1,291 @@
+//! Aligning one recording: every sentence through its graph, adapted to the
+//! recording's speaker (one speaker per recording, as in GENEA) first by
+//! fMLLR rounds ([`super::fmllr`]), then by MLLR mean transforms
+//! ([`super::mllr`]); and the results sorted into kept, poor fits and
+//! failures for the callers.
+
+use std::borrow::Cow;
+
+use rayon::prelude::*;
+
+use super::features::{FRAME_S, Features};
+use super::model::AcousticModel;
+use super::{
+    AlignParams, Aligned, FILLER_LABEL, RecordingInput, SentenceAlignment, SentenceInput, fmllr,
+    graph, mllr, train, utterance_in, viterbi,
+};
+use gesture_lexicon::PHONES;
+
+/// Default rounds of fMLLR adaptation.
+pub const ADAPT_PASSES: usize = 4;
+/// Default rounds of MLLR mean adaptation after them.
+pub const MEAN_ADAPT_PASSES: usize = 1;
+/// Row-update sweeps per fMLLR estimate.
+const FMLLR_SWEEPS: usize = 3;
+
+/// Every sentence of `input` aligned, in order, after speaker adaptation:
+/// - `p.adapt_passes` rounds of: align, estimate an fMLLR transform of the
+///   recording's features from every aligned frame (the filler's left out;
+///   silence kept, which measured better on `data/unseen`: 18.9 ms phone
+///   MAE after two rounds of full transforms against 22.4 ms from speech
+///   frames only), align again on the transformed features. A round that
+///   cannot change the transform (too little audio,
+///   [`fmllr::DIAG_MIN_FRAMES`]) ends them.
+/// - then `p.mean_adapt_passes` rounds of: estimate MLLR transforms of the
+///   model's means (silence and speech apart, [`mllr::state_classes`]) on
+///   the transformed features, align again with the adapted model.
+///
+/// Only the final pass is scored (its transcript cost, through the free
+/// phone loop, under the adapted model).
+pub fn align_recording(
+    input: &RecordingInput,
+    model: &AcousticModel,
+    p: &AlignParams,
+) -> Vec<Result<SentenceAlignment, String>> {
+    // Sentences in parallel, collected in order: the same result at any
+    // thread count.
+    let pass = |model: &AcousticModel, features: &Features| -> Vec<Result<StatePath, String>> {
+        input
+            .sentences
+            .par_iter()
+            .map(|s| align_path(features, s, model))
+            .collect()
+    };
+    // The frames each sentence's path puts in a state (the filler's left
+    // out): (recording frame, state).
+    let aligned_frames = |results: &[Result<StatePath, String>]| -> Vec<(usize, usize)> {
+        let mut frames = Vec::new();
+        for (s, r) in input.sentences.iter().zip(results) {
+            let Ok(path) = r else { continue };
+            for (f, &state) in path.states.iter().enumerate() {
+                if state != model.filler_state() {
+                    frames.push((s.frames.start + f, state));
+                }
+            }
+        }
+        frames
+    };
+    let mut transform = fmllr::Transform::identity();
+    let mut now = Cow::Borrowed(&input.features);
+    let mut results = pass(model, &now);
+    for _ in 0..p.adapt_passes {
+        let mut stats = fmllr::Stats::default();
+        for (t, state) in aligned_frames(&results) {
+            stats.add(model.gmm(state), input.features.frame(t), now.frame(t));
+        }
+        let next = stats.estimate(&transform, FMLLR_SWEEPS);
+        if next == transform {
+            break;
+        }
+        transform = next;
+        now = Cow::Owned(Features {
+            data: transform.apply(&input.features.data),
+        });
+        results = pass(model, &now);
+    }
+    let mut adapted = Cow::Borrowed(model);
+    if p.mean_adapt_passes > 0 {
+        let class_of = mllr::state_classes(model);
+        for _ in 0..p.mean_adapt_passes {
+            let mut stats = vec![mllr::Stats::default(); mllr::CLASSES];
+            for (t, state) in aligned_frames(&results) {
+                stats[class_of[state]].add(state, adapted.gmm(state), now.frame(t));
+            }
+            let transforms: Vec<_> = stats.iter().map(|s| s.estimate(&model.states)).collect();
+            adapted = Cow::Owned(mllr::adapt(model, &class_of, &transforms));
+            results = pass(&adapted, &now);
+        }
+    }
+    // The final paths, scored: one more Viterbi pass each, through the free
+    // phone loop.
+    input
+        .sentences
+        .par_iter()
+        .zip(results)
+        .map(|(s, r)| {
+            let path = r?;
+            Ok(with_cost(path, &now, s, &adapted))
+        })
+        .collect()
+}
+
+/// A recording's alignment sorted for its callers.
+#[derive(Debug, Clone, Default)]
+pub struct Sorted {
+    /// Aligned sentences, in order (poor fits included).
+    pub aligned: Vec<SentenceAlignment>,
+    /// Sentences that could not be aligned: (sentence id, why).
+    pub failed: Vec<(String, String)>,
+}
+
+impl Sorted {
+    pub fn new(input: &RecordingInput, results: Vec<Result<SentenceAlignment, String>>) -> Self {
+        let mut out = Self::default();
+        for (s, r) in input.sentences.iter().zip(results) {
+            match r {
+                Ok(a) => out.aligned.push(a),
+                Err(why) => out.failed.push((s.sentence_id.clone(), why)),
+            }
+        }
+        out
+    }
+
+    /// The aligned sentences whose transcript cost is above `max_cost`.
+    pub fn poor_fits(&self, max_cost: f64) -> impl Iterator<Item = &SentenceAlignment> {
+        self.aligned
+            .iter()
+            .filter(move |a| a.transcript_cost > max_cost)
+    }
+
+    /// One warning naming the poor fits and their costs, if any.
+    pub fn poor_fit_warning(&self, max_cost: f64) -> Option<String> {
+        let poor: Vec<String> = self
+            .poor_fits(max_cost)
+            .map(|a| format!("{} {:.1}", a.sentence_id, a.transcript_cost))
+            .collect();
+        (!poor.is_empty()).then(|| {
+            format!(
+                "{} of {} sentences fit their words poorly ({} nats per frame below a free phone \
+                 loop; align.max_transcript_cost = {max_cost}): check the transcript (a voice \
+                 unlike the model's corpus scores high too)",
+                poor.len(),
+                self.aligned.len(),
+                poor.join(", ")
+            )
+        })
+    }
+}
+
+/// The message for a sentence whose audio does not fit its transcript.
+pub fn mismatch_message(a: &SentenceAlignment, max_cost: f64) -> String {
+    format!(
+        "audio does not match the transcript: the alignment scores {:.2} nats per frame below a \
+         free phone loop (align.max_transcript_cost = {max_cost})",
+        a.transcript_cost
+    )
+}
+
+/// A sentence's alignment and the HMM state of each of its frames.
+struct StatePath {
+    /// Its transcript cost still 0 (see [`with_cost`]).
+    alignment: SentenceAlignment,
+    states: Vec<usize>,
+    /// Log-likelihood of the forced alignment.
+    log_lik: f64,
+}
+
+/// One sentence aligned over `features`, with the state of every frame.
+fn align_path(
+    features: &Features,
+    s: &SentenceInput,
+    model: &AcousticModel,
+) -> Result<StatePath, String> {
+    let utt = utterance_in(features, s);
+    let Some((g, path)) = train::align_one(model, &utt, true) else {
+        return Err(format!(
+            "too short for its phone string: {} frames of 10 ms for at least {} HMM states",
+            utt.frames(),
+            graph::build(model, &utt.words, false).min_frames
+        ));
+    };
+    let t0 = s.frames.start;
+    let time = |f: usize| ((t0 + f) as f64 * FRAME_S * 1e6).round() / 1e6;
+    let mut phones: Vec<Aligned> = Vec::new();
+    let mut words: Vec<Aligned> = Vec::new();
+    let mut last_w: Option<usize> = None;
+    let mut f = 0;
+    let mut filler_frames = 0;
+    while f < path.nodes.len() {
+        let slot_id = g.nodes[path.nodes[f]].slot;
+        let mut e = f + 1;
+        while e < path.nodes.len() && g.nodes[path.nodes[e]].slot == slot_id {
+            e += 1;
+        }
+        let slot = &g.slots[slot_id];
+        let (start_s, end_s) = (time(f), time(e));
+        let label = PHONES[slot.phone].to_string();
+        if slot.filler {
+            filler_frames += e - f;
+        }
+        match slot.word {
+            Some(w) => {
+                if last_w != Some(w) {
+                    words.push(Aligned {
+                        label: s.words[w].0.clone(),
+                        start_s,
+                        end_s,
+                        word_index: None,
+                        token: Some(s.words[w].1 as i32),
+                        stress: None,
+                    });
+                    last_w = Some(w);
+                }
+                let wi = words.len() - 1;
+                words[wi].end_s = end_s;
+                let stress = s.prons[w][slot.pron].1[slot.position];
+                phones.push(Aligned {
+                    label,
+                    start_s,
+                    end_s,
+                    word_index: Some(wi as i32),
+                    token: None,
+                    stress: (stress >= 0).then_some(i32::from(stress)),
+                });
+            }
+            None => {
+                last_w = None;
+                let silence = Aligned {
+                    label,
+                    start_s,
+                    end_s,
+                    word_index: None,
+                    token: None,
+                    stress: None,
+                };
+                // Untranscribed speech: `spn` (MFA's spoken noise) in the
+                // word tier; a pause (`sp`) to the phone features.
+                let word_label = if slot.filler {
+                    FILLER_LABEL
+                } else {
+                    &silence.label
+                };
+                words.push(Aligned {
+                    label: word_label.to_string(),
+                    ..silence.clone()
+                });
+                phones.push(silence);
+            }
+        }
+        f = e;
+    }
+    let states = path.nodes.iter().map(|&n| g.nodes[n].state).collect();
+    let alignment = SentenceAlignment {
+        sentence_id: s.sentence_id.clone(),
+        words,
+        phones,
+        transcript_cost: 0.0,
+        untranscribed_s: filler_frames as f64 * FRAME_S,
+    };
+    Ok(StatePath {
+        alignment,
+        states,
+        log_lik: path.log_lik,
+    })
+}
+
+/// `path`'s alignment with its transcript cost: the free phone loop's
+/// log-likelihood on the same frames minus the forced alignment's, per frame.
+fn with_cost(
+    path: StatePath,
+    features: &Features,
+    s: &SentenceInput,
+    model: &AcousticModel,
+) -> SentenceAlignment {
+    let utt = utterance_in(features, s);
+    let free = viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
+        .map_or(path.log_lik, |p| p.log_lik);
+    SentenceAlignment {
+        transcript_cost: (free - path.log_lik).max(0.0) / path.states.len() as f64,
+        ..path.alignment
+    }
+}

@@ -1,0 +1,14 @@
+//! Motion: geometry, the frame grid, and the demo corpus's motion model.
+//!
+//! Owns: [`geometry`] (rotations, exponential maps, forward kinematics over
+//! a BVH skeleton), [`motion`] (joint selection, BVH <-> exponential maps on
+//! the frame grid, the inverse path), [`demo_motion`] (the procedural motion
+//! of the demo corpus).
+//!
+//! Builds on `gesture-core`, `gesture-formats` (BVH) and `gesture-signal`
+//! (Savitzky-Golay). May not touch: tables (Arrow), networks, files.
+//! Inside: `geometry` is a leaf; `motion` and `demo_motion` use it.
+
+pub mod demo_motion;
+pub mod geometry;
+pub mod motion;

@@ -1,0 +1,518 @@
+//! The model's input vector per frame: the vectoriser that turns
+//! `text_features` and `audio_features` rows into a row-major matrix in
+//! [`super::layout`]'s order, continuous features z-normalised with
+//! training-split statistics. Owns the normalisation rule.
+
+use std::collections::HashMap;
+
+use arrow::array::{Array, BooleanArray, Float64Array, Int32Array, ListArray, StringArray};
+use arrow::record_batch::RecordBatch;
+
+use crate::features::{Bme, POSITIONS};
+use crate::layout::{AUDIO_SCALARS, CONTEXT, Dim, Group, layout};
+use crate::questions::QuestionSet;
+use gesture_core::columns::{float_list, frame_keys};
+use gesture_core::error::InputError;
+use gesture_lexicon::{PHONES, phone_index};
+
+/// Per-dimension `(mean, 1 / std)`; a std below 1e-8 (a constant
+/// dimension) divides by 1.
+#[derive(Debug, Clone, PartialEq)]
+struct Norm(Vec<(f32, f32)>);
+
+impl Norm {
+    /// The rows of a stats table (`feature`, `dim`, `mean`, `std`) for `features`, in that order.
+    fn from_stats(stats: &RecordBatch, table: &str, features: &[&str]) -> Result<Self, InputError> {
+        let col = |name: &str| {
+            stats
+                .column_by_name(name)
+                .ok_or_else(|| InputError::at(format!("{table}.{name}"), "missing column"))
+        };
+        let feature = col("feature")?
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .ok_or_else(|| InputError::at(format!("{table}.feature"), "not a string column"))?;
+        let dim = col("dim")?
+            .as_any()
+            .downcast_ref::<Int32Array>()
+            .ok_or_else(|| InputError::at(format!("{table}.dim"), "not an Int32 column"))?;
+        let f64s = |name: &str| {
+            col(name)?
+                .as_any()
+                .downcast_ref::<Float64Array>()
+                .cloned()
+                .ok_or_else(|| InputError::at(format!("{table}.{name}"), "not a Float64 column"))
+        };
+        let (mean, std) = (f64s("mean")?, f64s("std")?);
+        let mut out = Vec::new();
+        for f in features {
+            let mut rows: Vec<(i32, usize)> = (0..stats.num_rows())
+                .filter(|&r| feature.value(r) == *f)
+                .map(|r| (dim.value(r), r))
+                .collect();
+            rows.sort_unstable();
+            if rows.is_empty() {
+                return Err(InputError::at(table, format!("no statistics for {f}")));
+            }
+            for (_, r) in rows {
+                let s = std.value(r);
+                let inv = if s < 1e-8 { 1.0 } else { 1.0 / s };
+                out.push((mean.value(r) as f32, inv as f32));
+            }
+        }
+        Ok(Self(out))
+    }
+}
+
+/// Turns per-frame table rows into the model's input matrix.
+#[derive(Debug, Clone)]
+pub struct Vectoriser {
+    groups: Vec<Group>,
+    questions: QuestionSet,
+    embedding: Norm,
+    audio: Norm,
+    numcep: usize,
+}
+
+impl Vectoriser {
+    /// `audio_stats` and `embedding_stats` are the training split's statistics.
+    pub fn new(
+        groups: &[Group],
+        questions: QuestionSet,
+        audio_stats: &RecordBatch,
+        embedding_stats: &RecordBatch,
+    ) -> Result<Self, InputError> {
+        let mut mfcc_and_scalars = vec!["mfcc"];
+        mfcc_and_scalars.extend(AUDIO_SCALARS);
+        let audio = Norm::from_stats(audio_stats, "audio_stats", &mfcc_and_scalars)?;
+        let embedding = Norm::from_stats(embedding_stats, "embedding_stats", &["embedding"])?;
+        let numcep = audio.0.len() - AUDIO_SCALARS.len();
+        let groups = Group::ALL
+            .into_iter()
+            .filter(|g| groups.contains(g))
+            .collect();
+        Ok(Self {
+            groups,
+            questions,
+            embedding,
+            audio,
+            numcep,
+        })
+    }
+
+    pub fn layout(&self) -> Vec<Dim> {
+        layout(
+            &self.groups,
+            &self.questions,
+            self.embedding.0.len(),
+            self.numcep,
+        )
+    }
+
+    pub fn width(&self) -> usize {
+        self.layout().len()
+    }
+
+    /// One row per row of `text` (a text_features batch), `width()` values
+    /// each, row-major; each row's audio is the `audio` (audio_features) row
+    /// of the same sentence and frame, which must exist.
+    pub fn matrix(&self, text: &RecordBatch, audio: &RecordBatch) -> Result<Vec<f32>, InputError> {
+        let t = TextColumns::of(text)?;
+        let (tsid, tframe) = frame_keys(text, "text_features")?;
+        let (asid, aframe) = frame_keys(audio, "audio_features")?;
+        let audio_row: HashMap<(&str, i32), usize> = (0..audio.num_rows())
+            .map(|r| ((asid.value(r), aframe.value(r)), r))
+            .collect();
+        let (mfcc, numcep) = float_list(audio, "mfcc", "audio_features.mfcc")?;
+        let scalars: Vec<&arrow::array::Float32Array> = AUDIO_SCALARS
+            .iter()
+            .map(|s| {
+                audio
+                    .column_by_name(s)
+                    .and_then(|c| c.as_any().downcast_ref::<arrow::array::Float32Array>())
+                    .ok_or_else(|| InputError::at(format!("audio_features.{s}"), "missing column"))
+            })
+            .collect::<Result<_, _>>()?;
+        let uses_audio = self.groups.contains(&Group::Audio);
+        if uses_audio && audio.num_rows() > 0 && numcep != self.numcep {
+            return Err(InputError::at(
+                "audio_features.mfcc",
+                format!("{numcep} MFCCs where audio_stats has {}", self.numcep),
+            ));
+        }
+        let width = self.width();
+        let mut out = vec![0.0f32; text.num_rows() * width];
+        for (r, row) in out.chunks_exact_mut(width).enumerate() {
+            let mut at = 0;
+            for g in &self.groups {
+                match g {
+                    Group::Phone => {
+                        row[at + t.phone(r)?] = 1.0;
+                        at += PHONES.len();
+                    }
+                    Group::FramePosition => {
+                        row[at + t.bme(&t.frame_in_phone, r, "frame_in_phone")?.index()] = 1.0;
+                        at += 3;
+                    }
+                    Group::Questions => {
+                        let q = t.questions.value(r);
+                        let q = q.as_any().downcast_ref::<BooleanArray>().ok_or_else(|| {
+                            InputError::at("text_features.questions", "not a list of booleans")
+                        })?;
+                        if q.len() != self.questions.len() {
+                            return Err(InputError::at(
+                                format!("text_features.questions row {r}"),
+                                format!(
+                                    "{} answers for {} questions",
+                                    q.len(),
+                                    self.questions.len()
+                                ),
+                            ));
+                        }
+                        for (i, b) in q.iter().enumerate() {
+                            row[at + i] = if b == Some(true) { 1.0 } else { 0.0 };
+                        }
+                        at += q.len();
+                    }
+                    Group::Context => {
+                        for c in &t.context {
+                            row[at + t.phone_in(c, r)?] = 1.0;
+                            at += PHONES.len();
+                        }
+                    }
+                    Group::Embedding => {
+                        let n = self.embedding.0.len();
+                        if !t.word_index.is_null(r) {
+                            let v = t.embedding.value(r);
+                            let v = v
+                                .as_any()
+                                .downcast_ref::<arrow::array::Float32Array>()
+                                .filter(|v| v.len() == n)
+                                .ok_or_else(|| {
+                                    InputError::at(
+                                        format!("text_features.embedding row {r}"),
+                                        format!("expected {n} Float32 values"),
+                                    )
+                                })?;
+                            for (d, (m, inv)) in self.embedding.0.iter().enumerate() {
+                                row[at + d] = (v.value(d) - m) * inv;
+                            }
+                        }
+                        at += n;
+                    }
+                    Group::Structure => {
+                        for c in &t.positions {
+                            if !c.is_null(r) {
+                                row[at + t.bme(c, r, "positions")?.index()] = 1.0;
+                            }
+                            at += 3;
+                        }
+                    }
+                    Group::Stress => {
+                        if !t.stress.is_null(r) {
+                            let k = t.stress.value(r);
+                            if !(0..3).contains(&k) {
+                                return Err(InputError::at(
+                                    format!("text_features.stress row {r}"),
+                                    format!("{k} is not a stress of 0, 1 or 2"),
+                                ));
+                            }
+                            row[at + k as usize] = 1.0;
+                        }
+                        at += 3;
+                    }
+                    Group::Audio => {
+                        let a = *audio_row
+                            .get(&(tsid.value(r), tframe.value(r)))
+                            .ok_or_else(|| {
+                                InputError::new(format!(
+                                    "{} frame {} has text features but no audio_features row",
+                                    tsid.value(r),
+                                    tframe.value(r)
+                                ))
+                            })?;
+                        let values = mfcc[a * numcep..(a + 1) * numcep]
+                            .iter()
+                            .copied()
+                            .chain(scalars.iter().map(|c| c.value(a)));
+                        for (d, (x, (m, inv))) in values.zip(&self.audio.0).enumerate() {
+                            row[at + d] = (x - m) * inv;
+                        }
+                        at += self.audio.0.len();
+                    }
+                }
+            }
+            debug_assert_eq!(at, width);
+        }
+        Ok(out)
+    }
+}
+
+/// The text_features columns the vectoriser reads.
+struct TextColumns {
+    phone: StringArray,
+    frame_in_phone: StringArray,
+    context: Vec<StringArray>,
+    questions: ListArray,
+    word_index: Int32Array,
+    embedding: ListArray,
+    positions: Vec<StringArray>,
+    stress: Int32Array,
+}
+
+impl TextColumns {
+    fn of(b: &RecordBatch) -> Result<Self, InputError> {
+        fn get<T: Clone + 'static>(b: &RecordBatch, name: &str) -> Result<T, InputError> {
+            b.column_by_name(name)
+                .and_then(|c| c.as_any().downcast_ref::<T>().cloned())
+                .ok_or_else(|| {
+                    InputError::at(
+                        format!("text_features.{name}"),
+                        "missing column or wrong type",
+                    )
+                })
+        }
+        Ok(Self {
+            phone: get(b, "phone")?,
+            frame_in_phone: get(b, "frame_in_phone")?,
+            context: CONTEXT
+                .iter()
+                .map(|c| get(b, c))
+                .collect::<Result<_, _>>()?,
+            questions: get(b, "questions")?,
+            word_index: get(b, "word_index")?,
+            embedding: get(b, "embedding")?,
+            positions: POSITIONS
+                .iter()
+                .map(|c| get(b, c))
+                .collect::<Result<_, _>>()?,
+            stress: get(b, "stress")?,
+        })
+    }
+
+    fn phone(&self, r: usize) -> Result<usize, InputError> {
+        self.phone_in(&self.phone, r)
+    }
+
+    fn phone_in(&self, c: &StringArray, r: usize) -> Result<usize, InputError> {
+        phone_index(c.value(r)).ok_or_else(|| {
+            InputError::at(
+                format!("text_features row {r}"),
+                format!("{:?} is not a phone of the 41-symbol set", c.value(r)),
+            )
+        })
+    }
+
+    fn bme(&self, c: &StringArray, r: usize, what: &str) -> Result<Bme, InputError> {
+        Bme::parse(c.value(r)).ok_or_else(|| {
+            InputError::at(
+                format!("text_features.{what} row {r}"),
+                format!("{:?} is not B, M or E", c.value(r)),
+            )
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use arrow::array::{
+        ArrayRef, BooleanBuilder, Float32Array, Float32Builder, Float64Array, Int32Array,
+        ListBuilder, StringArray,
+    };
+    use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS, EMBEDDING_STATS, TEXT_FEATURES};
+
+    use super::*;
+    use gesture_core::columns::{MeanStd, float_list_column, stats_batch};
+
+    fn strings(v: &[Option<&str>]) -> ArrayRef {
+        Arc::new(StringArray::from(v.to_vec()))
+    }
+
+    /// Two frames: AY of "i" (word 1), then a silence.
+    fn text(questions: &QuestionSet) -> RecordBatch {
+        let mut q = ListBuilder::new(BooleanBuilder::new());
+        for p in ["AY", "sp"] {
+            q.values()
+                .append_slice(questions.answers(phone_index(p).unwrap()));
+            q.append(true);
+        }
+        let mut e = ListBuilder::new(Float32Builder::new());
+        for r in 0..2 {
+            let v: Vec<f32> = (0..96)
+                .map(|d| if r == 0 { d as f32 * 0.01 } else { 0.0 })
+                .collect();
+            e.values().append_slice(&v);
+            e.append(true);
+        }
+        let mut cols: Vec<ArrayRef> = vec![
+            strings(&[Some("r"), Some("r")]),
+            strings(&[Some("r_s0000"), Some("r_s0000")]),
+            Arc::new(Int32Array::from(vec![0, 1])),
+            Arc::new(Float64Array::from(vec![1.0, 1.05])),
+            strings(&[Some("AY"), Some("sp")]),
+            strings(&[Some("EH"), Some("L")]),
+            strings(&[Some("L"), Some("AY")]),
+            strings(&[Some("sp"), Some("TH")]),
+            strings(&[Some("TH"), Some("IH")]),
+            strings(&[Some("M"), Some("B")]),
+            strings(&[Some("i"), None]),
+            Arc::new(Int32Array::from(vec![Some(1), None])),
+            Arc::new(Int32Array::from(vec![Some(1), None])),
+            Arc::new(Int32Array::from(vec![Some(0), None])),
+            Arc::new(Int32Array::from(vec![Some(1), None])),
+        ];
+        for p in ["B", "B", "E", "E", "M", "M", "B"] {
+            cols.push(strings(&[Some(p), None]));
+        }
+        cols.push(Arc::new(q.finish()));
+        cols.push(Arc::new(e.finish()));
+        RecordBatch::try_new(TEXT_FEATURES.schema(), cols).unwrap()
+    }
+
+    fn audio() -> RecordBatch {
+        let schema = AUDIO_FEATURES.schema();
+        let mfcc: Vec<f32> = (0..2 * 26).map(|i| i as f32).collect();
+        let f = |v: [f32; 2]| Arc::new(Float32Array::from(v.to_vec())) as ArrayRef;
+        // Stored in the other order: the vectoriser matches rows by sentence and frame.
+        let cols: Vec<ArrayRef> = vec![
+            strings(&[Some("r"), Some("r")]),
+            strings(&[Some("r_s0000"), Some("r_s0000")]),
+            Arc::new(Int32Array::from(vec![1, 0])),
+            Arc::new(Float64Array::from(vec![1.05, 1.0])),
+            Arc::new(float_list_column(&schema, "mfcc", mfcc, 26)),
+            f([5.0, 4.6]),
+            f([-3.0, -2.0]),
+            f([0.1, 0.2]),
+            f([0.3, 0.4]),
+            f([1.0, 1.0]),
+        ];
+        RecordBatch::try_new(schema, cols).unwrap()
+    }
+
+    /// Stats whose every dimension has mean `m` and std `s`.
+    fn stats(
+        schema: arrow::datatypes::SchemaRef,
+        names: &[(&str, usize)],
+        m: f64,
+        s: f64,
+    ) -> RecordBatch {
+        let dims: Vec<(String, i32)> = names
+            .iter()
+            .flat_map(|(n, k)| (0..*k).map(move |d| (n.to_string(), d as i32)))
+            .collect();
+        let mut acc = MeanStd::new(dims.len());
+        acc.add(std::iter::repeat_n(m - s, dims.len()));
+        acc.add(std::iter::repeat_n(m + s, dims.len()));
+        stats_batch(schema, &acc, |d| dims[d].clone()).unwrap()
+    }
+
+    fn vectoriser(groups: &[Group]) -> Vectoriser {
+        let audio = stats(
+            AUDIO_STATS.schema(),
+            &[
+                ("mfcc", 26),
+                ("log_f0", 1),
+                ("energy", 1),
+                ("delta_log_f0", 1),
+                ("delta_energy", 1),
+                ("voiced", 1),
+            ],
+            1.0,
+            4.0,
+        );
+        let embedding = stats(EMBEDDING_STATS.schema(), &[("embedding", 96)], 0.5, 2.0);
+        Vectoriser::new(groups, QuestionSet::builtin(), &audio, &embedding).unwrap()
+    }
+
+    #[test]
+    fn one_frame_by_hand() {
+        let v = vectoriser(&Group::PAPER);
+        assert_eq!(v.width(), 41 + 3 + 57 + 164 + 96 + 21 + 30);
+        let qs = QuestionSet::builtin();
+        let m = v.matrix(&text(&qs), &audio()).unwrap();
+        let (row, sil) = (&m[..412], &m[412..]);
+        let mut want = vec![0.0f32; 412];
+        want[5] = 1.0; // phone=AY
+        want[41 + 1] = 1.0; // frame_in_phone=M
+        for (i, b) in qs.answers(5).iter().enumerate() {
+            want[44 + i] = f32::from(u8::from(*b));
+        }
+        want[101 + 10] = 1.0; // prev2=EH
+        want[142 + 20] = 1.0; // prev=L
+        want[183 + 40] = 1.0; // next=sp
+        want[224 + 31] = 1.0; // next2=TH
+        for d in 0..96 {
+            want[265 + d] = (d as f32 * 0.01 - 0.5) / 2.0;
+        }
+        for (k, b) in [0, 0, 2, 2, 1, 1, 0].into_iter().enumerate() {
+            want[361 + 3 * k + b] = 1.0;
+        }
+        // Frame 0's audio is the second audio row: mfcc 26..52, then 4.6 -2 0.2 0.4.
+        for d in 0..26 {
+            want[382 + d] = ((26 + d) as f32 - 1.0) / 4.0;
+        }
+        for (d, x) in [4.6f32, -2.0, 0.2, 0.4].into_iter().enumerate() {
+            want[408 + d] = (x - 1.0) / 4.0;
+        }
+        for (i, (a, b)) in row.iter().zip(&want).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-6,
+                "dim {i} ({}): {a} vs {b}",
+                v.layout()[i].name
+            );
+        }
+        assert_eq!(qs.questions[0].name, "Vowel");
+        assert_eq!(row[44], 1.0);
+        // Silence: no question, word or structure; its embedding is the mean (0).
+        assert!(sil[44..101].iter().all(|x| *x == 0.0));
+        assert!(sil[265..382].iter().all(|x| *x == 0.0));
+        assert_eq!(sil[40], 1.0);
+        assert_eq!(sil[41], 1.0);
+        // Stress: the syllable's (1) one-hot; none in silence.
+        let m = vectoriser(&[Group::Stress])
+            .matrix(&text(&qs), &audio())
+            .unwrap();
+        assert_eq!(m, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(vectoriser(&Group::ALL).width(), 415);
+    }
+
+    #[test]
+    fn the_layout_names_every_dimension_once_and_groups_switch_off() {
+        let qs = QuestionSet::builtin();
+        let all = layout(&Group::PAPER, &qs, 96, 26);
+        assert_eq!(all.len(), 412);
+        let mut names: Vec<&str> = all.iter().map(|d| d.name.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), 412);
+        assert_eq!(all[0].name, "phone=AA");
+        assert_eq!(all[381].name, "phrase_in_sentence=E");
+        assert_eq!(all[411].name, "delta_energy");
+        let text_only: usize = all.iter().filter(|d| d.group != Group::Audio).count();
+        assert_eq!(text_only, 382);
+        // Order given does not matter; groups left out are gone.
+        let v = vectoriser(&[Group::Audio, Group::Phone]);
+        assert_eq!(v.width(), 71);
+        let m = v.matrix(&text(&qs), &audio()).unwrap();
+        assert_eq!(m.len(), 2 * 71);
+        assert_eq!(m[5], 1.0);
+        let no_embedding: Vec<Group> = Group::PAPER
+            .into_iter()
+            .filter(|g| *g != Group::Embedding)
+            .collect();
+        assert_eq!(layout(&no_embedding, &qs, 96, 26).len(), 316);
+    }
+
+    #[test]
+    fn a_frame_without_audio_is_an_error_naming_it() {
+        let v = vectoriser(&Group::ALL);
+        let a = audio().slice(0, 1);
+        let e = v
+            .matrix(&text(&QuestionSet::builtin()), &a)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("r_s0000 frame 0"), "{e}");
+    }
+}
