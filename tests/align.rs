@@ -136,7 +136,7 @@ type Row = (String, f64, f64, Option<i32>);
 type Indexed = Vec<(i32, Row)>;
 
 fn read_alignments(build: &Path) -> BTreeMap<String, (Vec<Row>, Vec<Row>)> {
-    use arrow::array::{Array, Float64Array, Int32Array, StringArray};
+    use arrow_array::{Array, Float64Array, Int32Array, StringArray};
     let mut out: BTreeMap<String, (Indexed, Indexed)> = BTreeMap::new();
     let mut files: Vec<PathBuf> = fs::read_dir(build.join("align/alignments"))
         .unwrap()
@@ -190,7 +190,7 @@ fn read_alignments(build: &Path) -> BTreeMap<String, (Vec<Row>, Vec<Row>)> {
 
 /// Sentence id -> (start_s, end_s) of its transcript words, from `sentences`.
 fn sentence_spans(build: &Path) -> BTreeMap<String, (f64, f64)> {
-    use arrow::array::{Float64Array, StringArray};
+    use arrow_array::{Float64Array, StringArray};
     let mut out = BTreeMap::new();
     for e in fs::read_dir(build.join("segment/sentences")).unwrap() {
         let p = e.unwrap().path();
@@ -502,7 +502,7 @@ fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
                 .arg(build.join("align_model/acoustic_model"));
         }
         assert_ok(&c.output().unwrap());
-        let tg = gesture_stages::formats::textgrid::parse(&fs::read(&out).unwrap()).unwrap();
+        let tg = gesture_formats::textgrid::parse(&fs::read(&out).unwrap()).unwrap();
         let ours: Vec<_> = tg
             .tier("words")
             .unwrap()
@@ -676,7 +676,7 @@ fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts(
         .collect();
     println!("matched: {matched:.2?}\nswapped: {swapped:.2?}");
     // Measured: matched 1.0-2.3 nats per frame, swapped 4.7-15.0; the cut-off is 3.5.
-    let cut = gesture_stages::align::AlignParams::default().max_transcript_cost;
+    let cut = gesture_align::AlignParams::default().max_transcript_cost;
     assert!(matched.iter().all(|&c| c < cut), "{matched:?}");
     assert!(swapped.iter().all(|&c| c > cut), "{swapped:?}");
 }

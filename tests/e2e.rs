@@ -236,7 +236,7 @@ fn rows(build: &Path, stage: &str, table: &str) -> u64 {
 
 /// The failures table of a stage, as rows of column -> value ("" for null).
 fn read_failures(build: &Path, stage: &str) -> Vec<BTreeMap<String, String>> {
-    use arrow::array::{Array, StringArray};
+    use arrow_array::{Array, StringArray};
     let b = gesture_pipeline::engine::parquet_io::read(
         &build.join(stage).join("_failures/failures.parquet"),
     )
@@ -363,7 +363,7 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
             .column_by_name("frame_count")
             .unwrap()
             .as_any()
-            .downcast_ref::<arrow::array::Int32Array>()
+            .downcast_ref::<arrow_array::Int32Array>()
             .unwrap()
             .clone();
         let want: i64 = counts.values().iter().map(|&n| i64::from(n)).sum();
@@ -396,7 +396,7 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         .map(|(_, v)| v.clone());
     assert_eq!(
         joints.as_deref(),
-        Some(gesture_stages::motion::PAPER_JOINTS.join(",").as_str())
+        Some(gesture_motion::motion::PAPER_JOINTS.join(",").as_str())
     );
     let err = stderr(&o);
     assert!(
@@ -431,14 +431,14 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
         )
         .unwrap();
         assert_eq!(codes.num_rows(), motion.num_rows(), "{id}");
-        let (code, width) = gesture_stages::columns::float_list(&codes, "code", "code").unwrap();
+        let (code, width) = gesture_core::columns::float_list(&codes, "code", "code").unwrap();
         assert_eq!(width, 40);
         assert!(code.iter().all(|v| v.abs() <= 1.0), "{id}: tanh codes");
         let e = codes
             .column_by_name("recon_error")
             .unwrap()
             .as_any()
-            .downcast_ref::<arrow::array::Float32Array>()
+            .downcast_ref::<arrow_array::Float32Array>()
             .unwrap()
             .clone();
         assert!(
@@ -476,13 +476,13 @@ fn the_full_run_makes_motion_frames_for_every_timed_sentence_and_train_statistic
             .unwrap()
     };
     assert_ok(&render(&[&b.join("dae_model/dae")]));
-    let decoded = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
-    let frames = |t: &arrow::record_batch::RecordBatch| {
+    let decoded = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let frames = |t: &arrow_array::RecordBatch| {
         let ids = t
             .column_by_name("sentence_id")
             .unwrap()
             .as_any()
-            .downcast_ref::<arrow::array::StringArray>()
+            .downcast_ref::<arrow_array::StringArray>()
             .unwrap()
             .clone();
         ids.iter().filter(|s| *s == Some(sentence)).count()
@@ -529,18 +529,18 @@ fn bvh2features_and_features2bvh_round_trip_a_file() {
         out.to_str().unwrap(),
     ]);
     assert_ok(&o);
-    let a = gesture_stages::formats::bvh::parse(&fs::read_to_string(&bvh).unwrap()).unwrap();
-    let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let a = gesture_formats::bvh::parse(&fs::read_to_string(&bvh).unwrap()).unwrap();
+    let b = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(a.num_frames(), b.num_frames());
     assert_eq!(a.joints, b.joints);
     for f in 0..a.num_frames() {
         for j in 1..a.joints.len() {
             let (qa, qb) = (
-                gesture_stages::geometry::fk::local_rotation(&a.joints[j], a.frame(f)),
-                gesture_stages::geometry::fk::local_rotation(&b.joints[j], b.frame(f)),
+                gesture_motion::geometry::fk::local_rotation(&a.joints[j], a.frame(f)),
+                gesture_motion::geometry::fk::local_rotation(&b.joints[j], b.frame(f)),
             );
             assert!(
-                gesture_stages::geometry::rotation::angle_between(qa, qb) < 1e-4,
+                gesture_motion::geometry::rotation::angle_between(qa, qb) < 1e-4,
                 "frame {f} joint {j}"
             );
         }
@@ -562,7 +562,7 @@ fn bvh2features_and_features2bvh_round_trip_a_file() {
         "--smooth",
         "9,3",
     ]));
-    let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let b = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
     assert!(
         (b.fps() - 60.0).abs() < 1e-3 && b.num_frames() + 3 >= a.num_frames(),
         "{} frames",
@@ -1293,7 +1293,7 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
                 .column_by_name("duration_mismatch_s")
                 .unwrap()
                 .as_any()
-                .downcast_ref::<arrow::array::Float64Array>()
+                .downcast_ref::<arrow_array::Float64Array>()
                 .unwrap()
                 .value(0);
             assert!(
@@ -1339,11 +1339,11 @@ struct WristTrack {
     right: Vec<f64>,
     left: Vec<f64>,
     fps: f64,
-    beats: Vec<gesture_stages::demo_motion::Beat>,
+    beats: Vec<gesture_motion::demo_motion::Beat>,
 }
 
 /// An event for the triggered average: (track, time s, beating hand).
-type BeatEvent = (usize, f64, gesture_stages::demo_motion::Hand);
+type BeatEvent = (usize, f64, gesture_motion::demo_motion::Hand);
 
 /// The event-triggered average reaches this many frames either side (0.5 s at 60 fps).
 const ETA_LAGS: i64 = 30;
@@ -1352,7 +1352,7 @@ const ETA_LAGS: i64 = 30;
 /// (both hands averaged for `Both`) around events (track, time s, hand), at
 /// lags -ETA_LAGS..=ETA_LAGS frames.
 fn wrist_speed_eta(tracks: &[WristTrack], events: &[BeatEvent]) -> Vec<f64> {
-    use gesture_stages::demo_motion::Hand;
+    use gesture_motion::demo_motion::Hand;
     let n = (2 * ETA_LAGS + 1) as usize;
     let (mut sum, mut count) = (vec![0.0; n], vec![0usize; n]);
     for &(k, t, hand) in events {
@@ -1377,7 +1377,7 @@ fn wrist_speed_eta(tracks: &[WristTrack], events: &[BeatEvent]) -> Vec<f64> {
 }
 
 /// The hand of the beat nearest to `t`: the hand that beats at that time.
-fn beating_hand(track: &WristTrack, t: f64) -> gesture_stages::demo_motion::Hand {
+fn beating_hand(track: &WristTrack, t: f64) -> gesture_motion::demo_motion::Hand {
     track
         .beats
         .iter()
@@ -1402,9 +1402,9 @@ fn beat_times(tracks: &[WristTrack], dt: f64) -> Vec<BeatEvent> {
 
 #[test]
 fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_control_times() {
-    use gesture_stages::demo_motion;
-    use gesture_stages::formats::{bvh, textgrid, transcript, wav};
-    use gesture_stages::geometry::fk;
+    use gesture_formats::{bvh, textgrid, transcript, wav};
+    use gesture_motion::demo_motion;
+    use gesture_motion::geometry::fk;
     let (dir, demo) = demo_with_motion();
     let first: Vec<Vec<u8>> = (1..=7)
         .map(|i| fs::read(demo.join(format!("Motion/Recording_00{i}.bvh"))).unwrap())
@@ -1454,10 +1454,7 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
             &audio,
             rate,
             &ends,
-            gesture_stages::rng::seed_of(
-                &name,
-                gesture_pipeline::commands::tools::DEMO_MOTION_SEED,
-            ),
+            gesture_core::rng::seed_of(&name, gesture_pipeline::commands::tools::DEMO_MOTION_SEED),
         )
         .unwrap();
         assert_eq!(
@@ -1523,7 +1520,7 @@ fn demo_motion_is_deterministic_and_wrist_speed_peaks_on_stressed_vowels_not_con
     // speed of the beating hand around the onsets peaks at lag 0. Controls:
     // the same onsets 250 ms late or early, the next recording's beat times,
     // and as many uniform random times over the recording's beats' span.
-    let mut rng = gesture_stages::rng::Rng::new(gesture_stages::rng::seed_of("controls", 1));
+    let mut rng = gesture_core::rng::Rng::new(gesture_core::rng::seed_of("controls", 1));
     let sets: Vec<(&str, Vec<BeatEvent>)> = vec![
         ("true beats", beat_times(&tracks, 0.0)),
         ("beats +250 ms", beat_times(&tracks, 0.25)),
@@ -1633,7 +1630,7 @@ fn demo_motion_reads_in_an_independent_bvh_parser() {
         .unwrap();
     assert_ok(&o);
     for (line, f) in stdout(&o).lines().zip(&files) {
-        let ours = gesture_stages::formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
+        let ours = gesture_formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
         let parts: Vec<&str> = line.split_whitespace().collect();
         assert_eq!(parts[0].parse::<usize>().unwrap(), ours.num_frames());
         assert!((parts[1].parse::<f64>().unwrap() - ours.frame_time).abs() < 1e-12);

@@ -5,10 +5,10 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use arrow::array::{Array, BooleanArray, Float32Array, ListArray, StringArray};
+use arrow_array::{Array, BooleanArray, Float32Array, ListArray, StringArray};
+use gesture_embed::WIDTH;
 use gesture_pipeline::commands::embeddings::{load_spacy, spacy_model_dir};
 use gesture_pipeline::engine::inputs::read_shard;
-use gesture_stages::embed::WIDTH;
 use gesture_test_support as support;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");
@@ -47,7 +47,7 @@ fn gesture(args: &[&str]) -> std::process::Output {
 }
 
 /// Every row of a table folder's shards, by column.
-fn shards(dir: &Path) -> Vec<arrow::record_batch::RecordBatch> {
+fn shards(dir: &Path) -> Vec<arrow_array::RecordBatch> {
     let mut files: Vec<PathBuf> = fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -57,7 +57,7 @@ fn shards(dir: &Path) -> Vec<arrow::record_batch::RecordBatch> {
     files.iter().map(|p| read_shard(p).unwrap()).collect()
 }
 
-fn strings(b: &arrow::record_batch::RecordBatch, col: &str) -> Vec<String> {
+fn strings(b: &arrow_array::RecordBatch, col: &str) -> Vec<String> {
     let a = b.column_by_name(col).unwrap();
     let a = a.as_any().downcast_ref::<StringArray>().unwrap();
     (0..a.len()).map(|i| a.value(i).to_string()).collect()
@@ -278,7 +278,7 @@ fn the_static_provider_reduces_a_vectors_file_by_pca_on_the_train_words() {
         .iter()
         .flat_map(|s| {
             s.split(' ')
-                .map(|w| gesture_stages::embed::static_vectors::key(w).to_lowercase())
+                .map(|w| gesture_embed::static_vectors::key(w).to_lowercase())
         })
         .filter(|w| !w.is_empty())
         .collect();
@@ -331,7 +331,7 @@ fn the_static_provider_reduces_a_vectors_file_by_pca_on_the_train_words() {
     );
     for ((w, k), v) in rows.words.iter().zip(&rows.known).zip(&rows.vectors) {
         assert_eq!(v.len(), WIDTH);
-        let key = gesture_stages::embed::static_vectors::key(w).to_lowercase();
+        let key = gesture_embed::static_vectors::key(w).to_lowercase();
         if missing.contains(&&key) {
             assert!(!k && v.iter().all(|x| *x == 0.0), "{w} is not in the file");
         } else if !key.is_empty() {

@@ -5,7 +5,7 @@ use std::fs;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use arrow::array::Array;
+use arrow_array::Array;
 use gesture_test_support as support;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");
@@ -346,10 +346,10 @@ fn the_frechet_distance_matches_scipys_sqrtm_formula() {
     let Some(py) = support::python_with(t, &["numpy", "scipy"]) else {
         return;
     };
+    use gesture_eval::eval::frechet::frechet_distance;
     use gesture_pipeline::commands::evaluate::npy;
-    use gesture_stages::eval::frechet::frechet_distance;
     let dir = tempfile::tempdir().unwrap();
-    let mut rng = gesture_stages::rng::Rng::new(11);
+    let mut rng = gesture_core::rng::Rng::new(11);
     // 32-D features (the FGD's width): a correlated set, and one shifted and rescaled.
     let (rows, dim) = (300, 32);
     let mix: Vec<f64> = (0..dim * dim).map(|_| 0.3 * rng.normal()).collect();
@@ -400,7 +400,7 @@ fn split_metrics(file: &Path) -> std::collections::BTreeMap<(String, String, Str
         b.column_by_name(name)
             .unwrap()
             .as_any()
-            .downcast_ref::<arrow::array::StringArray>()
+            .downcast_ref::<arrow_array::StringArray>()
             .unwrap()
             .clone()
     };
@@ -409,10 +409,10 @@ fn split_metrics(file: &Path) -> std::collections::BTreeMap<(String, String, Str
         .column_by_name("value")
         .unwrap()
         .as_any()
-        .downcast_ref::<arrow::array::Float64Array>()
+        .downcast_ref::<arrow_array::Float64Array>()
         .unwrap()
         .clone();
-    let text = |a: &arrow::array::StringArray, i: usize| {
+    let text = |a: &arrow_array::StringArray, i: usize| {
         if a.is_null(i) {
             "*".to_string()
         } else {

@@ -8,7 +8,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use arrow::array::{Array, Float64Array, StringArray};
+use arrow_array::{Array, Float64Array, StringArray};
 use gesture_pipeline::engine::parquet_io;
 use gesture_test_support as support;
 
@@ -122,10 +122,10 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     assert_eq!(files.len(), 7, "{files:?}");
     assert!(rendered.join("_skeleton.bvh").is_file());
     for f in &files {
-        let ours = gesture_stages::formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
+        let ours = gesture_formats::bvh::parse(&fs::read_to_string(f).unwrap()).unwrap();
         let stem = f.file_stem().unwrap().to_str().unwrap();
         let wav = fs::read(data.join(format!("Audio/{stem}.wav"))).unwrap();
-        let (samples, rate) = gesture_stages::formats::wav::read_mono(&wav).unwrap();
+        let (samples, rate) = gesture_formats::wav::read_mono(&wav).unwrap();
         let want = samples.len() as f64 / f64::from(rate) * 60.0;
         assert!(
             (ours.num_frames() as f64 - want).abs() <= 1.0,
@@ -234,9 +234,9 @@ fn gesture(args: &[&std::ffi::OsStr]) -> Output {
 }
 
 /// Share of frames where the faster wrist moves above 1 cm/s.
-fn moving_share(b: &gesture_stages::formats::bvh::Bvh) -> f64 {
+fn moving_share(b: &gesture_formats::bvh::Bvh) -> f64 {
     let joints = ["RightHand".to_string(), "LeftHand".to_string()];
-    let p = gesture_stages::eval::positions::positions(b, &joints, b.fps()).unwrap();
+    let p = gesture_eval::eval::positions::positions(b, &joints, b.fps()).unwrap();
     let w = p.width();
     let frames = p.frames();
     let fast = (1..frames)
@@ -262,8 +262,7 @@ fn moving_share(b: &gesture_stages::formats::bvh::Bvh) -> f64 {
 fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &Path) {
     let unseen = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/unseen");
     let audio = unseen.join("Audio/Unseen_001.wav");
-    let (samples, rate) =
-        gesture_stages::formats::wav::read_mono(&fs::read(&audio).unwrap()).unwrap();
+    let (samples, rate) = gesture_formats::wav::read_mono(&fs::read(&audio).unwrap()).unwrap();
     let duration = samples.len() as f64 / f64::from(rate);
     let text = "The river was quiet when we reached the old bridge. Nobody remembered who \
                 had painted the boats so brightly. A cold wind came down from the hills \
@@ -314,7 +313,7 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
         let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
         assert!(o.status.success(), "{name}: {}", stderr(&o));
         assert!(stdout.contains(model), "{name}: {stdout}");
-        let b = gesture_stages::formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+        let b = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
         assert!(
             (b.num_frames() as f64 - duration * b.fps()).abs() <= 1.0,
             "{name}: {} frames for {duration:.2} s",

@@ -10,9 +10,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use arrow::array::{Array, StringArray};
-use arrow::datatypes::{DataType, Field, Schema};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, StringArray};
+use arrow_schema::{DataType, Field, Schema};
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_pipeline::PipelineError;
 use gesture_pipeline::engine::config::Config;
 use gesture_pipeline::engine::graph::{Graph, Selection};
@@ -27,7 +29,6 @@ use gesture_pipeline::stages::{
     StageRef, corpus_fingerprint, with_params,
 };
 use gesture_schemas::{TableDef, TableStatus};
-use gesture_stages::{InputError, ShardOutput};
 
 const fn table(name: &'static str, stage: &'static str) -> TableDef {
     TableDef {

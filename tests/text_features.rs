@@ -9,16 +9,16 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use arrow::array::{
+use arrow_array::RecordBatch;
+use arrow_array::{
     Array, BooleanArray, Float64Array, Int32Array, Int64Array, ListArray, StringArray,
 };
-use arrow::record_batch::RecordBatch;
+use gesture_formats::textgrid;
 use gesture_pipeline::engine::parquet_io;
-use gesture_stages::formats::textgrid;
-use gesture_stages::text::layout::{Group, layout};
-use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::Vectoriser;
 use gesture_test_support as support;
+use gesture_text::layout::{Group, layout};
+use gesture_text::questions::QuestionSet;
+use gesture_text::vector::Vectoriser;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");
 
@@ -326,7 +326,7 @@ fn text_features_match_the_textgrids_and_line_up_with_audio_and_motion() {
     .iter()
     .map(|p| slices(p))
     .collect();
-    let positions: Vec<Vec<usize>> = gesture_stages::text::features::POSITIONS
+    let positions: Vec<Vec<usize>> = gesture_text::features::POSITIONS
         .iter()
         .map(|p| slices(&format!("{p}=")))
         .chain([slices("stress=")])

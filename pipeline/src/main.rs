@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Parser;
+use gesture_eval::preview::PreviewParams;
 use gesture_pipeline::PipelineError;
 use gesture_pipeline::commands::{inspect, preview, synthesize, tools};
 use gesture_pipeline::engine::config::Config;
@@ -17,7 +18,6 @@ use gesture_pipeline::engine::runner;
 use gesture_pipeline::engine::status;
 use gesture_pipeline::stages::Ctx;
 use gesture_pipeline::stages::registry::pipeline;
-use gesture_stages::preview::PreviewParams;
 
 mod cli;
 mod report;
@@ -32,7 +32,7 @@ const EXIT_ERROR: u8 = 2;
 const EXIT_BUSY: u8 = 75;
 
 fn main() -> ExitCode {
-    gesture_stages::models::keep_freed_memory();
+    gesture_nn::models::keep_freed_memory();
     let cli = Cli::parse();
     match dispatch(cli.command) {
         Ok(code) => ExitCode::from(code),
@@ -136,7 +136,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 })?),
             };
             let joints = joints.unwrap_or_else(|| {
-                gesture_stages::motion::PAPER_JOINTS
+                gesture_motion::motion::PAPER_JOINTS
                     .map(String::from)
                     .to_vec()
             });
@@ -242,7 +242,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 anyhow::bail!("--fps must be positive, got {fps}");
             }
             let joints = joints.unwrap_or_else(|| {
-                gesture_stages::eval::positions::GENEA2020_JOINTS
+                gesture_eval::eval::positions::GENEA2020_JOINTS
                     .map(String::from)
                     .to_vec()
             });

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
 
 use crate::metadata::{FIELD_DOC_KEY, FIELD_UNIT_KEY, META_SCHEMA_VERSION, META_TABLE};
 

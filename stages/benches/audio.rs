@@ -4,8 +4,8 @@
 
 use divan::Bencher;
 use divan::counter::ItemsCount;
-use gesture_stages::formats::wav;
-use gesture_stages::signal::audio::{self, AudioParams, mfcc, pitch};
+use gesture_formats::wav;
+use gesture_signal::audio::{self, AudioParams, mfcc, pitch};
 
 fn main() {
     divan::main();

@@ -2,17 +2,17 @@
 //! PyTorch on the same network in the same run): one fine-tuning step at
 //! batch 128 (forward, backward, Adam) and one fine-tuning epoch over
 //! 3980 frames (the demo corpus's train split), on the default CPU backend
-//! ([`gesture_stages::step_bench`]). Prints one JSON line.
+//! ([`gesture_nn::step_bench`]). Prints one JSON line.
 
 use std::time::Instant;
 
-use gesture_stages::step_bench::{dae, median};
+use gesture_nn::step_bench::{dae, median};
 
 const FRAMES: usize = 3980;
 const BATCH: usize = 128;
 
 fn main() {
-    gesture_stages::models::keep_freed_memory();
+    gesture_nn::models::keep_freed_memory();
     let mut bench = dae(FRAMES);
     // The same batch every step, as the PyTorch side.
     let batch: Vec<usize> = (0..BATCH).collect();

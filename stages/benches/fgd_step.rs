@@ -5,10 +5,10 @@
 
 use std::time::Instant;
 
-use gesture_stages::eval::fgd::FgdTask;
-use gesture_stages::models::fgd::FgdConfig;
-use gesture_stages::models::train::{PhaseSpec, Task, adam, step};
-use gesture_stages::rng::Rng;
+use gesture_core::rng::Rng;
+use gesture_eval::eval::fgd::FgdTask;
+use gesture_nn::models::fgd::FgdConfig;
+use gesture_nn::models::train::{PhaseSpec, Task, adam, step};
 
 const BATCH: usize = 64;
 
@@ -18,7 +18,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    gesture_stages::models::keep_freed_memory();
+    gesture_nn::models::keep_freed_memory();
     for window in [60, 30] {
         let config = FgdConfig {
             dim: 42,
@@ -33,7 +33,7 @@ fn main() {
             config: config.clone(),
             train,
         };
-        let device = gesture_stages::models::cpu().autodiff();
+        let device = gesture_nn::models::cpu().autodiff();
         let spec = PhaseSpec {
             name: "autoencoder".into(),
             epochs: 1,

@@ -9,11 +9,11 @@
 //! peak resident set (VmHWM) as one JSON line.
 //!   cargo bench -p gesture-stages --bench model_memory
 
-use gesture_stages::gesture::task::GestureTask;
-use gesture_stages::models::bilstm::GestureNetConfig;
-use gesture_stages::models::train::Task;
-use gesture_stages::rng::Rng;
-use gesture_stages::step_bench::{gesture, random_sentences};
+use gesture_core::rng::Rng;
+use gesture_nn::gesture::task::GestureTask;
+use gesture_nn::models::bilstm::GestureNetConfig;
+use gesture_nn::models::train::Task;
+use gesture_nn::step_bench::{gesture, random_sentences};
 
 const TRAIN_FRAMES: usize = 288_000;
 const DEV_FRAMES: usize = 28_800;
@@ -31,7 +31,7 @@ fn peak_rss_mb() -> f64 {
 }
 
 fn main() {
-    gesture_stages::models::keep_freed_memory();
+    gesture_nn::models::keep_freed_memory();
     let config = GestureNetConfig {
         input: 415,
         ..GestureNetConfig::default()

@@ -5,9 +5,9 @@
 
 use divan::Bencher;
 use divan::counter::ItemsCount;
-use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::geometry::fk::rotation_channels;
-use gesture_stages::motion::{self, forward};
+use gesture_formats::bvh::{self, Bvh};
+use gesture_motion::geometry::fk::rotation_channels;
+use gesture_motion::motion::{self, forward};
 
 fn main() {
     divan::main();

@@ -3,13 +3,13 @@
 //! 80% of BVH's frames with the given `[dae]` params (JSON, over the
 //! defaults) and prints R^2 and the geodesic error on the last 20%.
 
-use gesture_stages::columns::MeanStd;
-use gesture_stages::dae::eval::reconstruction;
-use gesture_stages::dae::{DaeParams, FitData, fit};
-use gesture_stages::formats::bvh;
-use gesture_stages::models::train::{Checkpoint, Hooks, LogRow};
-use gesture_stages::motion::forward::{grid_frames, sample_on_grid};
-use gesture_stages::motion::{PAPER_JOINTS, select_joints};
+use gesture_core::columns::MeanStd;
+use gesture_formats::bvh;
+use gesture_motion::motion::forward::{grid_frames, sample_on_grid};
+use gesture_motion::motion::{PAPER_JOINTS, select_joints};
+use gesture_nn::dae::eval::reconstruction;
+use gesture_nn::dae::{DaeParams, FitData, fit};
+use gesture_nn::models::train::{Checkpoint, Hooks, LogRow};
 
 static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
 struct Quiet;

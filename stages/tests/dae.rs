@@ -2,14 +2,14 @@
 //! bit-identical refits at any thread count, resumption from any epoch's
 //! checkpoint, and clear errors on bad input.
 
-use gesture_stages::columns::MeanStd;
-use gesture_stages::dae::eval::reconstruction;
-use gesture_stages::dae::{DaeModel, DaeParams, FitData, FitError, fit};
-use gesture_stages::formats::bvh;
-use gesture_stages::models::train::{Checkpoint, Hooks};
-use gesture_stages::motion::forward::{grid_frames, sample_on_grid};
-use gesture_stages::motion::{PAPER_JOINTS, select_joints};
-use gesture_stages::rng::Rng;
+use gesture_core::columns::MeanStd;
+use gesture_core::rng::Rng;
+use gesture_formats::bvh;
+use gesture_motion::motion::forward::{grid_frames, sample_on_grid};
+use gesture_motion::motion::{PAPER_JOINTS, select_joints};
+use gesture_nn::dae::eval::reconstruction;
+use gesture_nn::dae::{DaeModel, DaeParams, FitData, FitError, fit};
+use gesture_nn::models::train::{Checkpoint, Hooks};
 use gesture_test_support as support;
 
 /// Exp maps of the paper's joints on the 20 fps grid.

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use gesture_stages::formats::textgrid::{self, is_silence};
-use gesture_stages::formats::{transcript, wav};
+use gesture_formats::textgrid::{self, is_silence};
+use gesture_formats::{transcript, wav};
 
 fn demo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/demo")

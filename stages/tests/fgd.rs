@@ -3,11 +3,11 @@
 //! distance 0 from itself and farther from a still pose than from a lightly
 //! perturbed copy; bad input gets clear errors.
 
-use gesture_stages::eval::fgd::{FgdModel, FgdParams, FitError, fgd, fit};
-use gesture_stages::eval::positions::{GENEA2020_JOINTS, Positions, positions};
-use gesture_stages::formats::bvh;
-use gesture_stages::models::train::{Checkpoint, Hooks};
-use gesture_stages::rng::Rng;
+use gesture_core::rng::Rng;
+use gesture_eval::eval::fgd::{FgdModel, FgdParams, FitError, fgd, fit};
+use gesture_eval::eval::positions::{GENEA2020_JOINTS, Positions, positions};
+use gesture_formats::bvh;
+use gesture_nn::models::train::{Checkpoint, Hooks};
 use gesture_test_support as support;
 
 /// Keeps every checkpoint; refuses the one after epoch `stop_at` (a kill).

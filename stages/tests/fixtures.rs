@@ -1,8 +1,8 @@
 //! The corpus readers on real files from ../shared/fixtures (skipped, with a
 //! visible SKIPPED line, when the fixtures are absent).
 
-use gesture_stages::formats::transcript::{self, TranscriptFormat};
-use gesture_stages::formats::{bvh, textgrid, wav};
+use gesture_formats::transcript::{self, TranscriptFormat};
+use gesture_formats::{bvh, textgrid, wav};
 use gesture_test_support::fixture;
 
 fn read(test: &str, rel: &str) -> Option<Vec<u8>> {
@@ -37,7 +37,7 @@ fn real_bvh_files_parse_with_their_frame_counts_and_rates() {
         "trinity-gesticulator/gesticulator_jeremy_howard_20fps.bvh",
     ) {
         let b = bvh::parse(&String::from_utf8_lossy(&bytes)).unwrap();
-        for j in gesture_stages::motion::PAPER_JOINTS {
+        for j in gesture_motion::motion::PAPER_JOINTS {
             assert!(b.joint_index(j).is_some(), "{j}");
         }
     }
@@ -183,11 +183,11 @@ fn real_textgrids_long_and_short_forms() {
 }
 
 mod motion_round_trips {
-    use gesture_stages::formats::bvh::{self, Bvh};
-    use gesture_stages::geometry::fk::{global_transforms, local_rotation, rotation_channels};
-    use gesture_stages::geometry::rotation::angle_between;
-    use gesture_stages::motion::inverse::{self, InverseParams};
-    use gesture_stages::motion::{self, PAPER_JOINTS, forward};
+    use gesture_formats::bvh::{self, Bvh};
+    use gesture_motion::geometry::fk::{global_transforms, local_rotation, rotation_channels};
+    use gesture_motion::geometry::rotation::angle_between;
+    use gesture_motion::motion::inverse::{self, InverseParams};
+    use gesture_motion::motion::{self, PAPER_JOINTS, forward};
 
     const FILES: [&str; 4] = [
         "trinity-gesticulator/gesticulator_jeremy_howard_20fps.bvh",
@@ -323,8 +323,8 @@ mod motion_round_trips {
 }
 
 mod audio_on_real_speech {
-    use gesture_stages::formats::wav;
-    use gesture_stages::signal::audio::{AudioParams, features_100};
+    use gesture_formats::wav;
+    use gesture_signal::audio::{AudioParams, features_100};
 
     #[test]
     fn real_speech_gives_finite_features_and_plausible_pitch() {
@@ -381,7 +381,7 @@ mod audio_on_real_speech {
 
 #[test]
 fn every_fixture_word_in_cmudict_is_sourced_from_it_and_only_the_known_rest_by_letter_to_sound() {
-    use gesture_stages::lexicon::{FILLERS, Lexicon, Source, normalise};
+    use gesture_lexicon::{FILLERS, Lexicon, Source, normalise};
     let t = "every_fixture_word_in_cmudict_is_sourced_from_it_and_only_the_known_rest_by_letter_to_sound";
     let lexicon = Lexicon::new(None).unwrap();
     // CMUdict as the `arpabet` crate ships it: the oracle the lexicon must follow.

@@ -4,11 +4,11 @@
 //! and goes on from that round rather than from scratch; a checkpoint of
 //! other data or params is refused. Synthetic features keep it fast.
 
-use gesture_stages::align::checkpoint::{Phase, TrainCheckpoint};
-use gesture_stages::align::features::DIMS;
-use gesture_stages::align::train::{TrainError, TrainParams, Utterance, train, train_resumable};
-use gesture_stages::lexicon::{ARPABET_COUNT, PHONES};
-use gesture_stages::rng::Rng;
+use gesture_align::checkpoint::{Phase, TrainCheckpoint};
+use gesture_align::features::DIMS;
+use gesture_align::train::{TrainError, TrainParams, Utterance, train, train_resumable};
+use gesture_core::rng::Rng;
+use gesture_lexicon::{ARPABET_COUNT, PHONES};
 
 /// Owned frames and pronunciations of a few utterances.
 struct Corpus {

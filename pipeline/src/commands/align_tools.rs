@@ -5,14 +5,14 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, Float64Array, StringArray};
-use gesture_stages::InputError;
-use gesture_stages::align::model::AcousticModel;
-use gesture_stages::align::score::{BoundaryErrors, Span, boundary_errors};
-use gesture_stages::align::textgrids::{tier_spans, to_textgrid};
-use gesture_stages::align::{self, AlignParams};
-use gesture_stages::formats::{textgrid, transcript, wav};
-use gesture_stages::lexicon::{Lexicon, normalise};
+use arrow_array::{Array, Float64Array, StringArray};
+use gesture_align::AlignParams;
+use gesture_align::model::AcousticModel;
+use gesture_align::score::{BoundaryErrors, Span, boundary_errors};
+use gesture_align::textgrids::{tier_spans, to_textgrid};
+use gesture_core::InputError;
+use gesture_formats::{textgrid, transcript, wav};
+use gesture_lexicon::{Lexicon, normalise};
 use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
 use gesture_stages::tables::segment::SentenceWords;
 
@@ -97,9 +97,12 @@ pub fn align_file(
             words: tokens.clone(),
         }]
     };
-    let input = align::recording_input(stem, &rows, &samples, rate, &pron, params)
+    let input = gesture_align::recording_input(stem, &rows, &samples, rate, &pron, params)
         .map_err(|e| input_error(audio, e))?;
-    let sorted = align::Sorted::new(&input, align::align_recording(&input, model, params));
+    let sorted = gesture_align::Sorted::new(
+        &input,
+        gesture_align::align_recording(&input, model, params),
+    );
     // Poor fits are kept (the user asked for this file), but said.
     let warnings: Vec<String> = sorted
         .poor_fit_warning(params.max_transcript_cost)
@@ -174,7 +177,7 @@ fn table_spans(dir: &Path) -> Result<BTreeMap<String, Tiers>, PipelineError> {
         };
         let token = b.column_by_name("token").and_then(|c| {
             c.as_any()
-                .downcast_ref::<arrow::array::Int32Array>()
+                .downcast_ref::<arrow_array::Int32Array>()
                 .cloned()
         });
         let (Some(rec), Some(sid), Some(tier), Some(label), Some(start), Some(end), Some(token)) = (
@@ -194,7 +197,7 @@ fn table_spans(dir: &Path) -> Result<BTreeMap<String, Tiers>, PipelineError> {
         let mut last_token: Option<(String, i32)> = None;
         for r in 0..b.num_rows() {
             let l = label.value(r);
-            if align::is_silence_label(l) {
+            if gesture_align::is_silence_label(l) {
                 last_token = None;
                 continue;
             }

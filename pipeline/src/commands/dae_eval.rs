@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use gesture_stages::dae::eval::{Reconstruction, reconstruction};
+use gesture_nn::dae::eval::{Reconstruction, reconstruction};
 use gesture_stages::tables::motion_table;
 
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Artifact;
 use crate::engine::manifest::Manifest;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
@@ -14,7 +14,7 @@ use crate::stages::StageRef;
 use crate::stages::ingest::Ingest;
 use crate::stages::motion::Motion;
 use crate::stages::plan::SPLIT_LABEL;
-use gesture_stages::dae::model::DaeModel;
+use gesture_nn::dae::model::DaeModel;
 
 /// One split's reconstruction, with the joints it is reported by.
 pub struct Report {

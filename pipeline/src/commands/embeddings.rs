@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use gesture_stages::embed::{SpacyFiles, SpacyModel, WIDTH};
+use gesture_embed::{SpacyFiles, SpacyModel, WIDTH};
 use gesture_stages::tables::word_embeddings::EmbeddingsParams;
 
 use crate::error::PipelineError;
@@ -123,10 +123,11 @@ pub fn embed_texts(
 fn write_tokens(
     path: &Path,
     texts: &[String],
-    docs: &[gesture_stages::embed::SpacyDoc],
+    docs: &[gesture_embed::SpacyDoc],
 ) -> Result<(), PipelineError> {
-    use arrow::array::{ArrayRef, Float32Builder, Int32Builder, ListBuilder, StringBuilder};
-    use arrow::datatypes::{DataType, Field, Schema};
+    use arrow_array::ArrayRef;
+    use arrow_array::builder::{Float32Builder, Int32Builder, ListBuilder, StringBuilder};
+    use arrow_schema::{DataType, Field, Schema};
     use std::sync::Arc;
     let (mut text_i, mut tok_i, mut idx) = (
         Int32Builder::new(),
@@ -164,7 +165,7 @@ fn write_tokens(
         Arc::new(tok.finish()),
         Arc::new(vec.finish()),
     ];
-    let batch = arrow::record_batch::RecordBatch::try_new(schema, cols)
+    let batch = arrow_array::RecordBatch::try_new(schema, cols)
         .map_err(|e| PipelineError::Other(format!("internal: embed table: {e}")))?;
     let bytes =
         crate::engine::parquet_io::encode(&batch, &[]).map_err(|m| PipelineError::Parquet {

@@ -6,14 +6,14 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gesture_stages::eval::fgd::FgdModel;
-use gesture_stages::eval::metrics_table;
-use gesture_stages::eval::positions::{Positions, positions};
-use gesture_stages::eval::score::{ScoreParams, Sequences, score};
+use gesture_eval::eval::fgd::FgdModel;
+use gesture_eval::eval::metrics_table;
+use gesture_eval::eval::positions::{Positions, positions};
+use gesture_eval::eval::score::{ScoreParams, Sequences, score};
 use rayon::prelude::*;
 
 use crate::commands::tools::{input_error, read_bvh};
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;

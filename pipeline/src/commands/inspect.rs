@@ -3,14 +3,13 @@
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-use std::sync::Arc;
-
-use arrow::array::{ArrayRef, StringArray};
-use arrow::compute::concat_batches;
-use arrow::datatypes::{DataType, Field, Schema};
-use arrow::record_batch::RecordBatch;
-use arrow::util::display::{ArrayFormatter, FormatOptions};
-use arrow::util::pretty::pretty_format_batches;
+use arrow_array::RecordBatch;
+use arrow_array::{
+    Array, BooleanArray, FixedSizeListArray, Float32Array, Float64Array, Int8Array, Int16Array,
+    Int32Array, Int64Array, LargeStringArray, ListArray, StringArray, StructArray, UInt8Array,
+    UInt16Array, UInt32Array, UInt64Array,
+};
+use arrow_select::concat::concat_batches;
 use gesture_schemas::{FIELD_DOC_KEY, FIELD_UNIT_KEY};
 
 use crate::engine::config::Config;
@@ -127,41 +126,130 @@ pub fn inspect(path: &Path, head: usize) -> Result<String, PipelineError> {
         }
         let batch =
             concat_batches(&schema, &batches).map_err(|e| PipelineError::Other(e.to_string()))?;
-        let table = pretty_format_batches(&[truncated_cells(&batch)?])
-            .map_err(|e| PipelineError::Other(e.to_string()))?;
-        let _ = writeln!(out, "\nfirst {have} rows:\n{table}");
+        let _ = writeln!(out, "\nfirst {have} rows:\n{}", text_table(&batch));
     }
     Ok(out)
 }
 
-/// The batch as text columns, each cell cut to a readable width.
-fn truncated_cells(batch: &RecordBatch) -> Result<RecordBatch, PipelineError> {
+/// The batch as a text table (`| cell |` rows between `+---+` rules), each
+/// cell cut to a readable width. Written here rather than taken from
+/// arrow's pretty printer: that one comes with arrow-cast and arrow-ord,
+/// over two minutes of a clean release build on two cores, for this one
+/// command.
+fn text_table(batch: &RecordBatch) -> String {
     const WIDTH: usize = 60;
-    let opts = FormatOptions::default().with_null("null");
-    let mut fields = Vec::new();
-    let mut columns: Vec<ArrayRef> = Vec::new();
-    for (f, col) in batch.schema().fields().iter().zip(batch.columns()) {
-        let fmt = ArrayFormatter::try_new(col.as_ref(), &opts)
-            .map_err(|e| PipelineError::Other(e.to_string()))?;
-        let cells: Vec<String> = (0..col.len())
-            .map(|i| {
-                let s = fmt.value(i).to_string();
-                if s.chars().count() > WIDTH {
-                    format!("{}...", s.chars().take(WIDTH - 3).collect::<String>())
-                } else {
-                    s
-                }
+    let cut = |s: String| {
+        if s.chars().count() > WIDTH {
+            format!("{}...", s.chars().take(WIDTH - 3).collect::<String>())
+        } else {
+            s
+        }
+    };
+    let header: Vec<String> = batch
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    let rows: Vec<Vec<String>> = (0..batch.num_rows())
+        .map(|r| {
+            batch
+                .columns()
+                .iter()
+                .map(|c| cut(cell(c.as_ref(), r)))
+                .collect()
+        })
+        .collect();
+    let widths: Vec<usize> = (0..header.len())
+        .map(|c| {
+            rows.iter()
+                .map(|r| r[c].chars().count())
+                .chain([header[c].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let rule: String = widths.iter().fold("+".to_string(), |mut s, w| {
+        s.push_str(&"-".repeat(w + 2));
+        s.push('+');
+        s
+    });
+    let line = |cells: &[String]| {
+        cells
+            .iter()
+            .zip(&widths)
+            .fold("|".to_string(), |mut s, (c, w)| {
+                let pad = w - c.chars().count();
+                let _ = write!(s, " {c}{} |", " ".repeat(pad));
+                s
             })
-            .collect();
-        fields.push(Field::new(f.name(), DataType::Utf8, false));
-        columns.push(Arc::new(StringArray::from(cells)));
+    };
+    let mut out = format!("{rule}\n{}\n{rule}\n", line(&header));
+    for r in &rows {
+        let _ = writeln!(out, "{}", line(r));
     }
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns)
-        .map_err(|e| PipelineError::Other(e.to_string()))
+    out.push_str(&rule);
+    out
 }
 
-fn short_type(t: &arrow::datatypes::DataType) -> String {
-    use arrow::datatypes::DataType::*;
+/// One value as text: strings as they are, numbers as Rust prints them
+/// (floats with their shortest round-trip digits), lists in brackets,
+/// structs as `{field: value, ...}`, nulls as `null`.
+fn cell(col: &dyn Array, i: usize) -> String {
+    if col.is_null(i) {
+        return "null".into();
+    }
+    let any = col.as_any();
+    macro_rules! scalar {
+        ($($t:ty),*) => {$(
+            if let Some(a) = any.downcast_ref::<$t>() {
+                return format!("{:?}", a.value(i));
+            }
+        )*};
+    }
+    if let Some(a) = any.downcast_ref::<StringArray>() {
+        return a.value(i).to_string();
+    }
+    if let Some(a) = any.downcast_ref::<LargeStringArray>() {
+        return a.value(i).to_string();
+    }
+    scalar!(
+        Float32Array,
+        Float64Array,
+        Int8Array,
+        Int16Array,
+        Int32Array,
+        Int64Array,
+        UInt8Array,
+        UInt16Array,
+        UInt32Array,
+        UInt64Array,
+        BooleanArray
+    );
+    let list = |values: &dyn Array| {
+        let items: Vec<String> = (0..values.len()).map(|j| cell(values, j)).collect();
+        format!("[{}]", items.join(", "))
+    };
+    if let Some(a) = any.downcast_ref::<ListArray>() {
+        return list(a.value(i).as_ref());
+    }
+    if let Some(a) = any.downcast_ref::<FixedSizeListArray>() {
+        return list(a.value(i).as_ref());
+    }
+    if let Some(a) = any.downcast_ref::<StructArray>() {
+        let fields: Vec<String> = a
+            .fields()
+            .iter()
+            .zip(a.columns())
+            .map(|(f, c)| format!("{}: {}", f.name(), cell(c.as_ref(), i)))
+            .collect();
+        return format!("{{{}}}", fields.join(", "));
+    }
+    format!("<{}>", col.data_type())
+}
+
+fn short_type(t: &arrow_schema::DataType) -> String {
+    use arrow_schema::DataType::*;
     match t {
         List(f) => format!("List<{}>", short_type(f.data_type())),
         FixedSizeList(f, n) => format!("{}[{n}]", short_type(f.data_type())),
@@ -179,12 +267,12 @@ fn short_type(t: &arrow::datatypes::DataType) -> String {
 /// The model's input vector under `config`: one line per dimension (index,
 /// group, name), then the width of each group.
 pub fn layout(config: &crate::engine::config::Config) -> String {
-    use gesture_stages::text::layout::{Group, layout};
-    use gesture_stages::text::questions::QuestionSet;
+    use gesture_text::layout::{Group, layout};
+    use gesture_text::questions::QuestionSet;
     let dims = layout(
         &config.model.inputs,
         &QuestionSet::builtin(),
-        gesture_stages::embed::WIDTH,
+        gesture_embed::WIDTH,
         config.audio_features.numcep,
     );
     let mut out = String::from("index\tgroup\tname\n");

@@ -1,16 +1,16 @@
 //! `gesture preview` and the previews other commands write: BVH files to a
 //! GIF, a PNG contact sheet, or (when ffmpeg is installed) an MP4 with the
-//! sound. The drawing is `gesture_stages::preview`'s; this module reads the
+//! sound. The drawing is `gesture_eval::preview`'s; this module reads the
 //! files, picks the encoder by extension and writes atomically.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use gesture_stages::align::{self, SentenceAlignment};
-use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::formats::{transcript, wav};
-use gesture_stages::preview::{self, Loudness, Motion, PreviewParams, Scene, WordSpan};
+use gesture_align::SentenceAlignment;
+use gesture_eval::preview::{self, Loudness, Motion, PreviewParams, Scene, WordSpan};
+use gesture_formats::bvh::{self, Bvh};
+use gesture_formats::{transcript, wav};
 
 use crate::engine::fsutil::write_atomic;
 use crate::error::PipelineError;
@@ -99,7 +99,7 @@ pub fn spans_of(alignments: &[SentenceAlignment]) -> Vec<WordSpan> {
     alignments
         .iter()
         .flat_map(|a| a.words.iter())
-        .filter(|w| !align::is_silence_label(&w.label))
+        .filter(|w| !gesture_align::is_silence_label(&w.label))
         .map(|w| WordSpan {
             label: w.label.clone(),
             start_s: w.start_s,
@@ -134,7 +134,7 @@ pub fn write(r: &Request, out: &Path) -> Result<String, PipelineError> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let in_out = |e: gesture_stages::InputError| other(format!("{}: {e}", out.display()));
+    let in_out = |e: gesture_core::InputError| other(format!("{}: {e}", out.display()));
     match ext.as_deref() {
         Some("gif") => {
             let (bytes, frames) = preview::gif(&scene, &r.params).map_err(in_out)?;

@@ -3,20 +3,20 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, Float64Array, StringArray};
+use arrow_array::{Array, Float64Array, StringArray};
+use gesture_formats::bvh::{self, Bvh};
+use gesture_motion::motion::inverse::{self, InverseParams};
+use gesture_motion::motion::{self, forward};
 use gesture_schemas::{
     FORMAT_VERSION, META_FORMAT_VERSION, META_SCHEMA_VERSION, META_TABLE, MOTION,
 };
-use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::motion::inverse::{self, InverseParams};
-use gesture_stages::motion::{self, forward};
 use gesture_stages::tables::motion_table::{self, JOINTS_KEY};
 
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
-use gesture_stages::dae::model::DaeModel;
+use gesture_nn::dae::model::DaeModel;
 
 pub(crate) fn read_bvh(path: &Path) -> Result<Bvh, PipelineError> {
     let text = std::fs::read(path).map_err(PipelineError::io(path))?;
@@ -24,7 +24,7 @@ pub(crate) fn read_bvh(path: &Path) -> Result<Bvh, PipelineError> {
         .map_err(|e| PipelineError::Other(e.in_file(&path.display().to_string()).to_string()))
 }
 
-pub(crate) fn input_error(path: &Path, e: gesture_stages::InputError) -> PipelineError {
+pub(crate) fn input_error(path: &Path, e: gesture_core::InputError) -> PipelineError {
     PipelineError::Other(e.in_file(&path.display().to_string()).to_string())
 }
 
@@ -122,14 +122,14 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
             )));
         }
     };
-    let mask: arrow::array::BooleanArray = (0..sentences.len())
+    let mask: arrow_array::BooleanArray = (0..sentences.len())
         .map(|i| Some(sentences.value(i) == chosen))
         .collect();
-    let rows =
-        arrow::compute::filter_record_batch(&batch, &mask).map_err(|e| other(e.to_string()))?;
+    let rows = arrow_select::filter::filter_record_batch(&batch, &mask)
+        .map_err(|e| other(e.to_string()))?;
     let (expmap, width) = match &dae {
         Some(m) => {
-            let (codes, width) = gesture_stages::columns::float_list(&rows, "code", "code")
+            let (codes, width) = gesture_core::columns::float_list(&rows, "code", "code")
                 .map_err(|e| input_error(a.input, e))?;
             let decoded = m
                 .decode(&codes, width)
@@ -192,12 +192,12 @@ pub const DEMO_MOTION_SEED: u64 = 2020;
 
 /// Write `Motion/NAME.bvh` for every recording of a corpus that has an exact
 /// alignment (`Alignments/NAME.TextGrid`), its audio and its transcript: the
-/// demo corpus's procedural motion (`gesture_stages::demo_motion`); and
+/// demo corpus's procedural motion (`gesture_motion::demo_motion`); and
 /// `Beats/NAME.csv`, the beats it planted (for the beat-timing score).
 pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
-    use gesture_stages::demo_motion;
-    use gesture_stages::eval::beats::{BEATS_DIR, BeatMark, beats_csv};
-    use gesture_stages::formats::{textgrid, transcript, wav};
+    use gesture_eval::eval::beats::{BEATS_DIR, BeatMark, beats_csv};
+    use gesture_formats::{textgrid, transcript, wav};
+    use gesture_motion::demo_motion;
     let dir = data.join("Alignments");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .map_err(PipelineError::io(&dir))?
@@ -258,7 +258,7 @@ pub fn demo_motion(data: &Path) -> Result<String, PipelineError> {
             &audio,
             rate,
             &ends,
-            gesture_stages::rng::seed_of(name, DEMO_MOTION_SEED),
+            gesture_core::rng::seed_of(name, DEMO_MOTION_SEED),
         )
         .map_err(|e| fail(&tg_rel, e))?;
         let out = data.join(format!("Motion/{name}.bvh"));
@@ -288,11 +288,11 @@ pub fn audio_features_file(
     input: &Path,
     output: &Path,
     fps: f64,
-    params: &gesture_stages::signal::audio::AudioParams,
+    params: &gesture_signal::audio::AudioParams,
 ) -> Result<String, PipelineError> {
+    use gesture_formats::wav;
     use gesture_schemas::AUDIO_FEATURES;
-    use gesture_stages::formats::wav;
-    use gesture_stages::signal::audio;
+    use gesture_signal::audio;
     use gesture_stages::tables::audio_features;
     let bytes = std::fs::read(input).map_err(PipelineError::io(input))?;
     let (samples, rate) = wav::read_mono(&bytes).map_err(|e| input_error(input, e))?;
@@ -334,8 +334,8 @@ pub fn bench_step(
     warmup: usize,
     json: bool,
 ) -> Result<String, PipelineError> {
-    use gesture_stages::models::bilstm::LstmImpl;
-    use gesture_stages::step_bench::{Network, median, time};
+    use gesture_nn::models::bilstm::LstmImpl;
+    use gesture_nn::step_bench::{Network, median, time};
     let network = Network::parse(model)
         .ok_or_else(|| PipelineError::Other(format!("--model {model}: bilstm or dae")))?;
     let lstm_impl = LstmImpl::parse(lstm)

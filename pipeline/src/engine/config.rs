@@ -2,14 +2,14 @@
 
 use std::path::{Path, PathBuf};
 
-use gesture_stages::align::AlignParams;
-use gesture_stages::dae::DaeParams;
-use gesture_stages::eval::EvaluateParams;
-use gesture_stages::gesture::GestureParams;
-use gesture_stages::gesture::predict::SmoothingParams;
-use gesture_stages::motion::MotionParams;
-use gesture_stages::motion::render::RenderParams;
-use gesture_stages::signal::audio::AudioParams;
+use gesture_align::AlignParams;
+use gesture_eval::eval::EvaluateParams;
+use gesture_motion::motion::MotionParams;
+use gesture_motion::motion::render::RenderParams;
+use gesture_nn::dae::DaeParams;
+use gesture_nn::gesture::GestureParams;
+use gesture_nn::gesture::predict::SmoothingParams;
+use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
 use gesture_stages::tables::lexicon_table::LexiconParams;
 use gesture_stages::tables::segment::SegmentParams;

@@ -3,8 +3,8 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, StringArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{ArrayRef, StringArray};
 use gesture_schemas::{
     FAILURES, FORMAT_VERSION, META_FORMAT_VERSION, META_SCHEMA_VERSION, META_STAGE, META_TABLE,
 };

@@ -13,14 +13,16 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use gesture_stages::InputError;
-use gesture_stages::models::log_table::log_table;
-use gesture_stages::models::train::{Checkpoint, FitError, Hooks, LogRow, PhaseSpec, TrainError};
-use gesture_stages::models::weights::Weights;
+use gesture_core::InputError;
+use gesture_nn::models::log_table::log_table;
+use gesture_nn::models::train::{Checkpoint, FitError, Hooks, LogRow, PhaseSpec, TrainError};
+use gesture_nn::models::weights::Weights;
 
 use crate::engine::faults::crash_point;
+use crate::engine::inputs::Inputs;
 use crate::engine::parquet_io;
 use crate::engine::progress::EpochProgress;
 use crate::engine::stage::{ArtifactOutput, FitWork};
@@ -31,23 +33,72 @@ pub const LOG_FILE: &str = "training_log.parquet";
 /// The training loop's checkpoint in a fit's work folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
-/// A model stored as `config.json` + `weights.json` in an artifact folder:
-/// every reader of such an artifact (predict, synthesize, evaluate, the
-/// tools) loads it through [`ModelArtifact::load`].
+/// What a fitted artifact folder holds, read back: every reader of an
+/// artifact (the stages downstream, synthesize, evaluate, the tools) loads
+/// it through [`Artifact::load`], and stages that read one per shard hold a
+/// [`Loaded`] so that it is read once per run.
+pub trait Artifact: Sized {
+    /// The artifact in folder `dir`; errors name the file.
+    fn load(dir: &Path) -> Result<Self, InputError>;
+}
+
+/// A model stored as `config.json` + `weights.json` in an artifact folder.
 pub trait ModelArtifact: Sized {
     /// The model from the two files' bytes.
     fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError>;
+}
 
-    /// The model in artifact folder `dir`; errors name the file or folder.
+impl<T: ModelArtifact> Artifact for T {
     fn load(dir: &Path) -> Result<Self, InputError> {
-        let read = |name: &str| {
-            let p = dir.join(name);
-            std::fs::read(&p).map_err(|e| {
-                InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string())
-            })
-        };
-        let (config, weights) = (read(CONFIG_FILE)?, read(WEIGHTS_FILE)?);
+        let (config, weights) = (read_file(dir, CONFIG_FILE)?, read_file(dir, WEIGHTS_FILE)?);
         Self::from_files(&config, &weights).map_err(|e| e.in_file(&dir.display().to_string()))
+    }
+}
+
+/// File `name` of artifact folder `dir`; the error names the file.
+pub fn read_file(dir: &Path, name: &str) -> Result<Vec<u8>, InputError> {
+    let p = dir.join(name);
+    std::fs::read(&p)
+        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string()))
+}
+
+/// Artifacts loaded once per run: every shard of a stage that reads an
+/// artifact asks here, by the artifact's fingerprint, so a stage over a
+/// thousand recordings reads each model once (the registry builds a new
+/// graph, and so an empty cache, for every run).
+pub struct Loaded<T> {
+    by_fingerprint: Mutex<BTreeMap<String, Arc<T>>>,
+}
+
+impl<T> Loaded<T> {
+    pub const fn new() -> Self {
+        Self {
+            by_fingerprint: Mutex::new(BTreeMap::new()),
+        }
+    }
+}
+
+impl<T> Default for Loaded<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Artifact> Loaded<T> {
+    /// The artifact of input `name`, loaded on first use.
+    pub fn get(&self, inputs: &Inputs, name: &str) -> Result<Arc<T>, InputError> {
+        let input = inputs.artifact_input(name)?;
+        // A panic while loading poisons nothing we rely on: the map is only inserted into.
+        let mut cache = self
+            .by_fingerprint
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(model) = cache.get(&input.fingerprint) {
+            return Ok(Arc::clone(model));
+        }
+        let model = Arc::new(T::load(&input.path)?);
+        cache.insert(input.fingerprint.clone(), Arc::clone(&model));
+        Ok(model)
     }
 }
 

@@ -6,8 +6,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use arrow::record_batch::RecordBatch;
-use gesture_stages::InputError;
+use arrow_array::RecordBatch;
+use gesture_core::InputError;
 
 use crate::engine::parquet_io;
 
@@ -159,7 +159,12 @@ impl Inputs {
 
     /// The folder of artifact input `name`.
     pub fn artifact_dir(&self, name: &str) -> Result<&Path, InputError> {
-        Ok(&self.of_kind(name, InputKind::Artifact)?.path)
+        Ok(&self.artifact_input(name)?.path)
+    }
+
+    /// Artifact input `name`: its folder and fingerprint.
+    pub fn artifact_input(&self, name: &str) -> Result<&Input, InputError> {
+        self.of_kind(name, InputKind::Artifact)
     }
 }
 

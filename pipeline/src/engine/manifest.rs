@@ -8,7 +8,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use gesture_stages::{InputError, Issue, Severity};
+use gesture_core::InputError;
+use gesture_core::Issue;
+use gesture_core::Severity;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PipelineError;

@@ -9,8 +9,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use gesture_core::InputError;
+use gesture_core::Issue;
+use gesture_core::ShardOutput;
 use gesture_schemas::TableDef;
-use gesture_stages::{InputError, Issue, ShardOutput};
 use serde::Serialize;
 
 use crate::engine::config::Config;

@@ -4,23 +4,29 @@
 
 use std::collections::BTreeMap;
 
+use gesture_align::AlignParams;
+use gesture_align::model::AcousticModel;
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
+use gesture_formats::textgrid;
 use gesture_schemas::ALIGNMENTS;
-use gesture_stages::align::model::AcousticModel;
-use gesture_stages::align::{self, AlignParams};
-use gesture_stages::formats::textgrid;
 use gesture_stages::tables::lexicon_table::Pronouncer;
-use gesture_stages::{InputError, ShardOutput};
 
-use super::align_model::{AlignModel, MODEL_FILE, add_lexicon, recording_input, textgrid_file};
+use super::align_model::{AlignModel, add_lexicon, recording_input, textgrid_file};
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::plan::{per_recording, upstream_manifest};
 use super::segment::Segment;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
+use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
 
-pub struct Align;
+/// The stage, holding the acoustic model once loaded (see [`Loaded`]).
+#[derive(Default)]
+pub struct Align {
+    acoustic: Loaded<AcousticModel>,
+}
 
 const MODEL: StageRef = StageRef::of::<AlignModel>();
 /// The input name of the model and of an imported TextGrid.
@@ -30,7 +36,7 @@ const TEXTGRID: &str = "textgrid";
 impl StageDef for Align {
     type Params = AlignParams;
     const NAME: &'static str = "align";
-    const VERSION: u32 = align::VERSION;
+    const VERSION: u32 = gesture_align::VERSION;
     const OUTPUT: Output = Output::Table(&ALIGNMENTS);
     const UPSTREAM: &'static [StageRef] = &[
         StageRef::of::<Segment>(),
@@ -79,8 +85,10 @@ impl StageDef for Align {
                 .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
             let tg = textgrid::parse(&bytes).map_err(|e| e.in_file(rel))?;
             let sentences = shard.inputs.read("sentences")?;
-            return align::textgrids::import_textgrid(&shard.id, &sentences, &tg, &pron, params)
-                .map_err(|e| e.in_file(rel));
+            return gesture_align::textgrids::import_textgrid(
+                &shard.id, &sentences, &tg, &pron, params,
+            )
+            .map_err(|e| e.in_file(rel));
         }
         if !shard.inputs.contains(MODEL_INPUT) {
             return Err(InputError::new(format!(
@@ -88,11 +96,7 @@ impl StageDef for Align {
                 MODEL.name, MODEL.name
             )));
         }
-        let file = shard.inputs.artifact_dir(MODEL_INPUT)?.join(MODEL_FILE);
-        let text = std::fs::read_to_string(&file)
-            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
-        let model = AcousticModel::from_json(&text)
-            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
+        let model = self.acoustic.get(&shard.inputs, MODEL_INPUT)?;
         let input = recording_input(
             ctx,
             &shard.id,
@@ -101,7 +105,7 @@ impl StageDef for Align {
             &pron,
             params,
         )?;
-        align::alignments_table(&input, &model, params)
+        gesture_align::alignments_table(&input, &model, params)
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

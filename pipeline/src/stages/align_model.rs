@@ -9,11 +9,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gesture_stages::InputError;
-use gesture_stages::align::checkpoint::{Phase, TrainCheckpoint};
-use gesture_stages::align::model::AcousticModel;
-use gesture_stages::align::train::TrainError;
-use gesture_stages::align::{self, AlignParams, RecordingInput};
+use gesture_align::checkpoint::{Phase, TrainCheckpoint};
+use gesture_align::model::AcousticModel;
+use gesture_align::train::TrainError;
+use gesture_align::{AlignParams, RecordingInput};
+use gesture_core::InputError;
 use gesture_stages::tables::lexicon_table::Pronouncer;
 use gesture_stages::tables::segment;
 use rayon::prelude::*;
@@ -28,6 +28,7 @@ use super::{
     StageRef,
 };
 use crate::engine::config::Config;
+use crate::engine::fit::{Artifact, read_file};
 use crate::engine::inputs::read_shard;
 use crate::error::PipelineError;
 
@@ -134,7 +135,7 @@ fn train_from(
             failed.get_or_insert(e);
         }
     };
-    let trained = align::train_model_resumable(refs, params, resume, &mut on_round);
+    let trained = gesture_align::train_model_resumable(refs, params, resume, &mut on_round);
     match failed {
         Some(e) => Err(e),
         None => Ok(trained.map(|m| (m, log))),
@@ -153,6 +154,17 @@ fn json_lines<T: Serialize>(rows: &[T]) -> Vec<u8> {
 
 /// The model file inside the artifact folder.
 pub const MODEL_FILE: &str = "acoustic_model.json";
+
+/// The acoustic model of an `acoustic_model` artifact folder.
+impl Artifact for AcousticModel {
+    fn load(dir: &Path) -> Result<Self, InputError> {
+        let file = dir.join(MODEL_FILE);
+        let text = String::from_utf8(read_file(dir, MODEL_FILE)?)
+            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))?;
+        AcousticModel::from_json(&text)
+            .map_err(|e| InputError::new(format!("{}: {e}", file.display())))
+    }
+}
 
 /// Where `gesture run` puts the acoustic model of build folder `build`.
 pub fn model_dir(build: &Path) -> PathBuf {
@@ -189,13 +201,14 @@ pub fn recording_input(
 ) -> Result<RecordingInput, InputError> {
     let (file, samples, rate) = recording_audio(ctx, &read_shard(recordings)?)?;
     let rows = segment::sentence_words(&read_shard(sentences)?)?;
-    align::recording_input(id, &rows, &samples, rate, pron, params).map_err(|e| e.in_file(&file))
+    gesture_align::recording_input(id, &rows, &samples, rate, pron, params)
+        .map_err(|e| e.in_file(&file))
 }
 
 impl StageDef for AlignModel {
     type Params = AlignParams;
     const NAME: &'static str = "align_model";
-    const VERSION: u32 = align::VERSION;
+    const VERSION: u32 = gesture_align::VERSION;
     const OUTPUT: Output = Output::Artifact(&ACOUSTIC_MODEL);
     const UPSTREAM: &'static [StageRef] = &[SENTENCES, RECORDINGS, LEXICON];
 

@@ -3,10 +3,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::AUDIO_FEATURES;
-use gesture_stages::signal::audio::AudioParams;
+use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::audio_features;
-use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::plan::{per_recording, recording_audio};

@@ -2,9 +2,10 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::AUDIO_STATS;
 use gesture_stages::tables::audio_features;
-use gesture_stages::{InputError, ShardOutput};
 
 use super::audio_features::AudioFeatures;
 use super::ingest::Ingest;

@@ -4,20 +4,25 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
+use gesture_nn::dae::{self, codes};
 use gesture_schemas::DAE_CODES;
-use gesture_stages::dae::{self, codes};
-use gesture_stages::{InputError, ShardOutput};
 
 use super::dae_model::DaeModelStage;
 use super::motion::Motion;
 use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
-use gesture_stages::dae::model::DaeModel;
+use gesture_nn::dae::model::DaeModel;
 
-pub struct DaeCodes;
+/// The stage, holding the DAE once loaded (see [`Loaded`]).
+#[derive(Default)]
+pub struct DaeCodes {
+    dae: Loaded<DaeModel>,
+}
 
 const MOTION: StageRef = StageRef::of::<Motion>();
 const MODEL: StageRef = StageRef::of::<DaeModelStage>();
@@ -52,7 +57,7 @@ impl StageDef for DaeCodes {
                 "no DAE model: dae_model failed; see `gesture status`",
             ));
         }
-        let model = DaeModel::load(shard.inputs.artifact_dir(MODEL_INPUT)?)?;
+        let model = self.dae.get(&shard.inputs, MODEL_INPUT)?;
         model.check_joints(joints, "motion")?;
         let file = format!("motion/{}.parquet", shard.id);
         codes::codes_table(&shard.inputs.read("motion")?, &model).map_err(|e| e.in_file(&file))

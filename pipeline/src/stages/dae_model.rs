@@ -10,10 +10,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, Float64Array};
-use gesture_stages::InputError;
-use gesture_stages::columns::float_list;
-use gesture_stages::dae::{self, DaeModel, DaeParams, FitData};
+use arrow_array::{Array, Float64Array};
+use gesture_core::InputError;
+use gesture_core::columns::float_list;
+use gesture_nn::dae::{self, DaeModel, DaeParams, FitData};
 use serde::Serialize;
 
 use super::ingest::Ingest;
@@ -78,10 +78,7 @@ fn frames(inputs: &Inputs, prefix: &str) -> Result<Vec<f32>, InputError> {
     Ok(out)
 }
 
-pub(crate) fn f64_column(
-    b: &arrow::array::RecordBatch,
-    name: &str,
-) -> Result<Vec<f64>, InputError> {
+pub(crate) fn f64_column(b: &arrow_array::RecordBatch, name: &str) -> Result<Vec<f64>, InputError> {
     let c = b
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<Float64Array>())

@@ -10,11 +10,13 @@
 //! - `none`: nothing to prepare.
 
 use std::collections::{BTreeMap, BTreeSet};
+
+use crate::engine::fit::{Artifact, read_file};
 use std::path::Path;
 
-use gesture_stages::InputError;
-use gesture_stages::embed::static_vectors::key;
-use gesture_stages::embed::{Embedder, SpacyFiles, StaticFit, StaticVectors};
+use gesture_core::InputError;
+use gesture_embed::static_vectors::key;
+use gesture_embed::{Embedder, SpacyFiles, StaticFit, StaticVectors};
 use gesture_stages::tables::segment::sentence_words;
 use gesture_stages::tables::word_embeddings::{EmbeddingsParams, Provider};
 
@@ -49,7 +51,7 @@ fn model_input(rel: &str) -> String {
 impl StageDef for EmbedderStage {
     type Params = EmbeddingsParams;
     const NAME: &'static str = "embedder";
-    const VERSION: u32 = gesture_stages::embed::VERSION;
+    const VERSION: u32 = gesture_embed::VERSION;
     const OUTPUT: Output = Output::Artifact(&EMBEDDER_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[SENTENCES];
 
@@ -126,7 +128,7 @@ impl StageDef for EmbedderStage {
                 for batch in shard.inputs.read_all("sentences")? {
                     let splits = batch
                         .column_by_name("split")
-                        .and_then(|c| c.as_any().downcast_ref::<arrow::array::StringArray>())
+                        .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())
                         .ok_or_else(|| InputError::at("sentences.split", "missing column"))?;
                     for (row, s) in sentence_words(&batch)?.into_iter().enumerate() {
                         for w in &s.words {
@@ -200,29 +202,27 @@ impl StageDef for EmbedderStage {
 }
 
 /// The provider of an `embedder` artifact folder, ready to embed.
-pub fn load_embedder(dir: &Path) -> Result<Embedder, InputError> {
-    let read = |name: &str| {
-        let p = dir.join(name);
-        std::fs::read(&p).map_err(|e| {
-            InputError::new(format!("cannot read: {e}")).in_file(&p.display().to_string())
-        })
-    };
-    let info: serde_json::Value = serde_json::from_slice(&read(INFO_FILE)?)
-        .map_err(|e| InputError::new(format!("not JSON: {e}")).in_file(INFO_FILE))?;
-    match info["provider"].as_str() {
-        Some("spacy") => {
-            let folder = info["folder"].as_str().unwrap_or_default();
-            let model =
-                load_spacy(Path::new(folder)).map_err(|e| InputError::new(e.to_string()))?;
-            Ok(Embedder::Spacy(Box::new(model)))
+impl Artifact for Embedder {
+    fn load(dir: &Path) -> Result<Embedder, InputError> {
+        let read = |name: &str| read_file(dir, name);
+        let info: serde_json::Value = serde_json::from_slice(&read(INFO_FILE)?)
+            .map_err(|e| InputError::new(format!("not JSON: {e}")).in_file(INFO_FILE))?;
+        match info["provider"].as_str() {
+            Some("spacy") => {
+                let folder = info["folder"].as_str().unwrap_or_default();
+                let model =
+                    load_spacy(Path::new(folder)).map_err(|e| InputError::new(e.to_string()))?;
+                Ok(Embedder::Spacy(Box::new(model)))
+            }
+            Some("static") => {
+                let v: StaticVectors =
+                    serde_json::from_slice(&read(STATIC_FILE)?).map_err(|e| {
+                        InputError::new(format!("not static vectors: {e}")).in_file(STATIC_FILE)
+                    })?;
+                Ok(Embedder::Static(v))
+            }
+            Some("none") => Ok(Embedder::None),
+            other => Err(InputError::new(format!("unknown provider {other:?}")).in_file(INFO_FILE)),
         }
-        Some("static") => {
-            let v: StaticVectors = serde_json::from_slice(&read(STATIC_FILE)?).map_err(|e| {
-                InputError::new(format!("not static vectors: {e}")).in_file(STATIC_FILE)
-            })?;
-            Ok(Embedder::Static(v))
-        }
-        Some("none") => Ok(Embedder::None),
-        other => Err(InputError::new(format!("unknown provider {other:?}")).in_file(INFO_FILE)),
     }
 }

@@ -3,9 +3,10 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::EMBEDDING_STATS;
 use gesture_stages::tables::word_embeddings;
-use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::plan::train_split;

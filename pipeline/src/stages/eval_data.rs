@@ -3,11 +3,11 @@
 //! mean pose, so that any exp maps of its sentences (natural, reconstructed,
 //! predicted) become positions the same way.
 
-use gesture_stages::InputError;
-use gesture_stages::eval::positions::{Positions, expmap_positions};
-use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::motion::inverse::{InverseParams, expmaps_to_bvh, mean_pose};
-use gesture_stages::motion::select_joints;
+use gesture_core::InputError;
+use gesture_eval::eval::positions::{Positions, expmap_positions};
+use gesture_formats::bvh::{self, Bvh};
+use gesture_motion::motion::inverse::{InverseParams, expmaps_to_bvh, mean_pose};
+use gesture_motion::motion::select_joints;
 use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
@@ -103,8 +103,8 @@ pub fn ids(inputs: &Inputs, prefix: &str) -> Vec<String> {
 }
 
 /// The first `time_s` of each run of rows of one sentence, in table order.
-fn sentence_starts(b: &arrow::array::RecordBatch) -> Result<Vec<f64>, InputError> {
-    use arrow::array::{Float64Array, StringArray};
+fn sentence_starts(b: &arrow_array::RecordBatch) -> Result<Vec<f64>, InputError> {
+    use arrow_array::{Float64Array, StringArray};
     let ids = b
         .column_by_name("sentence_id")
         .and_then(|c| c.as_any().downcast_ref::<StringArray>())

@@ -16,17 +16,17 @@
 //! Beside the GENEA measures: the code MSE (each system's DAE code against
 //! natural motion's, frame by frame; a model's own predicted code) and,
 //! where the corpus has `Beats/<recording>.csv` (the demo does), the beat
-//! timing score of `gesture_stages::eval::beats`.
+//! timing score of `gesture_eval::eval::beats`.
 
 use std::collections::BTreeMap;
 
-use gesture_stages::InputError;
-use gesture_stages::eval::beats::{BEATS_DIR, parse_beats};
-use gesture_stages::eval::extras::Extras;
-use gesture_stages::eval::score::{Sequences, score};
-use gesture_stages::eval::{EvaluateParams, metrics_table};
-use gesture_stages::gesture::predict::{PredictedSentence, model_sentences, models_in};
-use gesture_stages::rng::seed_of;
+use gesture_core::InputError;
+use gesture_core::rng::seed_of;
+use gesture_eval::eval::beats::{BEATS_DIR, parse_beats};
+use gesture_eval::eval::extras::Extras;
+use gesture_eval::eval::score::{Sequences, score};
+use gesture_eval::eval::{EvaluateParams, metrics_table};
+use gesture_nn::gesture::predict::{PredictedSentence, model_sentences, models_in};
 use gesture_stages::tables::motion_table;
 use serde::Serialize;
 
@@ -46,11 +46,11 @@ use super::{
     StageRef, corpus_fingerprint,
 };
 use crate::engine::config::Config;
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Artifact;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
-use gesture_stages::dae::model::DaeModel;
-use gesture_stages::eval::fgd::FgdModel;
+use gesture_eval::eval::fgd::FgdModel;
+use gesture_nn::dae::model::DaeModel;
 
 pub struct Evaluate;
 

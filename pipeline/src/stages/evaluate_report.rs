@@ -4,9 +4,9 @@
 
 use std::collections::BTreeMap;
 
-use gesture_stages::eval::fgd::{FgdModel, scoring_stride};
-use gesture_stages::eval::plots as plot;
-use gesture_stages::eval::score::{Scored, report_table};
+use gesture_eval::eval::fgd::{FgdModel, scoring_stride};
+use gesture_eval::eval::plots as plot;
+use gesture_eval::eval::score::{Scored, report_table};
 
 /// The report's text: the table, the notes on the measures, what was left out.
 /// `fgd_stride`: the FGD windows' stride as configured (0: half a window).
@@ -109,12 +109,12 @@ pub const PREVIEW_SENTENCES: usize = 2;
 /// One GIF per preview sentence (`preview_<sentence>.gif`) and the report's
 /// section showing them.
 pub fn preview_section(
-    previews: &[(String, Vec<(String, gesture_stages::formats::bvh::Bvh)>)],
+    previews: &[(String, Vec<(String, gesture_formats::bvh::Bvh)>)],
     fps: f64,
     files: &mut BTreeMap<String, Vec<u8>>,
     problems: &mut Vec<String>,
 ) -> String {
-    use gesture_stages::preview::{Motion, PreviewParams, Scene, gif};
+    use gesture_eval::preview::{Motion, PreviewParams, Scene, gif};
     if previews.is_empty() {
         return String::new();
     }

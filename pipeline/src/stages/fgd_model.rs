@@ -9,8 +9,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gesture_stages::InputError;
-use gesture_stages::eval::fgd::{self, FgdModel, FgdParams};
+use gesture_core::InputError;
+use gesture_eval::eval::fgd::{self, FgdModel, FgdParams};
 use serde::Serialize;
 
 use super::eval_data::{RecordingMotion, Render, ids};

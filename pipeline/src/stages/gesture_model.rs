@@ -15,13 +15,13 @@
 use std::collections::BTreeMap;
 use std::marker::PhantomData;
 
-use gesture_stages::InputError;
-use gesture_stages::gesture::inputs::{extend, recording_rows};
-use gesture_stages::gesture::windows::Sequences;
-use gesture_stages::gesture::{self, Ablation, FitData, GestureModel, GestureParams};
-use gesture_stages::text::layout::Group;
-use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::Vectoriser;
+use gesture_core::InputError;
+use gesture_nn::gesture::inputs::{extend, recording_rows};
+use gesture_nn::gesture::windows::Sequences;
+use gesture_nn::gesture::{self, Ablation, FitData, GestureModel, GestureParams};
+use gesture_text::layout::Group;
+use gesture_text::questions::QuestionSet;
+use gesture_text::vector::Vectoriser;
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;

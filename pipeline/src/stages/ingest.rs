@@ -2,9 +2,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::Severity;
+use gesture_core::ShardOutput;
 use gesture_schemas::RECORDINGS;
 use gesture_stages::tables::ingest::{self, IngestParams, RecordingSource, SourceFile};
-use gesture_stages::{InputError, Severity, ShardOutput};
 use rayon::prelude::*;
 
 use super::plan::SPLIT_LABEL;
@@ -119,7 +121,7 @@ impl StageDef for Ingest {
     }
 
     fn labels(&self, out: &ShardOutput) -> BTreeMap<String, String> {
-        use arrow::array::{Array, StringArray};
+        use arrow_array::{Array, StringArray};
         out.batch
             .column_by_name("split")
             .and_then(|c| c.as_any().downcast_ref::<StringArray>())

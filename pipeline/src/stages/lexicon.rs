@@ -3,10 +3,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
+use gesture_lexicon::Lexicon;
 use gesture_schemas::LEXICON;
-use gesture_stages::lexicon::Lexicon;
 use gesture_stages::tables::lexicon_table::{self, LexiconParams};
-use gesture_stages::{InputError, ShardOutput};
 
 use super::plan::all_shards;
 use super::segment::Segment;

@@ -3,11 +3,12 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
+use gesture_formats::bvh;
+use gesture_motion::motion::MotionParams;
 use gesture_schemas::MOTION;
-use gesture_stages::formats::bvh;
-use gesture_stages::motion::MotionParams;
 use gesture_stages::tables::motion_table;
-use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::plan::{corpus_file, per_recording};

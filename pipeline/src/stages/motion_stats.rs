@@ -2,9 +2,10 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::MOTION_STATS;
 use gesture_stages::tables::motion_table;
-use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::motion::Motion;

@@ -3,9 +3,9 @@
 //! over every shard of a table; and reading a corpus file a recordings row
 //! names.
 
-use arrow::array::{Array, StringArray};
-use arrow::record_batch::RecordBatch;
-use gesture_stages::InputError;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, StringArray};
+use gesture_core::InputError;
 
 use super::{Ctx, Inputs, Plan, PlannedShard, StageRef};
 use crate::engine::hashes::blake3_hex;
@@ -280,7 +280,6 @@ pub fn recording_audio(
 ) -> Result<(String, Vec<f32>, u32), InputError> {
     let (file, bytes) = corpus_file(ctx, recordings, "audio")?
         .ok_or_else(|| InputError::new("recording has no audio"))?;
-    let (samples, rate) =
-        gesture_stages::formats::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
+    let (samples, rate) = gesture_formats::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
     Ok((file, samples, rate))
 }

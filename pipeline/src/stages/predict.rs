@@ -5,10 +5,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
+use gesture_nn::gesture::GestureModel;
+use gesture_nn::gesture::predict::{self, Predictor, SmoothingParams};
 use gesture_schemas::PREDICTIONS;
-use gesture_stages::gesture::GestureModel;
-use gesture_stages::gesture::predict::{self, Predictor, SmoothingParams};
-use gesture_stages::{InputError, ShardOutput};
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
@@ -19,11 +20,16 @@ use super::plan::{add_artifact_to_all, add_corpus_shard, per_shard_of_all};
 use super::text_features::TextFeatures;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
-use gesture_stages::dae::model::DaeModel;
+use gesture_nn::dae::model::DaeModel;
 
-pub struct Predict;
+/// The stage, holding the models once loaded (see [`Loaded`]).
+#[derive(Default)]
+pub struct Predict {
+    dae: Loaded<DaeModel>,
+    models: Loaded<GestureModel>,
+}
 
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
@@ -76,13 +82,16 @@ impl StageDef for Predict {
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
         let inputs = &shard.inputs;
-        let dae = DaeModel::load(inputs.artifact_dir("dae").map_err(|_| {
-            InputError::new("no DAE model: run `gesture run --until dae_model` first")
-        })?)?;
+        if !inputs.contains("dae") {
+            return Err(InputError::new(
+                "no DAE model: run `gesture run --until dae_model` first",
+            ));
+        }
+        let dae = self.dae.get(inputs, "dae")?;
         let mut models = Vec::new();
         for (name, _) in MODELS {
-            if let Ok(dir) = inputs.artifact_dir(name) {
-                let m = GestureModel::load(dir)?;
+            if inputs.contains(name) {
+                let m = self.models.get(inputs, name)?;
                 let v = vectoriser_of(inputs, &m.inputs)?;
                 models.push((name, m, v));
             }

@@ -6,19 +6,19 @@
 //! come from the reference BVH (`[render] reference`, default the first
 //! training recording's), its mean pose; the root therefore stays at the
 //! reference's mean pose. Frames between sentences follow the fill rule of
-//! `gesture_stages::motion::render` (a blend to the training mean pose).
+//! `gesture_motion::motion::render` (a blend to the training mean pose).
 //! The artifact also holds that skeleton with its mean pose as one frame
 //! ([`SKELETON_FILE`]), which `gesture synthesize` renders on.
 
 use std::collections::BTreeMap;
 
-use arrow::array::{Array, StringArray};
-use gesture_stages::InputError;
-use gesture_stages::formats::bvh::{self, Bvh};
-use gesture_stages::gesture::predict::{PredictedSentence, model_sentences};
-use gesture_stages::motion::inverse::mean_pose;
-use gesture_stages::motion::render::{Placed, RenderParams, fill, grid_frames_for, render};
-use gesture_stages::motion::select_joints;
+use arrow_array::{Array, StringArray};
+use gesture_core::InputError;
+use gesture_formats::bvh::{self, Bvh};
+use gesture_motion::motion::inverse::mean_pose;
+use gesture_motion::motion::render::{Placed, RenderParams, fill, grid_frames_for, render};
+use gesture_motion::motion::select_joints;
+use gesture_nn::gesture::predict::{PredictedSentence, model_sentences};
 use serde::{Deserialize, Serialize};
 
 use super::dae_model::f64_column;
@@ -62,8 +62,8 @@ pub struct RenderStageParams {
 }
 
 /// A recordings shard's float column `name` (one row), if set.
-fn number(b: &arrow::array::RecordBatch, name: &str) -> Option<f64> {
-    use arrow::array::{Float64Array, Int64Array};
+fn number(b: &arrow_array::RecordBatch, name: &str) -> Option<f64> {
+    use arrow_array::{Float64Array, Int64Array};
     let c = b.column_by_name(name)?;
     if c.is_empty() || c.is_null(0) {
         return None;

@@ -2,9 +2,10 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::SENTENCES;
 use gesture_stages::tables::segment::{self, SegmentParams};
-use gesture_stages::{InputError, ShardOutput};
 
 use super::ingest::Ingest;
 use super::plan::per_upstream_shard;

@@ -3,10 +3,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::TEXT_FEATURES;
 use gesture_stages::tables::text_features::{self, TextFeaturesParams};
-use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::{InputError, ShardOutput};
+use gesture_text::questions::QuestionSet;
 
 use super::align::Align;
 use super::plan::per_shard_of_all;

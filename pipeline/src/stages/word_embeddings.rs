@@ -3,18 +3,25 @@
 
 use std::collections::BTreeMap;
 
+use gesture_core::InputError;
+use gesture_core::ShardOutput;
 use gesture_schemas::WORD_EMBEDDINGS;
 use gesture_stages::tables::word_embeddings::{self, Provider};
-use gesture_stages::{InputError, ShardOutput};
 
-use super::embedder::{EmbedderStage, load_embedder};
+use super::embedder::EmbedderStage;
 use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
+use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
+use gesture_embed::Embedder;
 
-pub struct WordEmbeddings;
+/// The stage, holding the embedding provider once loaded (see [`Loaded`]).
+#[derive(Default)]
+pub struct WordEmbeddings {
+    embedder: Loaded<Embedder>,
+}
 
 const SENTENCES: StageRef = StageRef::of::<Segment>();
 const EMBEDDER: StageRef = StageRef::of::<EmbedderStage>();
@@ -49,7 +56,7 @@ impl StageDef for WordEmbeddings {
                 "no embedding provider: stage embedder failed; see `gesture status`",
             ));
         }
-        let embedder = load_embedder(shard.inputs.artifact_dir(EMBEDDER_INPUT)?)?;
+        let embedder = self.embedder.get(&shard.inputs, EMBEDDER_INPUT)?;
         let file = format!("sentences/{}.parquet", shard.id);
         word_embeddings::word_embeddings(&shard.inputs.read("sentences")?, &embedder)
             .map_err(|e| e.in_file(&file))

@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
 
 use super::{
     AlignParams, Aligned, FILLER_LABEL, SentenceAlignment, is_silence_label, score, table,

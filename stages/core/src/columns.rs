@@ -3,8 +3,8 @@
 //!
 //! Knows column shapes only, not any stage's schema or rules.
 
-use arrow::array::{Array, Float32Array, ListArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, Float32Array, ListArray};
 
 use crate::error::InputError;
 
@@ -49,12 +49,12 @@ pub fn float_list(
 pub fn frame_keys(
     batch: &RecordBatch,
     table: &str,
-) -> Result<(arrow::array::StringArray, arrow::array::Int32Array), InputError> {
+) -> Result<(arrow_array::StringArray, arrow_array::Int32Array), InputError> {
     let s = batch
         .column_by_name("sentence_id")
         .and_then(|c| {
             c.as_any()
-                .downcast_ref::<arrow::array::StringArray>()
+                .downcast_ref::<arrow_array::StringArray>()
                 .cloned()
         })
         .ok_or_else(|| InputError::at(format!("{table}.sentence_id"), "missing column"))?;
@@ -62,7 +62,7 @@ pub fn frame_keys(
         .column_by_name("frame")
         .and_then(|c| {
             c.as_any()
-                .downcast_ref::<arrow::array::Int32Array>()
+                .downcast_ref::<arrow_array::Int32Array>()
                 .cloned()
         })
         .ok_or_else(|| InputError::at(format!("{table}.frame"), "missing column"))?;
@@ -117,11 +117,11 @@ impl MeanStd {
 /// audio_stats and embedding_stats) from an accumulator, `names[d]` naming
 /// dimension `d` as (feature, dim within it).
 pub fn stats_batch(
-    schema: arrow::datatypes::SchemaRef,
+    schema: arrow_schema::SchemaRef,
     acc: &MeanStd,
     names: impl Fn(usize) -> (String, i32),
 ) -> Result<RecordBatch, InputError> {
-    use arrow::array::{ArrayRef, Float64Array, Int32Array, Int64Array, StringArray};
+    use arrow_array::{ArrayRef, Float64Array, Int32Array, Int64Array, StringArray};
     use std::sync::Arc;
     let (mean, std, n) = acc.finish();
     let (feature, dim): (Vec<String>, Vec<i32>) = (0..acc.dims()).map(names).unzip();
@@ -139,7 +139,7 @@ pub fn stats_batch(
 /// Row-major `values`, `width` per row, as the `List<Float32>` column
 /// `column` of `schema` (its item field, so the batch matches the schema).
 pub fn float_list_column(
-    schema: &arrow::datatypes::Schema,
+    schema: &arrow_schema::Schema,
     column: &str,
     values: Vec<f32>,
     width: usize,
@@ -148,15 +148,15 @@ pub fn float_list_column(
         .field_with_name(column)
         .map(|f| f.data_type().clone())
     {
-        Ok(arrow::datatypes::DataType::List(f)) => f,
-        _ => std::sync::Arc::new(arrow::datatypes::Field::new(
+        Ok(arrow_schema::DataType::List(f)) => f,
+        _ => std::sync::Arc::new(arrow_schema::Field::new(
             "item",
-            arrow::datatypes::DataType::Float32,
+            arrow_schema::DataType::Float32,
             true,
         )),
     };
     let rows = values.len() / width.max(1);
-    let offsets = arrow::buffer::OffsetBuffer::from_lengths(std::iter::repeat_n(width, rows));
+    let offsets = arrow_buffer::OffsetBuffer::from_lengths(std::iter::repeat_n(width, rows));
     ListArray::new(
         item,
         offsets,

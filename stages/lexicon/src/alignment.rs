@@ -4,8 +4,8 @@
 
 use std::sync::Arc;
 
-use arrow::array::{Array, ArrayRef, Float64Array, Int32Array, StringArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, ArrayRef, Float64Array, Int32Array, StringArray};
 use gesture_core::error::InputError;
 use gesture_schemas::ALIGNMENTS;
 

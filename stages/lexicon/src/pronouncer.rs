@@ -3,8 +3,8 @@
 
 use std::collections::HashMap;
 
-use arrow::array::{Array, Int32Array, ListArray, StringArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, Int32Array, ListArray, StringArray};
 use gesture_core::error::InputError;
 
 use crate::normalize::normalise;

@@ -1,7 +1,7 @@
 //! The words of a `sentences` table, as the lexicon and the aligner read them.
 
-use arrow::array::{Array, Float64Array, ListArray, StringArray, StructArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, Float64Array, ListArray, StringArray, StructArray};
 use gesture_core::error::InputError;
 
 /// One sentence's transcript span and words, as later stages read them.

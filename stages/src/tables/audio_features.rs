@@ -8,19 +8,19 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{
+use arrow_array::RecordBatch;
+use arrow_array::{
     Array, ArrayRef, Float32Array, Float64Array, Int32Array, ListArray, StringArray,
 };
-use arrow::buffer::OffsetBuffer;
-use arrow::datatypes::{DataType, Field};
-use arrow::record_batch::RecordBatch;
+use arrow_buffer::OffsetBuffer;
+use arrow_schema::{DataType, Field};
 use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS};
 
-use crate::columns::{MeanStd, float_list, stats_batch};
-use crate::error::{InputError, Issue};
-use crate::output::ShardOutput;
-use crate::signal::audio::{AudioParams, Frame, Frames100, features_100};
 use crate::tables::segment::sentence_frames;
+use gesture_core::columns::{MeanStd, float_list, stats_batch};
+use gesture_core::error::{InputError, Issue};
+use gesture_core::output::ShardOutput;
+use gesture_signal::audio::{AudioParams, Frame, Frames100, features_100};
 
 /// Version of the audio feature code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;

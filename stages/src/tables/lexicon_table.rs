@@ -1,20 +1,21 @@
 //! Stage `lexicon`: table `sentences` (every shard) -> table `lexicon`:
 //! every normalised word of the corpus's sentences with its pronunciations
-//! and their source ([`crate::lexicon`]), and the reader the aligner uses to
+//! and their source ([`gesture_lexicon`]), and the reader the aligner uses to
 //! pronounce a sentence.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, Int32Builder, ListBuilder, StringBuilder};
-use arrow::record_batch::RecordBatch;
+use arrow_array::ArrayRef;
+use arrow_array::RecordBatch;
+use arrow_array::builder::{Int32Builder, ListBuilder, StringBuilder};
 use gesture_schemas::LEXICON;
 use serde::{Deserialize, Serialize};
 
-use crate::error::InputError;
-use crate::lexicon::{Lexicon, normalise};
-use crate::output::ShardOutput;
 use crate::tables::segment::sentence_words;
+use gesture_core::error::InputError;
+use gesture_core::output::ShardOutput;
+use gesture_lexicon::{Lexicon, normalise};
 
 pub use gesture_lexicon::pronouncer::{PhonePron, Pronouncer};
 

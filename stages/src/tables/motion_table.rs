@@ -3,35 +3,35 @@
 //! table `motion_stats`.
 //!
 //! Each sentence takes its frames `frame_start .. frame_start + frame_count`
-//! of the recording's grid motion ([`crate::motion::forward`]), so its rows
+//! of the recording's grid motion ([`gesture_motion::motion::forward`]), so its rows
 //! line up with `audio_features` and `text_features`. Also the motion table of
 //! a whole recording (`gesture bvh2features`) and the reader of its `expmap`
 //! column (`gesture features2bvh`).
 //!
 //! Owns: the `motion` and `motion_stats` tables' rows and metadata. Must not
 //! touch the motion math (joint selection, resampling, exponential maps:
-//! [`crate::motion`]) nor read files: the caller parses the BVH.
+//! [`gesture_motion::motion`]) nor read files: the caller parses the BVH.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{
+use arrow_array::RecordBatch;
+use arrow_array::{
     Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int32Array, Int64Array,
     StringArray,
 };
-use arrow::datatypes::{DataType, Field};
-use arrow::record_batch::RecordBatch;
+use arrow_schema::{DataType, Field};
 use gesture_schemas::{FrameGrid, MOTION, MOTION_STATS};
 
-use crate::columns::{MeanStd, float_list, float_list_column};
-use crate::error::{InputError, Issue};
-use crate::formats::bvh::Bvh;
-use crate::motion::forward::{GridMotion, grid_frames, sample_on_grid};
-use crate::motion::{MotionParams, select_joints};
-use crate::output::ShardOutput;
 use crate::tables::segment::sentence_frames;
+use gesture_core::columns::{MeanStd, float_list, float_list_column};
+use gesture_core::error::{InputError, Issue};
+use gesture_core::output::ShardOutput;
+use gesture_formats::bvh::Bvh;
+use gesture_motion::motion::forward::{GridMotion, grid_frames, sample_on_grid};
+use gesture_motion::motion::{MotionParams, select_joints};
 
-/// Version of the motion code (these two stages and [`crate::motion`]); bump
+/// Version of the motion code (these two stages and [`gesture_motion::motion`]); bump
 /// when the output of either stage changes for the same input.
 pub const VERSION: u32 = 1;
 

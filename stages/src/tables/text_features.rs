@@ -1,27 +1,27 @@
 //! Stage `text_features`: sentences + alignments + word_embeddings -> table
 //! `text_features`, the per-frame linguistic features of every aligned
-//! sentence (definitions in [`crate::text::features`]).
+//! sentence (definitions in [`gesture_text::features`]).
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
-use arrow::array::{
-    ArrayRef, BooleanBuilder, Float32Builder, Float64Builder, Int32Builder, ListBuilder,
-    StringBuilder,
+use arrow_array::ArrayRef;
+use arrow_array::RecordBatch;
+use arrow_array::builder::{
+    BooleanBuilder, Float32Builder, Float64Builder, Int32Builder, ListBuilder, StringBuilder,
 };
-use arrow::record_batch::RecordBatch;
 use gesture_schemas::TEXT_FEATURES;
 use serde::{Deserialize, Serialize};
 
-use crate::align;
-use crate::columns::float_list;
-use crate::embed::WIDTH;
-use crate::error::InputError;
-use crate::lexicon::PHONES;
-use crate::output::ShardOutput;
 use crate::tables::segment::{sentence_frames, sentence_words};
-use crate::text::features::{SentenceText, sentence_frames as frames_of};
-use crate::text::questions::QuestionSet;
+use gesture_core::columns::float_list;
+use gesture_core::error::InputError;
+use gesture_core::output::ShardOutput;
+use gesture_embed::WIDTH;
+use gesture_lexicon::PHONES;
+use gesture_lexicon::alignment;
+use gesture_text::features::{SentenceText, sentence_frames as frames_of};
+use gesture_text::questions::QuestionSet;
 
 /// Version of the text feature code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -128,7 +128,7 @@ pub fn text_features(
     }
     let frames = sentence_frames(sentences)?;
     let written = sentence_words(sentences)?;
-    let aligned: HashMap<String, align::SentenceAlignment> = align::from_table(alignments)?
+    let aligned: HashMap<String, alignment::SentenceAlignment> = alignment::from_table(alignments)?
         .into_iter()
         .map(|s| (s.sentence_id.clone(), s))
         .collect();
@@ -217,11 +217,11 @@ impl Embeddings {
         let (values, width) = float_list(b, "vector", "word_embeddings.vector")?;
         let sid = b
             .column_by_name("sentence_id")
-            .and_then(|c| c.as_any().downcast_ref::<arrow::array::StringArray>())
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())
             .ok_or_else(|| InputError::at("word_embeddings.sentence_id", "missing column"))?;
         let wi = b
             .column_by_name("word_index")
-            .and_then(|c| c.as_any().downcast_ref::<arrow::array::Int32Array>())
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::Int32Array>())
             .ok_or_else(|| InputError::at("word_embeddings.word_index", "missing column"))?;
         let mut row: HashMap<String, HashMap<i32, usize>> = HashMap::new();
         for r in 0..b.num_rows() {

@@ -1,25 +1,26 @@
 //! Stage `word_embeddings`: table `sentences` (one recording) + a provider
-//! ([`crate::embed::Embedder`]) -> table `word_embeddings`, one row per
+//! ([`gesture_embed::Embedder`]) -> table `word_embeddings`, one row per
 //! transcript word with its tokens and 96-D vector.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{
-    ArrayRef, BooleanBuilder, Float32Builder, Int32Builder, ListBuilder, StringArray, StringBuilder,
+use arrow_array::RecordBatch;
+use arrow_array::builder::{
+    BooleanBuilder, Float32Builder, Int32Builder, ListBuilder, StringBuilder,
 };
-use arrow::record_batch::RecordBatch;
+use arrow_array::{ArrayRef, StringArray};
 use gesture_schemas::{EMBEDDING_STATS, WORD_EMBEDDINGS};
 use serde::{Deserialize, Serialize};
 
-use crate::columns::{MeanStd, float_list, stats_batch};
-use crate::embed::{self, Embedder};
-use crate::error::InputError;
-use crate::output::ShardOutput;
 use crate::tables::segment::sentence_words;
+use gesture_core::columns::{MeanStd, float_list, stats_batch};
+use gesture_core::error::InputError;
+use gesture_core::output::ShardOutput;
+use gesture_embed::Embedder;
 
 /// Code version of the stage; bump when its output changes.
-pub const VERSION: u32 = embed::VERSION;
+pub const VERSION: u32 = gesture_embed::VERSION;
 
 /// Parquet metadata key naming the provider that made a shard.
 pub const PROVIDER_KEY: &str = "gesture.embedding_provider";
@@ -118,7 +119,7 @@ pub fn word_embeddings(
 /// Per-dimension mean and population std of the vectors of `tables` (the
 /// train split's word_embeddings shards), each transcript word once.
 pub fn embedding_stats(tables: &[RecordBatch]) -> Result<ShardOutput, InputError> {
-    let mut acc = MeanStd::new(embed::WIDTH);
+    let mut acc = MeanStd::new(gesture_embed::WIDTH);
     for t in tables {
         let (values, width) = float_list(t, "vector", "word_embeddings.vector")?;
         if values.is_empty() {

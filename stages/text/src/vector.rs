@@ -5,8 +5,8 @@
 
 use std::collections::HashMap;
 
-use arrow::array::{Array, BooleanArray, Float64Array, Int32Array, ListArray, StringArray};
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
+use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, ListArray, StringArray};
 
 use crate::features::{Bme, POSITIONS};
 use crate::layout::{AUDIO_SCALARS, CONTEXT, Dim, Group, layout};
@@ -124,12 +124,12 @@ impl Vectoriser {
             .map(|r| ((asid.value(r), aframe.value(r)), r))
             .collect();
         let (mfcc, numcep) = float_list(audio, "mfcc", "audio_features.mfcc")?;
-        let scalars: Vec<&arrow::array::Float32Array> = AUDIO_SCALARS
+        let scalars: Vec<&arrow_array::Float32Array> = AUDIO_SCALARS
             .iter()
             .map(|s| {
                 audio
                     .column_by_name(s)
-                    .and_then(|c| c.as_any().downcast_ref::<arrow::array::Float32Array>())
+                    .and_then(|c| c.as_any().downcast_ref::<arrow_array::Float32Array>())
                     .ok_or_else(|| InputError::at(format!("audio_features.{s}"), "missing column"))
             })
             .collect::<Result<_, _>>()?;
@@ -186,7 +186,7 @@ impl Vectoriser {
                             let v = t.embedding.value(r);
                             let v = v
                                 .as_any()
-                                .downcast_ref::<arrow::array::Float32Array>()
+                                .downcast_ref::<arrow_array::Float32Array>()
                                 .filter(|v| v.len() == n)
                                 .ok_or_else(|| {
                                     InputError::at(
@@ -317,10 +317,8 @@ impl TextColumns {
 mod tests {
     use std::sync::Arc;
 
-    use arrow::array::{
-        ArrayRef, BooleanBuilder, Float32Array, Float32Builder, Float64Array, Int32Array,
-        ListBuilder, StringArray,
-    };
+    use arrow_array::builder::{BooleanBuilder, Float32Builder, ListBuilder};
+    use arrow_array::{ArrayRef, Float32Array, Float64Array, Int32Array, StringArray};
     use gesture_schemas::{AUDIO_FEATURES, AUDIO_STATS, EMBEDDING_STATS, TEXT_FEATURES};
 
     use super::*;
@@ -393,7 +391,7 @@ mod tests {
 
     /// Stats whose every dimension has mean `m` and std `s`.
     fn stats(
-        schema: arrow::datatypes::SchemaRef,
+        schema: arrow_schema::SchemaRef,
         names: &[(&str, usize)],
         m: f64,
         s: f64,

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow::record_batch::RecordBatch;
-use gesture_stages::InputError;
+use arrow_array::RecordBatch;
+use gesture_core::InputError;
 use serde::de::DeserializeOwned;
 
 use crate::engine::parquet_io;

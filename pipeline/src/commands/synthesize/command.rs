@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use gesture_stages::align::textgrids::to_textgrid;
-use gesture_stages::formats::{bvh, textgrid};
+use gesture_align::textgrids::to_textgrid;
+use gesture_formats::{bvh, textgrid};
 
 use super::{Synthesizer, Words};
 use crate::engine::fsutil::write_atomic;

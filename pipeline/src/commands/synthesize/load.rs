@@ -3,22 +3,22 @@
 
 use std::path::Path;
 
-use gesture_stages::dae::model::DaeModel;
-use gesture_stages::formats::bvh::{self};
-use gesture_stages::gesture::GestureModel;
-use gesture_stages::lexicon::Lexicon;
+use gesture_formats::bvh::{self};
+use gesture_lexicon::Lexicon;
+use gesture_nn::dae::model::DaeModel;
+use gesture_nn::gesture::GestureModel;
 use gesture_stages::tables::lexicon_table::LexiconParams;
-use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::Vectoriser;
+use gesture_text::questions::QuestionSet;
+use gesture_text::vector::Vectoriser;
 
-use crate::engine::fit::ModelArtifact;
+use crate::engine::fit::Artifact;
 use crate::error::PipelineError;
 use crate::stages::align::Align;
 use crate::stages::align_model::{AlignModel, MODEL_FILE};
 use crate::stages::audio_features::AudioFeatures;
 use crate::stages::audio_stats::AudioStats;
 use crate::stages::dae_model::DaeModelStage;
-use crate::stages::embedder::{EmbedderStage, load_embedder};
+use crate::stages::embedder::EmbedderStage;
 use crate::stages::embedding_stats::EmbeddingStats;
 use crate::stages::gesture_model::MODELS;
 use crate::stages::ingest::Ingest;
@@ -29,6 +29,7 @@ use crate::stages::render::{PosedSkeleton, Render, RenderStageParams, SKELETON_F
 use crate::stages::segment::Segment;
 use crate::stages::text_features::TextFeatures;
 use crate::stages::{StageDef, StageRef};
+use gesture_embed::Embedder;
 
 use super::build::{artifact, built_params, corpus_table, in_build, missing, other, output_dir};
 use super::{Fitted, Synthesizer};
@@ -54,7 +55,7 @@ impl Synthesizer {
         let lexicon = Lexicon::new(None).map_err(|e| other(e.to_string()))?;
         let acoustic_dir = artifact(build, StageRef::of::<AlignModel>())?;
         let acoustic = crate::commands::align_tools::load_model(&acoustic_dir.join(MODEL_FILE))?;
-        let embedder = load_embedder(&artifact(build, StageRef::of::<EmbedderStage>())?)
+        let embedder = Embedder::load(&artifact(build, StageRef::of::<EmbedderStage>())?)
             .map_err(|e| in_build(build, e))?;
         let dae = DaeModel::load(&artifact(build, StageRef::of::<DaeModelStage>())?)
             .map_err(|e| in_build(build, e))?;

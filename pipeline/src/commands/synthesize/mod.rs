@@ -14,29 +14,29 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use arrow::record_batch::RecordBatch;
-use gesture_stages::InputError;
-use gesture_stages::align::model::AcousticModel;
-use gesture_stages::align::{self, AlignParams, Aligned, SentenceAlignment};
-use gesture_stages::dae::model::DaeModel;
-use gesture_stages::embed::Embedder;
-use gesture_stages::formats::bvh::Bvh;
-use gesture_stages::formats::transcript::{self, Transcript};
-use gesture_stages::formats::wav;
-use gesture_stages::gesture::GestureModel;
-use gesture_stages::gesture::predict::{
+use arrow_array::RecordBatch;
+use gesture_align::model::AcousticModel;
+use gesture_align::{AlignParams, Aligned, SentenceAlignment};
+use gesture_core::InputError;
+use gesture_embed::Embedder;
+use gesture_formats::bvh::Bvh;
+use gesture_formats::transcript::{self, Transcript};
+use gesture_formats::wav;
+use gesture_lexicon::Lexicon;
+use gesture_nn::dae::model::DaeModel;
+use gesture_nn::gesture::GestureModel;
+use gesture_nn::gesture::predict::{
     Predictor, SmoothingParams, model_sentences, predictions_table,
 };
-use gesture_stages::lexicon::Lexicon;
-use gesture_stages::signal::audio::AudioParams;
+use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::audio_features::audio_table;
 use gesture_stages::tables::ingest::{IngestParams, RecordingSource, SourceFile, ingest_parsed};
 use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
 use gesture_stages::tables::segment::{self, SegmentParams, SentenceWords, sentence_words};
 use gesture_stages::tables::text_features::{TextFeaturesParams, text_features};
 use gesture_stages::tables::word_embeddings::word_embeddings;
-use gesture_stages::text::questions::QuestionSet;
-use gesture_stages::text::vector::Vectoriser;
+use gesture_text::questions::QuestionSet;
+use gesture_text::vector::Vectoriser;
 
 use crate::engine::hashes::blake3_hex;
 use crate::error::PipelineError;
@@ -214,7 +214,8 @@ impl Synthesizer {
                 warnings.join("; ")
             )));
         }
-        let alignment_table = align::table(&id, &alignments).map_err(|e| other(e.to_string()))?;
+        let alignment_table =
+            gesture_align::table(&id, &alignments).map_err(|e| other(e.to_string()))?;
         lap("align", &mut t);
         let audio = audio_table(&sentences, &samples, rate, &self.audio)
             .map_err(audio_err)?
@@ -293,7 +294,7 @@ impl Synthesizer {
             span: None,
             words: t.words().map(|w| w.word.clone()).collect(),
         }];
-        let input = align::recording_input(id, &rows, samples, rate, pron, &self.align)
+        let input = gesture_align::recording_input(id, &rows, samples, rate, pron, &self.align)
             .map_err(|e| other(e.to_string()))?;
         if input.sentences.is_empty() {
             return Err(other(format!(
@@ -315,14 +316,14 @@ impl Synthesizer {
             mean_adapt_passes: 0,
             ..self.align.clone()
         };
-        let a = align::align_recording(&input, &self.acoustic, &breaks)
+        let a = gesture_align::align_recording(&input, &self.acoustic, &breaks)
             .remove(0)
             .map_err(other)?;
         let mut times: BTreeMap<i32, (f64, f64)> = BTreeMap::new();
         for w in a
             .words
             .iter()
-            .filter(|w| !align::is_silence_label(&w.label))
+            .filter(|w| !gesture_align::is_silence_label(&w.label))
         {
             if let Some(k) = w.token {
                 let e = times.entry(k).or_insert((w.start_s, w.end_s));
@@ -354,7 +355,7 @@ impl Synthesizer {
         warnings: &mut Vec<String>,
     ) -> Result<Vec<SentenceAlignment>, PipelineError> {
         let rows = sentence_words(sentences).map_err(|e| other(e.to_string()))?;
-        let input = align::recording_input(id, &rows, samples, rate, pron, &self.align)
+        let input = gesture_align::recording_input(id, &rows, samples, rate, pron, &self.align)
             .map_err(|e| other(e.to_string()))?;
         warnings.extend(input.issues.iter().map(|i| {
             format!(
@@ -363,8 +364,8 @@ impl Synthesizer {
                 i.error
             )
         }));
-        let results = align::align_recording(&input, &self.acoustic, &self.align);
-        let sorted = align::Sorted::new(&input, results);
+        let results = gesture_align::align_recording(&input, &self.acoustic, &self.align);
+        let sorted = gesture_align::Sorted::new(&input, results);
         warnings.extend(
             sorted.failed.iter().map(|(id, why)| {
                 format!("{id}: not aligned ({why}); its frames take the mean pose")

@@ -5,11 +5,13 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
+use gesture_core::InputError;
+use gesture_core::Severity;
+use gesture_core::ShardOutput;
 use gesture_schemas::{
     FORMAT_VERSION, META_FORMAT_VERSION, META_PARAMS_HASH, META_SCHEMA_VERSION, META_STAGE,
     META_STAGE_VERSION, META_TABLE,
 };
-use gesture_stages::{InputError, Severity, ShardOutput};
 
 use crate::engine::faults::crash_point;
 use crate::engine::fsutil::write_atomic;

@@ -15,7 +15,7 @@ pub mod score;
 
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray};
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray};
 use gesture_schemas::METRICS;
 
 /// One row of the `metrics` table.

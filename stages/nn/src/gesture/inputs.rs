@@ -4,7 +4,7 @@
 
 use std::collections::HashMap;
 
-use arrow::record_batch::RecordBatch;
+use arrow_array::RecordBatch;
 
 use super::windows::Sequences;
 use gesture_core::columns::{float_list, frame_keys};

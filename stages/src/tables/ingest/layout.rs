@@ -17,8 +17,8 @@
 
 use std::collections::BTreeMap;
 
-use crate::error::InputError;
-use crate::formats::transcript::TRANSCRIPT_EXTENSIONS;
+use gesture_core::error::InputError;
+use gesture_formats::transcript::TRANSCRIPT_EXTENSIONS;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {

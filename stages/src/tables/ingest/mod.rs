@@ -13,22 +13,22 @@ mod split;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{
-    ArrayRef, Float64Array, Float64Builder, Int32Array, Int32Builder, Int64Array, ListBuilder,
-    StringArray, StringBuilder, StructBuilder,
+use arrow_array::RecordBatch;
+use arrow_array::builder::{
+    Float64Builder, Int32Builder, ListBuilder, StringBuilder, StructBuilder,
 };
-use arrow::datatypes::{DataType, Fields};
-use arrow::record_batch::RecordBatch;
+use arrow_array::{ArrayRef, Float64Array, Int32Array, Int64Array, StringArray};
+use arrow_schema::{DataType, Fields};
 use gesture_schemas::RECORDINGS;
 use serde::{Deserialize, Serialize};
 
 pub use layout::{Discovery, Layout, RecordingFiles, discover, subset_of};
 pub use split::SplitRules;
 
-use crate::error::{InputError, Issue};
-use crate::formats::transcript::{self, Transcript};
-use crate::formats::{bvh, wav};
-use crate::output::ShardOutput;
+use gesture_core::error::{InputError, Issue};
+use gesture_core::output::ShardOutput;
+use gesture_formats::transcript::{self, Transcript};
+use gesture_formats::{bvh, wav};
 
 /// Version of the ingest code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -453,12 +453,12 @@ mod tests {
     #[test]
     fn bad_word_times_are_flagged_on_the_word() {
         let t = Transcript {
-            format: crate::formats::transcript::TranscriptFormat::Tsv,
-            segments: vec![crate::formats::transcript::Segment {
+            format: gesture_formats::transcript::TranscriptFormat::Tsv,
+            segments: vec![gesture_formats::transcript::Segment {
                 words: [(0.0, 1.0), (0.5, 1.5), (1.0, 0.9), (1.2, 1.4), (2.0, 9.0)]
                     .iter()
                     .enumerate()
-                    .map(|(i, &(s, e))| crate::formats::transcript::Word {
+                    .map(|(i, &(s, e))| gesture_formats::transcript::Word {
                         word: format!("w{i}"),
                         start_s: Some(s),
                         end_s: Some(e),

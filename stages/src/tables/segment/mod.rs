@@ -23,17 +23,17 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use arrow::array::{
-    Array, ArrayRef, Float64Array, Float64Builder, Int32Array, Int64Array, ListArray, ListBuilder,
-    StringArray, StringBuilder, StructArray, StructBuilder,
+use arrow_array::RecordBatch;
+use arrow_array::builder::{Float64Builder, ListBuilder, StringBuilder, StructBuilder};
+use arrow_array::{
+    Array, ArrayRef, Float64Array, Int32Array, Int64Array, ListArray, StringArray, StructArray,
 };
-use arrow::datatypes::DataType;
-use arrow::record_batch::RecordBatch;
+use arrow_schema::DataType;
 use gesture_schemas::{FrameGrid, SENTENCES};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{InputError, Issue};
-use crate::output::ShardOutput;
+use gesture_core::error::{InputError, Issue};
+use gesture_core::output::ShardOutput;
 
 pub use gesture_lexicon::sentences::{SentenceWords, sentence_words, sentences_err};
 
