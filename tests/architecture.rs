@@ -381,7 +381,12 @@ fn no_source_file_is_over_500_lines_tests_aside() {
             if name == "tests.rs" || file.components().any(|c| c.as_os_str() == "tests") {
                 continue;
             }
-            let lines = fs::read_to_string(file).expect("source").lines().count();
+            // Inline test modules (from a top-level `#[cfg(test)]` on) are tests.
+            let lines = fs::read_to_string(file)
+                .expect("source")
+                .lines()
+                .take_while(|l| !l.starts_with("#[cfg(test)]"))
+                .count();
             if lines > 500 {
                 long.push(format!("{} ({lines} lines)", file.display()));
             }

@@ -56,7 +56,7 @@ impl Corpus {
         // the tests check the machinery; `make demo` trains the paper's.
         // Without the spaCy model (`make models`), the word embeddings are
         // zeros here; tests/embed.rs checks the model itself.
-        let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
+        let model = gesture_pipeline::stages::spacy_model::spacy_model_dir(&Default::default());
         let provider = if model.join("config.cfg").is_file() {
             "spacy"
         } else {

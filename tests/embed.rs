@@ -7,8 +7,8 @@ use std::process::Command;
 
 use arrow_array::{Array, BooleanArray, Float32Array, ListArray, StringArray};
 use gesture_embed::WIDTH;
-use gesture_pipeline::commands::embeddings::{load_spacy, spacy_model_dir};
 use gesture_pipeline::engine::inputs::read_shard;
+use gesture_pipeline::stages::spacy_model::{load_spacy, spacy_model_dir};
 use gesture_test_support as support;
 
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");

@@ -74,7 +74,7 @@ fn get(m: &[(String, String, String, f64)], split: &str, system: &str, metric: &
 fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     let test = "the_demo_preset_trains_predicts_renders_and_beats_the_controls";
     let (dir, data) = support::demo_with_motion(Path::new(BIN));
-    let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
+    let model = gesture_pipeline::stages::spacy_model::spacy_model_dir(&Default::default());
     let config = dir.path().join("c.toml");
     if model.join("config.cfg").is_file() {
         fs::write(&config, "").unwrap();

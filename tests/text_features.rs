@@ -37,7 +37,7 @@ struct Demo {
 impl Demo {
     fn new(test: &str) -> Self {
         let (dir, data) = support::demo_with_motion(Path::new(BIN));
-        let model = gesture_pipeline::commands::embeddings::spacy_model_dir(&Default::default());
+        let model = gesture_pipeline::stages::spacy_model::spacy_model_dir(&Default::default());
         let provider = if model.join("config.cfg").is_file() {
             "spacy"
         } else {

@@ -189,7 +189,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
         } => {
             let config = Config::load(config.as_deref())?;
             let dir = model.unwrap_or_else(|| {
-                gesture_pipeline::commands::embeddings::spacy_model_dir(&config.embeddings)
+                gesture_pipeline::stages::spacy_model::spacy_model_dir(&config.embeddings)
             });
             let texts = match (text, file) {
                 (Some(t), _) => vec![t],

@@ -22,11 +22,11 @@ use gesture_stages::tables::word_embeddings::{EmbeddingsParams, Provider};
 
 use super::plan::all_shards;
 use super::segment::Segment;
+use super::spacy_model::{load_spacy, spacy_model_dir};
 use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
     StageRef,
 };
-use crate::commands::embeddings::{load_spacy, spacy_model_dir};
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 

@@ -1,13 +1,20 @@
 //! What the evaluation stages read: each recording's sentences of motion
 //! (exp maps at the frame grid's rate) with the recording's skeleton and
 //! mean pose, so that any exp maps of its sentences (natural, reconstructed,
-//! predicted) become positions the same way.
+//! predicted) become positions the same way; and the systems the
+//! `evaluate` stage scores beside natural motion (the pooled sentences, the
+//! mismatched control, the models' predictions, the beats).
+
+use std::collections::BTreeMap;
 
 use gesture_core::InputError;
+use gesture_core::rng::seed_of;
+use gesture_eval::eval::beats::parse_beats;
 use gesture_eval::eval::positions::{Positions, expmap_positions};
 use gesture_formats::bvh::{self, Bvh};
 use gesture_motion::motion::inverse::{InverseParams, expmaps_to_bvh, mean_pose};
 use gesture_motion::motion::select_joints;
+use gesture_nn::gesture::predict::{PredictedSentence, model_sentences, models_in};
 use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
@@ -120,4 +127,101 @@ fn sentence_starts(b: &arrow_array::RecordBatch) -> Result<Vec<f64>, InputError>
         }
     }
     Ok(out)
+}
+
+/// Every sentence's exp maps of inputs `<prefix>/<id>`: (recording, sentence, exp maps).
+pub(super) fn pool(
+    inputs: &Inputs,
+    prefix: &str,
+) -> Result<Vec<(String, String, Vec<f64>)>, InputError> {
+    let mut out = Vec::new();
+    for id in ids(inputs, prefix) {
+        let b = inputs.read(&format!("{prefix}/{id}"))?;
+        for (s, v) in
+            motion_table::sentences(&b).map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?
+        {
+            out.push((id.clone(), s, v));
+        }
+    }
+    Ok(out)
+}
+
+/// The mismatched control's motion for `sentence` of `recording`
+/// (`frames` x `width`): a sentence of another recording, at least as long
+/// when one is, drawn by seed; else the longest, repeated. None without
+/// another recording.
+pub(super) fn mismatched(
+    pool: &[(String, String, Vec<f64>)],
+    (recording, sentence): (&str, &str),
+    frames: usize,
+    width: usize,
+    seed: u64,
+) -> Option<Vec<f64>> {
+    let others: Vec<&(String, String, Vec<f64>)> =
+        pool.iter().filter(|(r, _, _)| r != recording).collect();
+    let long: Vec<_> = others
+        .iter()
+        .filter(|(_, _, v)| v.len() >= frames * width)
+        .collect();
+    let pick = seed_of(sentence, seed) as usize;
+    let source = match long.len() {
+        0 => &others.iter().max_by_key(|(_, _, v)| v.len())?.2,
+        n => &long[pick % n].2,
+    };
+    if source.is_empty() {
+        return None;
+    }
+    Some(
+        source
+            .iter()
+            .copied()
+            .cycle()
+            .take(frames * width)
+            .collect(),
+    )
+}
+
+pub(super) fn to_f32(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// Every model's predicted sentences in predictions input `name`, by
+/// model and sentence id; empty when the recording has no predictions.
+pub(super) fn predictions_of(
+    inputs: &Inputs,
+    name: &str,
+) -> Result<BTreeMap<String, BTreeMap<String, PredictedSentence>>, InputError> {
+    let mut out = BTreeMap::new();
+    if inputs.table(name).is_err() {
+        return Ok(out);
+    }
+    let b = inputs.read(name)?;
+    let file = format!("{}.parquet", name.replacen('_', "/", 1));
+    for m in models_in(&b) {
+        let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
+        out.insert(
+            m,
+            sentences.into_iter().map(|s| (s.id.clone(), s)).collect(),
+        );
+    }
+    Ok(out)
+}
+
+/// The beat onsets of corpus input `name` (a beats file), if planned.
+pub(super) fn beats_of(
+    ctx: &Ctx<'_>,
+    inputs: &Inputs,
+    name: &str,
+) -> Result<Option<Vec<f64>>, InputError> {
+    let Some(rel) = inputs.corpus_path(name) else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(ctx.data_dir.join(rel))
+        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+    Ok(Some(
+        parse_beats(&text, rel)?
+            .into_iter()
+            .map(|b| b.onset_s)
+            .collect(),
+    ))
 }

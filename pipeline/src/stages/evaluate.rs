@@ -21,17 +21,16 @@
 use std::collections::BTreeMap;
 
 use gesture_core::InputError;
-use gesture_core::rng::seed_of;
-use gesture_eval::eval::beats::{BEATS_DIR, parse_beats};
+use gesture_eval::eval::beats::BEATS_DIR;
 use gesture_eval::eval::extras::Extras;
 use gesture_eval::eval::score::{Sequences, score};
 use gesture_eval::eval::{EvaluateParams, metrics_table};
-use gesture_nn::gesture::predict::{PredictedSentence, model_sentences, models_in};
-use gesture_stages::tables::motion_table;
 use serde::Serialize;
 
 use super::dae_model::{DaeModelStage, f64_column};
-use super::eval_data::{RecordingMotion, Render, ids};
+use super::eval_data::{
+    RecordingMotion, Render, beats_of, ids, mismatched, pool, predictions_of, to_f32,
+};
 use super::evaluate_report::{
     PREVIEW_SENTENCES, SUMMARY_FILE, plots, preview_section, summary_text,
 };
@@ -87,96 +86,6 @@ fn add_artifact(ctx: &Ctx<'_>, me: &str, upstream: StageRef, name: &str, inputs:
         let fp = e.blake3.clone().unwrap_or_default();
         inputs.artifact(name, upstream.name, upstream.output_dir(ctx), fp);
     }
-}
-
-/// Every sentence's exp maps of inputs `<prefix>/<id>`: (recording, sentence, exp maps).
-fn pool(inputs: &Inputs, prefix: &str) -> Result<Vec<(String, String, Vec<f64>)>, InputError> {
-    let mut out = Vec::new();
-    for id in ids(inputs, prefix) {
-        let b = inputs.read(&format!("{prefix}/{id}"))?;
-        for (s, v) in
-            motion_table::sentences(&b).map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?
-        {
-            out.push((id.clone(), s, v));
-        }
-    }
-    Ok(out)
-}
-
-/// The mismatched control's motion for `sentence` of `recording`
-/// (`frames` x `width`): a sentence of another recording, at least as long
-/// when one is, drawn by seed; else the longest, repeated. None without
-/// another recording.
-fn mismatched(
-    pool: &[(String, String, Vec<f64>)],
-    (recording, sentence): (&str, &str),
-    frames: usize,
-    width: usize,
-    seed: u64,
-) -> Option<Vec<f64>> {
-    let others: Vec<&(String, String, Vec<f64>)> =
-        pool.iter().filter(|(r, _, _)| r != recording).collect();
-    let long: Vec<_> = others
-        .iter()
-        .filter(|(_, _, v)| v.len() >= frames * width)
-        .collect();
-    let pick = seed_of(sentence, seed) as usize;
-    let source = match long.len() {
-        0 => &others.iter().max_by_key(|(_, _, v)| v.len())?.2,
-        n => &long[pick % n].2,
-    };
-    if source.is_empty() {
-        return None;
-    }
-    Some(
-        source
-            .iter()
-            .copied()
-            .cycle()
-            .take(frames * width)
-            .collect(),
-    )
-}
-
-fn to_f32(v: &[f64]) -> Vec<f32> {
-    v.iter().map(|&x| x as f32).collect()
-}
-
-/// Every model's predicted sentences in predictions input `name`, by
-/// model and sentence id; empty when the recording has no predictions.
-fn predictions_of(
-    inputs: &Inputs,
-    name: &str,
-) -> Result<BTreeMap<String, BTreeMap<String, PredictedSentence>>, InputError> {
-    let mut out = BTreeMap::new();
-    if inputs.table(name).is_err() {
-        return Ok(out);
-    }
-    let b = inputs.read(name)?;
-    let file = format!("{}.parquet", name.replacen('_', "/", 1));
-    for m in models_in(&b) {
-        let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
-        out.insert(
-            m,
-            sentences.into_iter().map(|s| (s.id.clone(), s)).collect(),
-        );
-    }
-    Ok(out)
-}
-
-/// The beat onsets of corpus input `name` (a beats file), if planned.
-fn beats_of(ctx: &Ctx<'_>, inputs: &Inputs, name: &str) -> Result<Option<Vec<f64>>, InputError> {
-    let Some(rel) = inputs.corpus_path(name) else {
-        return Ok(None);
-    };
-    let text = std::fs::read_to_string(ctx.data_dir.join(rel))
-        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
-    Ok(Some(
-        parse_beats(&text, rel)?
-            .into_iter()
-            .map(|b| b.onset_s)
-            .collect(),
-    ))
 }
 
 impl StageDef for Evaluate {

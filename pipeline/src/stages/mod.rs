@@ -36,6 +36,7 @@ pub mod predict;
 pub mod registry;
 pub mod render;
 pub mod segment;
+pub mod spacy_model;
 pub mod text_features;
 pub mod word_embeddings;
 

@@ -5,7 +5,8 @@ use burn::tensor::{Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::scaling::Scaling;
-use crate::models::dae::{Dae, DaeConfig, floats};
+use crate::models::dae::{Dae, DaeConfig};
+use crate::models::floats;
 use crate::models::weights::Weights;
 use gesture_core::error::InputError;
 

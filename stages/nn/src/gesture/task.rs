@@ -12,7 +12,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use super::windows::Sequences;
 use crate::models::bilstm::{GestureNet, GestureNetConfig, NormStats, Pass};
-use crate::models::dae::floats;
+use crate::models::floats;
 use crate::models::train::Task;
 use crate::models::weights::{Weights, WeightsError};
 use gesture_core::rng::Rng;

@@ -107,7 +107,7 @@ mod tests {
         let spans = s.spans();
         let device = crate::models::cpu();
         let steps = s.steps(&[0, 4, 6], &spans, 5, &device);
-        let col = |k: usize| crate::models::dae::floats(steps[k].clone().into_data());
+        let col = |k: usize| crate::models::floats(steps[k].clone().into_data());
         // Row 0 (sentence 1's first): 0 0 [0] 1 2; row 4 (11): 10 10 [11] 12 13;
         // row 6 (13): 11 12 [13] 13 13.
         let got: Vec<Vec<f32>> = (0..5).map(col).collect();

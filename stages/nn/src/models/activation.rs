@@ -33,7 +33,7 @@ mod tests {
         let xs: Vec<f32> = vec![-1e4, -90.0, -3.0, 0.0, 0.5, 3.0, 90.0, 1e4];
         let device = crate::models::cpu();
         let t = Tensor::<1>::from_data(TensorData::new(xs.clone(), [xs.len()]), &device);
-        let ys = crate::models::dae::floats(sigmoid(t).into_data());
+        let ys = crate::models::floats(sigmoid(t).into_data());
         for (x, y) in xs.iter().zip(ys) {
             let want = 1.0 / (1.0 + (-f64::from(*x)).exp());
             assert!(
@@ -49,7 +49,7 @@ mod tests {
         xs.extend([-1e4, -90.0, 45.0, 90.0, 1e4]);
         let device = crate::models::cpu();
         let t = Tensor::<1>::from_data(TensorData::new(xs.clone(), [xs.len()]), &device);
-        let ys = crate::models::dae::floats(tanh(t).into_data());
+        let ys = crate::models::floats(tanh(t).into_data());
         for (x, y) in xs.iter().zip(ys) {
             let want = f64::from(*x).tanh();
             assert!(

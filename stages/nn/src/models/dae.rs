@@ -7,6 +7,8 @@
 use burn::module::{Module, Param, ParamId};
 use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
+
+use super::floats;
 use serde::{Deserialize, Serialize};
 
 use super::activation::tanh;
@@ -209,11 +211,4 @@ impl Dae {
         }
         w
     }
-}
-
-/// A tensor's values as f32, whatever float type the backend used.
-pub fn floats(data: TensorData) -> Vec<f32> {
-    data.convert::<f32>()
-        .try_into_vec::<f32>()
-        .expect("converted to f32")
 }

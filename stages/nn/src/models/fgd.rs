@@ -24,7 +24,8 @@ use burn::tensor::module::{batch_norm, batch_norm_train};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
-use super::dae::{floats, param};
+use super::dae::param;
+use super::floats;
 use super::weights::{Weights, WeightsError};
 use gesture_core::rng::Rng;
 

@@ -17,6 +17,13 @@ pub mod lstm_kernel;
 pub mod train;
 pub mod weights;
 
+/// A tensor's values as f32, whatever float type the backend used.
+pub fn floats(data: burn::tensor::TensorData) -> Vec<f32> {
+    data.convert::<f32>()
+        .try_into_vec::<f32>()
+        .expect("converted to f32")
+}
+
 /// The burn device models run on: burn-ndarray on the CPU in the default
 /// build (no other backend, so nothing downloads at build time). A build
 /// with the `wgpu` or `cuda` feature gets burn's default device, that GPU

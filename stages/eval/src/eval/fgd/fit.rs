@@ -8,8 +8,8 @@ use super::{FgdModel, FgdParams, tensor3, windows};
 use crate::eval::positions::Positions;
 use gesture_core::error::InputError;
 use gesture_core::rng::{Rng, seed_of};
-use gesture_nn::models::dae::floats;
 use gesture_nn::models::fgd::{FgdConfig, FgdNet, NormMode, NormStats};
+use gesture_nn::models::floats;
 use gesture_nn::models::train::{self, Checkpoint, FitError, Hooks, LogRow, PhaseSpec, Task};
 use gesture_nn::models::weights::{Weights, WeightsError};
 

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use super::frechet::FrechetReference;
 use super::positions::Positions;
 use gesture_core::error::InputError;
-use gesture_nn::models::dae::floats;
 use gesture_nn::models::fgd::{FgdConfig, FgdNet, NormMode, NormStats};
+use gesture_nn::models::floats;
 use gesture_nn::models::weights::Weights;
 
 /// Code version of the FGD encoder; bump when a fit's output changes.

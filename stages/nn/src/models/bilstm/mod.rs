@@ -25,8 +25,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::activation::{sigmoid, tanh};
-use super::dae::floats;
 use super::fgd::Norm;
+use super::floats;
 use super::fused;
 pub use super::lstm::Lstm;
 use super::weights::Weights;
