@@ -1,5 +1,5 @@
 """spaCy's own tok2vec output for a list of texts: the reference our Rust
-reimplementation (stages/src/embed) is checked against.
+reimplementation (stages/embed/src) is checked against.
 
 Reads a JSON list of texts on stdin; writes, for each text, the tokens
 (text, character offset idx, trailing whitespace, NORM) and doc.tensor

@@ -1,4 +1,4 @@
-"""The FGD autoencoder (GENEA's embedding_net, as stages/src/models/fgd.rs
+"""The FGD autoencoder (GENEA's embedding_net, as stages/nn/src/models/fgd.rs
 builds it) trained one step at a time in PyTorch: batch 64, windows of 60
 and 30 frames of 42 values, L1 on poses + L1 on frame differences, Adam
 lr 5e-4 betas (0.5, 0.999). Prints one JSON line per (threads, window).

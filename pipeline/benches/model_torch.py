@@ -1,5 +1,5 @@
 """The gesture model's training speed in PyTorch, the reference for
-`model.sh`: the paper's network as `stages/src/models/bilstm.rs` builds it
+`model.sh`: the paper's network as `stages/nn/src/models/bilstm/` builds it
 (per step Dense 412 -> 512 + ReLU, BatchNorm over batch x steps, Dropout
 0.5; two BiLSTM layers of 128; the context from the second layer's last
 forward and first backward states through Dense 128 + tanh; a decoder whose
