@@ -10,6 +10,19 @@ use crate::error::InputError;
 
 /// A `List<Float32>` column as row-major values, with its width (every row
 /// must have the same length). `field` names the column in errors.
+/// Column `name` of `batch` (a `table` batch) as array type `T`; the
+/// error names `table.name`.
+pub fn column<'a, T: 'static>(
+    batch: &'a RecordBatch,
+    table: &str,
+    name: &str,
+) -> Result<&'a T, InputError> {
+    batch
+        .column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| InputError::at(format!("{table}.{name}"), "missing column or wrong type"))
+}
+
 pub fn float_list(
     batch: &RecordBatch,
     column: &str,

@@ -2,6 +2,7 @@
 
 use arrow_array::RecordBatch;
 use arrow_array::{Array, Float64Array, ListArray, StringArray, StructArray};
+use gesture_core::columns::column;
 use gesture_core::error::InputError;
 
 /// One sentence's transcript span and words, as later stages read them.
@@ -16,10 +17,10 @@ pub struct SentenceWords {
 
 /// The spans and words of every sentence of a `sentences` batch.
 pub fn sentence_words(sentences: &RecordBatch) -> Result<Vec<SentenceWords>, InputError> {
-    let ids = string_col(sentences, "sentence_id").map_err(sentences_err)?;
-    let starts = column::<Float64Array>(sentences, "start_s").map_err(sentences_err)?;
-    let ends = column::<Float64Array>(sentences, "end_s").map_err(sentences_err)?;
-    let words = column::<ListArray>(sentences, "words").map_err(sentences_err)?;
+    let ids = column::<StringArray>(sentences, "sentences", "sentence_id")?;
+    let starts = column::<Float64Array>(sentences, "sentences", "start_s")?;
+    let ends = column::<Float64Array>(sentences, "sentences", "end_s")?;
+    let words = column::<ListArray>(sentences, "sentences", "words")?;
     (0..sentences.num_rows())
         .map(|r| {
             let list = words.value(r);
@@ -37,25 +38,4 @@ pub fn sentence_words(sentences: &RecordBatch) -> Result<Vec<SentenceWords>, Inp
             })
         })
         .collect()
-}
-
-/// `e` with its location moved from the recordings table to the sentences table
-/// (the column readers name `recordings.<column>`).
-pub fn sentences_err(e: InputError) -> InputError {
-    InputError {
-        location: e
-            .location
-            .map(|l| l.replacen("recordings.", "sentences.", 1)),
-        ..e
-    }
-}
-
-fn column<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, InputError> {
-    b.column_by_name(name)
-        .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| InputError::at(format!("recordings.{name}"), "missing column or wrong type"))
-}
-
-fn string_col<'a>(b: &'a RecordBatch, name: &str) -> Result<&'a StringArray, InputError> {
-    column::<StringArray>(b, name)
 }

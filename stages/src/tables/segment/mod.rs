@@ -32,10 +32,11 @@ use arrow_schema::DataType;
 use gesture_schemas::{FrameGrid, SENTENCES};
 use serde::{Deserialize, Serialize};
 
+use gesture_core::columns::column;
 use gesture_core::error::{InputError, Issue};
 use gesture_core::output::ShardOutput;
 
-pub use gesture_lexicon::sentences::{SentenceWords, sentence_words, sentences_err};
+pub use gesture_lexicon::sentences::{SentenceWords, sentence_words};
 
 /// Version of the segment code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -121,11 +122,11 @@ pub fn segment(
         ));
     }
     let grid = FrameGrid::new(params.fps);
-    let ids = string_col(recordings, "recording_id")?;
-    let splits = string_col(recordings, "split")?;
-    let files = string_col(recordings, "transcript_file")?;
-    let durations = column::<Float64Array>(recordings, "audio_duration_s")?;
-    let words = column::<ListArray>(recordings, "words")?;
+    let ids = column::<StringArray>(recordings, "recordings", "recording_id")?;
+    let splits = column::<StringArray>(recordings, "recordings", "split")?;
+    let files = column::<StringArray>(recordings, "recordings", "transcript_file")?;
+    let durations = column::<Float64Array>(recordings, "recordings", "audio_duration_s")?;
+    let words = column::<ListArray>(recordings, "recordings", "words")?;
 
     let mut out = Builder::new();
     let mut issues = Vec::new();
@@ -179,9 +180,9 @@ pub fn unworded(
     params: &SegmentParams,
 ) -> Result<ShardOutput, InputError> {
     let grid = FrameGrid::new(params.fps);
-    let ids = string_col(recordings, "recording_id")?;
-    let splits = string_col(recordings, "split")?;
-    let durations = column::<Float64Array>(recordings, "audio_duration_s")?;
+    let ids = column::<StringArray>(recordings, "recordings", "recording_id")?;
+    let splits = column::<StringArray>(recordings, "recordings", "split")?;
+    let durations = column::<Float64Array>(recordings, "recordings", "audio_duration_s")?;
     let mut out = Builder::new();
     let whole = Sentence {
         index: 0,
@@ -218,11 +219,11 @@ pub struct SentenceFrames {
 
 /// The frame ranges of every sentence of a `sentences` batch.
 pub fn sentence_frames(sentences: &RecordBatch) -> Result<Vec<SentenceFrames>, InputError> {
-    let ids = string_col(sentences, "sentence_id").map_err(sentences_err)?;
-    let recs = string_col(sentences, "recording_id").map_err(sentences_err)?;
-    let fps = column::<Float64Array>(sentences, "fps").map_err(sentences_err)?;
-    let starts = column::<Int64Array>(sentences, "frame_start").map_err(sentences_err)?;
-    let counts = column::<Int32Array>(sentences, "frame_count").map_err(sentences_err)?;
+    let ids = column::<StringArray>(sentences, "sentences", "sentence_id")?;
+    let recs = column::<StringArray>(sentences, "sentences", "recording_id")?;
+    let fps = column::<Float64Array>(sentences, "sentences", "fps")?;
+    let starts = column::<Int64Array>(sentences, "sentences", "frame_start")?;
+    let counts = column::<Int32Array>(sentences, "sentences", "frame_count")?;
     Ok((0..sentences.num_rows())
         .map(|r| SentenceFrames {
             recording_id: recs.value(r).to_string(),
@@ -320,16 +321,6 @@ fn read_words(list: &ArrayRef) -> Result<Vec<WordRef>, InputError> {
             time_error: (!err.is_null(i)).then(|| err.value(i).to_string()),
         })
         .collect())
-}
-
-fn column<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, InputError> {
-    b.column_by_name(name)
-        .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| InputError::at(format!("recordings.{name}"), "missing column or wrong type"))
-}
-
-fn string_col<'a>(b: &'a RecordBatch, name: &str) -> Result<&'a StringArray, InputError> {
-    column::<StringArray>(b, name)
 }
 
 /// Column builders of the sentences table.
