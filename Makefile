@@ -131,10 +131,11 @@ RUN = $(GESTURE) run $(if $(DATA),--data $(DATA)) --build $(BUILD)
 # audio and text features, their statistics).
 dataset: build
 	@for s in dae_codes audio_stats embedding_stats text_features; do $(RUN) --until $$s || exit $$?; done
-# train: the DAE, the gesture model and its ablations (`[model] ablations`),
-# the FGD encoder.
+# train: the DAE, every model of the registry (`gesture models`: the gesture
+# model, its ablations as `[model] ablations` names them, the baselines their
+# sections turn on), the FGD encoder.
 train: build
-	@for s in model model_audio_only model_text_only model_no_embedding fgd_model; do $(RUN) --until $$s || exit $$?; done
+	@for s in $$($(GESTURE) models --names) fgd_model; do $(RUN) --until $$s || exit $$?; done
 # render: predictions and one BVH per recording.
 render: build
 	$(RUN) --until render

@@ -76,14 +76,21 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     let (dir, data) = support::demo_with_motion(Path::new(BIN));
     let model = gesture_pipeline::stages::spacy_model::spacy_model_dir(&Default::default());
     let config = dir.path().join("c.toml");
+    // The ridge baseline comes in through the model registry alone
+    // (its module, its stage, its config section, one registry entry).
+    let ridge = "[ridge]\ntrain = true\n";
     if model.join("config.cfg").is_file() {
-        fs::write(&config, "").unwrap();
+        fs::write(&config, ridge).unwrap();
     } else {
         support::skipped(
             test,
             "no spaCy model (`make models`): embeddings provider none",
         );
-        fs::write(&config, "[embeddings]\nprovider = \"none\"\n").unwrap();
+        fs::write(
+            &config,
+            format!("{ridge}[embeddings]\nprovider = \"none\"\n"),
+        )
+        .unwrap();
     }
     let build = dir.path().join("build");
     let cfg = ["--config", config.to_str().unwrap()];
@@ -97,6 +104,10 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     assert!(code("model") < code("mean_pose"), "{m:?}");
     assert!(code("model") < code("mismatched"), "{m:?}");
     assert!(code("model") < code("model_audio_only"), "{m:?}");
+    // The registered linear baseline is predicted and scored like every
+    // model: below the mean pose, above the paper's network.
+    assert!(code("ridge") < code("mean_pose"), "{m:?}");
+    assert!(code("model") < code("ridge"), "{m:?}");
     // Beat timing separates natural from mismatched motion by 0.3, and the
     // model closes at least half of that gap.
     let beat = |s: &str| get(&m, "test", s, "beat_timing");
@@ -109,6 +120,13 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     let fgd = |s: &str| get(&m, "test", s, "fgd");
     assert!(fgd("model") < fgd("mean_pose"), "{m:?}");
     assert!(fgd("model") < fgd("mismatched"), "{m:?}");
+    assert!(fgd("model") < fgd("ridge"), "{m:?}");
+    let listed = gesture(&["models".as_ref(), "--names".as_ref()]);
+    let names = String::from_utf8_lossy(&listed.stdout).into_owned();
+    assert!(
+        listed.status.success() && names.lines().any(|l| l == "ridge"),
+        "{names}"
+    );
 
     // One BVH per recording, the audio's length at 60 fps, on the reference skeleton.
     // (and the skeleton they are rendered on, which synthesis reads).
@@ -137,6 +155,7 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     check_bvh(test, &reference, &files);
 
     synthesizes_unseen_speech(test, &build, &reference, dir.path());
+    synthesis_equals_render(&build, &data, dir.path(), &files);
 
     // A second run has nothing to do; a new smoothing window reruns
     // prediction, rendering and evaluation, and no training.
@@ -154,7 +173,13 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
             "{stage} did not rerun:\n{log}"
         );
     }
-    for stage in ["model", "model_audio_only", "dae_model", "fgd_model"] {
+    for stage in [
+        "model",
+        "model_audio_only",
+        "ridge",
+        "dae_model",
+        "fgd_model",
+    ] {
         assert!(
             log.lines()
                 .any(|l| l.starts_with(&format!("[{stage}] up to date"))),
@@ -251,6 +276,34 @@ fn moving_share(b: &gesture_formats::bvh::Bvh) -> f64 {
         })
         .count();
     fast as f64 / (frames - 1) as f64
+}
+
+/// One graph, one result: `gesture synthesize` on each corpus recording
+/// with its corpus transcript, on the build that trained on that corpus,
+/// writes the very bytes of that build's `render/bvh/<recording>.bvh`
+/// (`rendered`): the same stages with the same params, in memory.
+fn synthesis_equals_render(build: &Path, data: &Path, tmp: &Path, rendered: &[PathBuf]) {
+    for f in rendered {
+        let stem = f.file_stem().unwrap().to_str().unwrap();
+        let audio = data.join(format!("Audio/{stem}.wav"));
+        let transcript = data.join(format!("Transcripts/{stem}.json"));
+        let out = tmp.join(format!("resynthesized_{stem}.bvh"));
+        let o = gesture(&[
+            "synthesize".as_ref(),
+            audio.as_os_str(),
+            "--transcript".as_ref(),
+            transcript.as_os_str(),
+            "--build".as_ref(),
+            build.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(o.status.success(), "{stem}: {}", stderr(&o));
+        assert!(
+            fs::read(&out).unwrap() == fs::read(f).unwrap(),
+            "{stem}: synthesize's BVH differs from render/bvh/{stem}.bvh"
+        );
+    }
 }
 
 /// `gesture synthesize` on speech the models never saw (`data/unseen`, another

@@ -50,6 +50,12 @@ pub enum Command {
         #[arg(long)]
         dot: bool,
     },
+    /// List the model registry: each model's stage, artifact and what it is.
+    Models {
+        /// Print the stage names alone, one per line (the Makefile's `train`).
+        #[arg(long)]
+        names: bool,
+    },
     /// Show every stage as up to date or stale, and why.
     Status {
         #[command(flatten)]

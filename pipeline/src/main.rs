@@ -17,6 +17,7 @@ use gesture_pipeline::engine::progress::Progress;
 use gesture_pipeline::engine::runner;
 use gesture_pipeline::engine::status;
 use gesture_pipeline::stages::Ctx;
+use gesture_pipeline::stages::Output;
 use gesture_pipeline::stages::registry::pipeline;
 
 mod cli;
@@ -88,6 +89,20 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     graph.render_text()
                 }
             );
+            Ok(0)
+        }
+        Command::Models { names } => {
+            for m in gesture_pipeline::stages::models::models() {
+                if names {
+                    println!("{}", m.system);
+                } else {
+                    let (artifact, doc) = match m.stage.output {
+                        Output::Artifact(a) => (a.name, a.doc),
+                        Output::Table(t) => (t.name, t.doc),
+                    };
+                    println!("{}\t{}/{artifact}\t{doc}", m.system, m.stage.name);
+                }
+            }
             Ok(0)
         }
         Command::Status { paths } => {

@@ -9,6 +9,7 @@ use gesture_motion::motion::render::RenderParams;
 use gesture_nn::dae::DaeParams;
 use gesture_nn::gesture::GestureParams;
 use gesture_nn::gesture::predict::SmoothingParams;
+use gesture_nn::ridge::RidgeParams;
 use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::ingest::IngestParams;
 use gesture_stages::tables::lexicon_table::LexiconParams;
@@ -53,6 +54,7 @@ pub struct Config {
     pub text_features: TextFeaturesParams,
     pub dae: DaeParams,
     pub model: GestureParams,
+    pub ridge: RidgeParams,
     pub smoothing: SmoothingParams,
     pub render: RenderParams,
     pub evaluate: EvaluateParams,

@@ -66,27 +66,25 @@ pub fn read_file(dir: &Path, name: &str) -> Result<Vec<u8>, InputError> {
 /// artifact asks here, by the artifact's fingerprint, so a stage over a
 /// thousand recordings reads each model once (the registry builds a new
 /// graph, and so an empty cache, for every run).
-pub struct Loaded<T> {
+pub struct Loaded<T: ?Sized> {
     by_fingerprint: Mutex<BTreeMap<String, Arc<T>>>,
 }
 
-impl<T> Loaded<T> {
+impl<T: ?Sized> Loaded<T> {
     pub const fn new() -> Self {
         Self {
             by_fingerprint: Mutex::new(BTreeMap::new()),
         }
     }
-}
 
-impl<T> Default for Loaded<T> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<T: Artifact> Loaded<T> {
-    /// The artifact of input `name`, loaded on first use.
-    pub fn get(&self, inputs: &Inputs, name: &str) -> Result<Arc<T>, InputError> {
+    /// The artifact of input `name`, read by `load` on first use (for
+    /// artifacts known by a trait: the registry's models).
+    pub fn get_with(
+        &self,
+        inputs: &Inputs,
+        name: &str,
+        load: impl FnOnce(&Path) -> Result<Arc<T>, InputError>,
+    ) -> Result<Arc<T>, InputError> {
         let input = inputs.artifact_input(name)?;
         // A panic while loading poisons nothing we rely on: the map is only inserted into.
         let mut cache = self
@@ -96,9 +94,22 @@ impl<T: Artifact> Loaded<T> {
         if let Some(model) = cache.get(&input.fingerprint) {
             return Ok(Arc::clone(model));
         }
-        let model = Arc::new(T::load(&input.path)?);
+        let model = load(&input.path)?;
         cache.insert(input.fingerprint.clone(), Arc::clone(&model));
         Ok(model)
+    }
+}
+
+impl<T: ?Sized> Default for Loaded<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Artifact> Loaded<T> {
+    /// The artifact of input `name`, loaded on first use.
+    pub fn get(&self, inputs: &Inputs, name: &str) -> Result<Arc<T>, InputError> {
+        self.get_with(inputs, name, |dir| Ok(Arc::new(T::load(dir)?)))
     }
 }
 

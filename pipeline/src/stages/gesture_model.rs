@@ -16,23 +16,11 @@ use std::collections::BTreeMap;
 use std::marker::PhantomData;
 
 use gesture_core::InputError;
-use gesture_nn::gesture::inputs::{extend, recording_rows};
-use gesture_nn::gesture::windows::Sequences;
 use gesture_nn::gesture::{self, Ablation, FitData, GestureModel, GestureParams};
-use gesture_text::layout::Group;
-use gesture_text::questions::QuestionSet;
-use gesture_text::vector::Vectoriser;
 
-use super::audio_features::AudioFeatures;
-use super::audio_stats::AudioStats;
-use super::dae_codes::DaeCodes;
-use super::embedding_stats::EmbeddingStats;
-use super::ingest::Ingest;
-use super::plan::{add_corpus_shard, add_split};
-use super::text_features::TextFeatures;
+use super::model_data::{AUDIO_STATS, EMBEDDING_STATS, MODEL_UPSTREAM, ModelData, plan_model_data};
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef,
+    ArtifactDef, ArtifactOutput, Ctx, FitWork, Output, Plan, PlannedShard, StageDef, StageRef,
 };
 use crate::engine::config::Config;
 use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
@@ -123,80 +111,6 @@ variant!(
     "The gesture model's ablation without the word embedding"
 );
 
-/// Every model stage: (system name in predictions and the evaluation, stage).
-pub const MODELS: [(&str, StageRef); 4] = [
-    ("model", StageRef::of::<GestureModelStage<Full>>()),
-    (
-        "model_audio_only",
-        StageRef::of::<GestureModelStage<AudioOnly>>(),
-    ),
-    (
-        "model_text_only",
-        StageRef::of::<GestureModelStage<TextOnly>>(),
-    ),
-    (
-        "model_no_embedding",
-        StageRef::of::<GestureModelStage<NoEmbedding>>(),
-    ),
-];
-
-const TEXT: StageRef = StageRef::of::<TextFeatures>();
-const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
-const CODES: StageRef = StageRef::of::<DaeCodes>();
-const RECORDINGS: StageRef = StageRef::of::<Ingest>();
-
-/// The tables each split reads, by input prefix.
-const TABLES: [(StageRef, &str); 3] = [
-    (TEXT, "text_features"),
-    (AUDIO, "audio_features"),
-    (CODES, "dae_codes"),
-];
-
-/// The vectoriser of input `groups` over the planned stats inputs
-/// (`audio_stats`, `embedding_stats`).
-pub fn vectoriser_of(inputs: &Inputs, groups: &[Group]) -> Result<Vectoriser, InputError> {
-    Vectoriser::new(
-        groups,
-        QuestionSet::builtin(),
-        &inputs.read("audio_stats")?,
-        &inputs.read("embedding_stats")?,
-    )
-}
-
-/// Every recording of a split (input prefix `pre`: "" or "dev_") as model rows.
-fn split_rows(
-    inputs: &Inputs,
-    v: &Vectoriser,
-    pre: &str,
-) -> Result<(Sequences, Sequences, usize), InputError> {
-    let (mut x, mut y) = (Sequences::new(v.width()), Sequences::new(0));
-    let mut without = 0;
-    let audio: BTreeMap<&str, _> = inputs
-        .tables(&format!("{pre}audio_features"))
-        .into_iter()
-        .collect();
-    let codes: BTreeMap<&str, _> = inputs
-        .tables(&format!("{pre}dae_codes"))
-        .into_iter()
-        .collect();
-    for (id, text) in inputs.tables(&format!("{pre}text_features")) {
-        let (Some(a), Some(c)) = (audio.get(id), codes.get(id)) else {
-            continue;
-        };
-        let read = crate::engine::inputs::read_shard;
-        let rows = recording_rows(v, &read(text)?, &read(a)?, Some(&read(c)?))
-            .map_err(|e| e.in_file(&format!("text_features/{id}.parquet")))?;
-        let codes = rows.codes.expect("codes were given");
-        if y.width == 0 {
-            y = Sequences::new(codes.width);
-        }
-        extend(&mut x, &rows.inputs);
-        extend(&mut y, &codes);
-        without += rows.without_codes;
-    }
-    Ok((x, y, without))
-}
-
 impl ModelArtifact for GestureModel {
     fn from_files(config: &[u8], weights: &[u8]) -> Result<Self, InputError> {
         GestureModel::from_files(config, weights)
@@ -208,14 +122,7 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
     const NAME: &'static str = V::STAGE;
     const VERSION: u32 = gesture::VERSION;
     const OUTPUT: Output = Output::Artifact(V::ARTIFACT);
-    const UPSTREAM: &'static [StageRef] = &[
-        TEXT,
-        AUDIO,
-        CODES,
-        StageRef::of::<AudioStats>(),
-        StageRef::of::<EmbeddingStats>(),
-        RECORDINGS,
-    ];
+    const UPSTREAM: &'static [StageRef] = MODEL_UPSTREAM;
 
     fn params(config: &Config) -> ModelStageParams {
         ModelStageParams {
@@ -228,34 +135,7 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         if !p.trained {
             return Ok(Plan::new(Vec::new()));
         }
-        let mut inputs = Inputs::default();
-        add_corpus_shard(
-            ctx,
-            Self::NAME,
-            StageRef::of::<AudioStats>(),
-            "audio_stats",
-            &mut inputs,
-        )?;
-        add_corpus_shard(
-            ctx,
-            Self::NAME,
-            StageRef::of::<EmbeddingStats>(),
-            "embedding_stats",
-            &mut inputs,
-        )?;
-        for (stage, table) in TABLES {
-            let pair = (stage, RECORDINGS);
-            add_split(ctx, Self::NAME, pair, "train", table, &mut inputs)?;
-            add_split(
-                ctx,
-                Self::NAME,
-                pair,
-                "dev",
-                &format!("dev_{table}"),
-                &mut inputs,
-            )?;
-        }
-        Ok(Plan::one(inputs))
+        plan_model_data(ctx, Self::NAME)
     }
 
     fn fit(
@@ -267,9 +147,13 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
     ) -> Result<ArtifactOutput, InputError> {
         let params = &p.model;
         let started = std::time::Instant::now();
-        let v = vectoriser_of(&shard.inputs, &params.inputs)?;
-        let (train_x, train_codes, dropped) = split_rows(&shard.inputs, &v, "")?;
-        let (dev_x, dev_codes, _) = split_rows(&shard.inputs, &v, "dev_")?;
+        let ModelData {
+            vectoriser: v,
+            train,
+            dev,
+        } = ModelData::read(&shard.inputs, &params.inputs)?;
+        let (train_x, train_codes, dropped) = (train.x, train.codes, train.without_codes);
+        let (dev_x, dev_codes) = (dev.x, dev.codes);
         let (train_frames, dev_frames) = (train_x.rows(), dev_x.rows());
         (work.log)(&format!(
             "[{}] training on {train_frames} frames ({dev_frames} dev), {} inputs per frame",
@@ -294,8 +178,8 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         let config = serde_json::json!({
             "model": model,
             "params": params,
-            "audio_stats": fingerprints.get("audio_stats"),
-            "embedding_stats": fingerprints.get("embedding_stats"),
+            AUDIO_STATS: fingerprints.get(AUDIO_STATS),
+            EMBEDDING_STATS: fingerprints.get(EMBEDDING_STATS),
             "layout": v.layout().iter().map(|d| d.name.clone()).collect::<Vec<_>>(),
             "train_frames": train_frames,
             "dev_frames": dev_frames,

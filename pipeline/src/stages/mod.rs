@@ -12,7 +12,8 @@
 //! Stages never see the configuration: [`bind`] extracts a stage's params
 //! from it once, and those params (hashed into every key) are all the
 //! stage's code can read. One file per stage adapter lives beside this one;
-//! the shared planners are in [`plan`], the list of stages in [`registry`].
+//! the shared planners are in [`plan`], the list of stages in [`registry`],
+//! the list of models in [`models`].
 
 pub mod align;
 pub mod align_model;
@@ -29,12 +30,15 @@ pub mod fgd_model;
 pub mod gesture_model;
 pub mod ingest;
 pub mod lexicon;
+pub mod model_data;
+pub mod models;
 pub mod motion;
 pub mod motion_stats;
 pub mod plan;
 pub mod predict;
 pub mod registry;
 pub mod render;
+pub mod ridge_model;
 pub mod segment;
 pub mod spacy_model;
 pub mod text_features;

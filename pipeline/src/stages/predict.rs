@@ -7,15 +7,15 @@ use std::collections::BTreeMap;
 
 use gesture_core::InputError;
 use gesture_core::ShardOutput;
-use gesture_nn::gesture::GestureModel;
-use gesture_nn::gesture::predict::{self, Predictor, SmoothingParams};
+use gesture_nn::gesture::predict::{self, CodePredictor, Predictor, SmoothingParams};
 use gesture_schemas::PREDICTIONS;
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
 use super::dae_model::DaeModelStage;
 use super::embedding_stats::EmbeddingStats;
-use super::gesture_model::{MODELS, vectoriser_of};
+use super::model_data::{AUDIO_STATS, EMBEDDING_STATS, vectoriser_of};
+use super::models::{RENDERED, models, with_models};
 use super::plan::{add_artifact_to_all, add_corpus_shard, per_shard_of_all};
 use super::text_features::TextFeatures;
 use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
@@ -28,29 +28,32 @@ use gesture_nn::dae::model::DaeModel;
 #[derive(Default)]
 pub struct Predict {
     dae: Loaded<DaeModel>,
-    models: Loaded<GestureModel>,
+    models: Loaded<dyn CodePredictor>,
 }
 
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
 const DAE: StageRef = StageRef::of::<DaeModelStage>();
 
+/// The features, their statistics, the DAE, and every model of the registry.
+const UPSTREAM: [StageRef; 5 + models_len()] = with_models([
+    TEXT,
+    AUDIO,
+    StageRef::of::<AudioStats>(),
+    StageRef::of::<EmbeddingStats>(),
+    DAE,
+]);
+
+const fn models_len() -> usize {
+    super::models::MODELS.len()
+}
+
 impl StageDef for Predict {
     type Params = SmoothingParams;
     const NAME: &'static str = "predict";
     const VERSION: u32 = predict::VERSION;
     const OUTPUT: Output = Output::Table(&PREDICTIONS);
-    const UPSTREAM: &'static [StageRef] = &[
-        TEXT,
-        AUDIO,
-        StageRef::of::<AudioStats>(),
-        StageRef::of::<EmbeddingStats>(),
-        DAE,
-        MODELS[0].1,
-        MODELS[1].1,
-        MODELS[2].1,
-        MODELS[3].1,
-    ];
+    const UPSTREAM: &'static [StageRef] = &UPSTREAM;
 
     fn params(config: &Config) -> SmoothingParams {
         config.smoothing.clone()
@@ -60,8 +63,8 @@ impl StageDef for Predict {
         let mut plan = per_shard_of_all(ctx, Self::NAME, &[(TEXT, "text"), (AUDIO, "audio")])?;
         let mut shared = Inputs::default();
         for (stage, name) in [
-            (StageRef::of::<AudioStats>(), "audio_stats"),
-            (StageRef::of::<EmbeddingStats>(), "embedding_stats"),
+            (StageRef::of::<AudioStats>(), AUDIO_STATS),
+            (StageRef::of::<EmbeddingStats>(), EMBEDDING_STATS),
         ] {
             add_corpus_shard(ctx, Self::NAME, stage, name, &mut shared)?;
         }
@@ -69,8 +72,8 @@ impl StageDef for Predict {
             s.inputs.absorb(&shared, |n| n.to_string());
         }
         add_artifact_to_all(ctx, Self::NAME, &mut plan, DAE, "dae")?;
-        for (name, stage) in MODELS {
-            add_artifact_to_all(ctx, Self::NAME, &mut plan, stage, name)?;
+        for m in models() {
+            add_artifact_to_all(ctx, Self::NAME, &mut plan, m.stage, m.system)?;
         }
         Ok(plan)
     }
@@ -88,24 +91,24 @@ impl StageDef for Predict {
             ));
         }
         let dae = self.dae.get(inputs, "dae")?;
-        let mut models = Vec::new();
-        for (name, _) in MODELS {
-            if inputs.contains(name) {
-                let m = self.models.get(inputs, name)?;
-                let v = vectoriser_of(inputs, &m.inputs)?;
-                models.push((name, m, v));
+        let mut loaded = Vec::new();
+        for entry in models() {
+            if inputs.contains(entry.system) {
+                let m = self.models.get_with(inputs, entry.system, entry.load)?;
+                let v = vectoriser_of(inputs, m.inputs())?;
+                loaded.push((entry.system, m, v));
             }
         }
-        if !models.iter().any(|(n, _, _)| *n == MODELS[0].0) {
+        if !loaded.iter().any(|(n, _, _)| *n == RENDERED.system) {
             return Err(InputError::new(
                 "no gesture model (stage `model` not built, or its fit failed): run `gesture run --until model`",
             ));
         }
-        let predictors: Vec<Predictor<'_>> = models
+        let predictors: Vec<Predictor<'_>> = loaded
             .iter()
             .map(|(name, model, vectoriser)| Predictor {
                 name,
-                model,
+                model: model.as_ref(),
                 vectoriser,
             })
             .collect();

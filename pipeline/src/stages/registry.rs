@@ -13,9 +13,9 @@ use super::embedder::EmbedderStage;
 use super::embedding_stats::EmbeddingStats;
 use super::evaluate::Evaluate;
 use super::fgd_model::FgdModelStage;
-use super::gesture_model::{AudioOnly, Full, GestureModelStage, NoEmbedding, TextOnly};
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
+use super::models::models;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
 use super::predict::Predict;
@@ -28,7 +28,7 @@ use crate::engine::graph::Graph;
 
 /// The pipeline's stage graph with the params `config` gives each stage.
 pub fn pipeline(config: &Config) -> Graph {
-    Graph::new(vec![
+    let mut stages = vec![
         bind(Ingest, config),
         bind(Segment, config),
         bind(Motion, config),
@@ -44,14 +44,47 @@ pub fn pipeline(config: &Config) -> Graph {
         bind(WordEmbeddings::default(), config),
         bind(EmbeddingStats, config),
         bind(TextFeatures, config),
-        bind(GestureModelStage::<Full>::new(), config),
-        bind(GestureModelStage::<AudioOnly>::new(), config),
-        bind(GestureModelStage::<TextOnly>::new(), config),
-        bind(GestureModelStage::<NoEmbedding>::new(), config),
+    ];
+    // Every model of the registry, between the features and predict.
+    stages.extend(models().iter().map(|m| (m.bind)(config)));
+    stages.extend([
         bind(Predict::default(), config),
         bind(Render, config),
         bind(FgdModelStage, config),
         bind(Evaluate, config),
-    ])
-    .expect("the built-in stage graph is a DAG")
+    ]);
+    Graph::new(stages).expect("the built-in stage graph is a DAG")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stages::StageDef;
+    use crate::stages::models::{RENDERED, models};
+
+    #[test]
+    fn every_model_is_a_stage_of_the_graph_read_by_predict_under_its_own_name() {
+        let graph = pipeline(&Config::default());
+        let predict = graph.get(Predict::NAME).expect("predict is registered");
+        let mut seen = std::collections::BTreeSet::new();
+        for m in models() {
+            assert!(seen.insert(m.system), "{} is registered twice", m.system);
+            assert_eq!(m.system, m.stage.name);
+            let stage = graph
+                .get(m.stage.name)
+                .expect("each model's stage is in the graph");
+            assert_eq!(stage.as_ref(), m.stage, "{}", m.system);
+            assert!(
+                predict.upstream().contains(&m.stage),
+                "predict does not read {}",
+                m.system
+            );
+            assert!(
+                graph.ancestors(Predict::NAME).unwrap().contains(m.system),
+                "{}",
+                m.system
+            );
+        }
+        assert_eq!(RENDERED.system, "model");
+    }
 }

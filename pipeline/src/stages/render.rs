@@ -22,8 +22,8 @@ use gesture_nn::gesture::predict::{PredictedSentence, model_sentences};
 use serde::{Deserialize, Serialize};
 
 use super::dae_model::f64_column;
-use super::gesture_model::MODELS;
 use super::ingest::Ingest;
+use super::models::RENDERED;
 use super::motion_stats::MotionStats;
 use super::plan::{add_corpus_shard, all_shards, corpus_file};
 use super::predict::Predict;
@@ -132,7 +132,7 @@ impl StageDef for Render {
             let predictions =
                 crate::engine::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
             let sentences =
-                model_sentences(&predictions, MODELS[0].0).map_err(|e| e.in_file(&table))?;
+                model_sentences(&predictions, RENDERED.system).map_err(|e| e.in_file(&table))?;
             let recordings = inputs.read(&format!("recordings/{id}"))?;
             let duration = number(&recordings, "audio_duration_s").ok_or_else(|| {
                 InputError::at("recordings.audio_duration_s", "missing").in_file(&table)

@@ -11,7 +11,6 @@ use gesture_formats::{bvh, textgrid};
 use super::{Synthesizer, Words};
 use crate::engine::fsutil::write_atomic;
 use crate::error::PipelineError;
-use crate::stages::gesture_model::MODELS;
 
 /// What `gesture synthesize` was asked for.
 pub struct Request {
@@ -51,7 +50,7 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
         s.bvh.num_frames(),
         s.bvh.fps(),
         s.model,
-        if s.model == MODELS[1].0 {
+        if s.without_words {
             ": no words given, the audio-only model predicts"
         } else {
             ""

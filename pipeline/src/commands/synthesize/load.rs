@@ -3,26 +3,27 @@
 
 use std::path::Path;
 
+use gesture_align::model::AcousticModel;
 use gesture_formats::bvh::{self};
 use gesture_lexicon::Lexicon;
 use gesture_nn::dae::model::DaeModel;
-use gesture_nn::gesture::GestureModel;
 use gesture_stages::tables::lexicon_table::LexiconParams;
+use gesture_text::layout::Group;
 use gesture_text::questions::QuestionSet;
 use gesture_text::vector::Vectoriser;
 
 use crate::engine::fit::Artifact;
 use crate::error::PipelineError;
 use crate::stages::align::Align;
-use crate::stages::align_model::{AlignModel, MODEL_FILE};
+use crate::stages::align_model::AlignModel;
 use crate::stages::audio_features::AudioFeatures;
 use crate::stages::audio_stats::AudioStats;
 use crate::stages::dae_model::DaeModelStage;
 use crate::stages::embedder::EmbedderStage;
 use crate::stages::embedding_stats::EmbeddingStats;
-use crate::stages::gesture_model::MODELS;
 use crate::stages::ingest::Ingest;
 use crate::stages::lexicon::LexiconStage;
+use crate::stages::models::{RENDERED, models};
 use crate::stages::motion_stats::MotionStats;
 use crate::stages::predict::Predict;
 use crate::stages::render::{PosedSkeleton, Render, RenderStageParams, SKELETON_FILE};
@@ -54,35 +55,43 @@ impl Synthesizer {
         }
         let lexicon = Lexicon::new(None).map_err(|e| other(e.to_string()))?;
         let acoustic_dir = artifact(build, StageRef::of::<AlignModel>())?;
-        let acoustic = crate::commands::align_tools::load_model(&acoustic_dir.join(MODEL_FILE))?;
+        let acoustic = AcousticModel::load(&acoustic_dir).map_err(|e| in_build(build, e))?;
         let embedder = Embedder::load(&artifact(build, StageRef::of::<EmbedderStage>())?)
             .map_err(|e| in_build(build, e))?;
         let dae = DaeModel::load(&artifact(build, StageRef::of::<DaeModelStage>())?)
             .map_err(|e| in_build(build, e))?;
         let audio_stats = corpus_table(build, StageRef::of::<AudioStats>())?;
         let embedding_stats = corpus_table(build, StageRef::of::<EmbeddingStats>())?;
-        let fitted = |(name, stage): (&'static str, StageRef)| -> Result<Fitted, PipelineError> {
+        let fitted = |entry: &'static crate::stages::models::ModelEntry| {
             let model =
-                GestureModel::load(&artifact(build, stage)?).map_err(|e| in_build(build, e))?;
+                (entry.load)(&artifact(build, entry.stage)?).map_err(|e| in_build(build, e))?;
             let vectoriser = Vectoriser::new(
-                &model.inputs,
+                model.inputs(),
                 QuestionSet::builtin(),
                 &audio_stats,
                 &embedding_stats,
             )
             .map_err(|e| in_build(build, e))?;
-            Ok(Fitted {
-                name,
+            Ok::<_, PipelineError>(Fitted {
+                name: entry.system,
                 model,
                 vectoriser,
             })
         };
-        let full = fitted(MODELS[0])?;
-        // The ablation is optional (`[model] ablations`); a broken one is an error.
-        let audio_only = {
-            let dir = output_dir(build, MODELS[1].1);
-            dir.is_dir().then(|| fitted(MODELS[1])).transpose()?
-        };
+        let full = fitted(RENDERED)?;
+        // For speech without words: the first model of the registry that this
+        // build fitted and that reads the audio alone (the audio-only
+        // ablation, when `[model] ablations` names it); a broken one is an error.
+        let mut audio_only = None;
+        for entry in models() {
+            if entry.system != RENDERED.system && output_dir(build, entry.stage).is_dir() {
+                let f = fitted(entry)?;
+                if f.model.inputs().iter().all(|g| *g == Group::Audio) {
+                    audio_only = Some(f);
+                    break;
+                }
+            }
+        }
         let render: RenderStageParams = built_params::<Render>(build)?;
         let render_dir = artifact(build, StageRef::of::<Render>())?;
         let skeleton_path = render_dir.join(SKELETON_FILE);

@@ -24,9 +24,8 @@ use gesture_formats::transcript::{self, Transcript};
 use gesture_formats::wav;
 use gesture_lexicon::Lexicon;
 use gesture_nn::dae::model::DaeModel;
-use gesture_nn::gesture::GestureModel;
 use gesture_nn::gesture::predict::{
-    Predictor, SmoothingParams, model_sentences, predictions_table,
+    CodePredictor, Predictor, SmoothingParams, model_sentences, predictions_table,
 };
 use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::audio_features::audio_table;
@@ -62,7 +61,7 @@ pub enum Words {
 /// A fitted gesture model and the vectoriser of its inputs.
 struct Fitted {
     name: &'static str,
-    model: GestureModel,
+    model: std::sync::Arc<dyn CodePredictor>,
     vectoriser: Vectoriser,
 }
 
@@ -88,8 +87,10 @@ pub struct Synthesizer {
 /// One synthesis: the motion and what was done to make it.
 pub struct Synthesis {
     pub bvh: Bvh,
-    /// The model that predicted (`model` or `model_audio_only`).
+    /// The model that predicted (`model`, or without words `model_audio_only`).
     pub model: &'static str,
+    /// No words were given: a model of the audio alone predicted.
+    pub without_words: bool,
     /// The words and phones as aligned (none without words).
     pub alignments: Vec<SentenceAlignment>,
     pub duration_s: f64,
@@ -250,7 +251,7 @@ impl Synthesizer {
         };
         let predictor = Predictor {
             name: fitted.name,
-            model: &fitted.model,
+            model: fitted.model.as_ref(),
             vectoriser: &fitted.vectoriser,
         };
         let predictions =
@@ -272,6 +273,7 @@ impl Synthesizer {
         Ok(Synthesis {
             bvh,
             model: fitted.name,
+            without_words: transcript.is_none(),
             alignments,
             duration_s,
             warnings,

@@ -14,11 +14,13 @@ use serde::{Deserialize, Serialize};
 
 use super::GestureModel;
 use super::inputs::recording_rows;
+use super::windows::Sequences;
 use crate::dae::model::DaeModel;
 use gesture_core::columns::{float_list_column, frame_keys};
 use gesture_core::error::InputError;
 use gesture_core::output::ShardOutput;
 use gesture_signal::savgol::savgol;
+use gesture_text::layout::Group;
 use gesture_text::vector::Vectoriser;
 
 /// Code version of the predict stage; bump when its output changes.
@@ -59,11 +61,37 @@ impl SmoothingParams {
     }
 }
 
+/// A fitted model as prediction uses it, whatever its family (the
+/// gesture network, an ablation, a baseline): each frame's input row to
+/// that frame's DAE code.
+pub trait CodePredictor: Send + Sync {
+    /// The input groups it reads (its vectoriser's).
+    fn inputs(&self) -> &[Group];
+    /// Code values per frame.
+    fn code_width(&self) -> usize;
+    /// One code per row of `x`, row-major, in code units.
+    fn predict_codes(&self, x: &Sequences) -> Result<Vec<f32>, InputError>;
+}
+
+impl CodePredictor for GestureModel {
+    fn inputs(&self) -> &[Group] {
+        &self.inputs
+    }
+
+    fn code_width(&self) -> usize {
+        self.config.output
+    }
+
+    fn predict_codes(&self, x: &Sequences) -> Result<Vec<f32>, InputError> {
+        self.predict(x)
+    }
+}
+
 /// One fitted model and the vectoriser of its input groups.
 pub struct Predictor<'a> {
     /// The model's name in the table's `model` column (`model`, `model_audio_only`, ...).
     pub name: &'a str,
-    pub model: &'a GestureModel,
+    pub model: &'a dyn CodePredictor,
     pub vectoriser: &'a Vectoriser,
 }
 
@@ -112,16 +140,17 @@ pub fn predictions_table(
     let (mut codes, mut expmaps) = (Vec::new(), Vec::new());
     let mut stats = BTreeMap::new();
     for p in models {
-        if p.model.config.output != code_width {
+        if p.model.code_width() != code_width {
             return Err(InputError::new(format!(
                 "model {} predicts {} code values, the DAE decodes {code_width}",
-                p.name, p.model.config.output
+                p.name,
+                p.model.code_width()
             )));
         }
         let rows = recording_rows(p.vectoriser, text, audio, None)?;
         let predicted = p
             .model
-            .predict(&rows.inputs)
+            .predict_codes(&rows.inputs)
             .map_err(|e| InputError::new(format!("model {}: {e}", p.name)))?;
         let mut decoded = dae.decode(&predicted, code_width)?;
         for s in &rows.inputs.sentences {
