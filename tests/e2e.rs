@@ -75,6 +75,7 @@ impl Corpus {
                 "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
                  [model]\nwindow = 9\ndense = 32\nhidden = 16\ncontext = 16\nepochs = 3\nstride = 4\n\
                  ablations = [\"audio_only\", \"text_only\", \"no_embedding\"]\n\
+                 [ridge]\ntrain = true\n\
                  [evaluate.fgd]\nwindow = 30\nepochs = 3\n\
                  [embeddings]\nprovider = \"{provider}\"\n"
             ),
@@ -699,7 +700,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 23] = [
+const OUTPUTS: [(&str, &str); 24] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -719,6 +720,7 @@ const OUTPUTS: [(&str, &str); 23] = [
     ("model_audio_only", "model_audio_only"),
     ("model_text_only", "model_text_only"),
     ("model_no_embedding", "model_no_embedding"),
+    ("ridge", "ridge"),
     ("predict", "predict/predictions"),
     ("render", "render"),
     ("fgd_model", "fgd_model"),
