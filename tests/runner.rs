@@ -25,9 +25,16 @@ use gesture_pipeline::engine::runner::{self, StageReport};
 use gesture_pipeline::stages::plan::{all_shards, per_upstream_shard, upstream_manifest};
 use gesture_pipeline::stages::registry::pipeline;
 use gesture_pipeline::stages::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef, corpus_fingerprint, with_params,
+    ArtifactDef, ArtifactIn, ArtifactOutput, CorpusIn, Ctx, Family, FitWork, Inputs, Output, Plan,
+    PlannedShard, StageDef, StageRef, TableIn, corpus_fingerprint, with_params,
 };
+
+// The fake stages' inputs, named as the real stages name theirs.
+const FILE: CorpusIn = CorpusIn("file");
+const TEXT_IN: TableIn = TableIn("text");
+const UPPER_IN: TableIn = TableIn("upper");
+const UPPER_ALL: Family = Family::named("upper");
+const MODEL_IN: ArtifactIn = ArtifactIn("model");
 use gesture_schemas::{TableDef, TableStatus};
 
 const fn table(name: &'static str, stage: &'static str) -> TableDef {
@@ -87,7 +94,7 @@ impl StageDef for Source {
             let name = e.file_name().to_string_lossy().into_owned();
             if let Some(id) = name.strip_suffix(".txt") {
                 let mut inputs = Inputs::default();
-                inputs.corpus("file", &name, corpus_fingerprint(ctx, &name));
+                inputs.corpus(FILE.0, &name, corpus_fingerprint(ctx, &name));
                 shards.push(PlannedShard {
                     id: id.to_string(),
                     inputs,
@@ -102,7 +109,7 @@ impl StageDef for Source {
         suffix: &String,
         s: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        let rel = s.inputs.corpus_path("file").unwrap();
+        let rel = s.inputs.corpus_path(FILE).unwrap();
         let text = fs::read_to_string(ctx.data_dir.join(rel)).unwrap();
         if text.starts_with("bad") {
             return Err(InputError::new("bad content").in_file(rel));
@@ -124,10 +131,10 @@ impl StageDef for Upper {
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Source>()];
     fn params(_: &Config) {}
     fn plan(&self, ctx: &Ctx<'_>, _: &()) -> Result<Plan, PipelineError> {
-        per_upstream_shard(ctx, Self::NAME, Self::UPSTREAM[0], "text")
+        per_upstream_shard(ctx, Self::NAME, Self::UPSTREAM[0], TEXT_IN)
     }
     fn run(&self, _: &Ctx<'_>, _: &(), s: &PlannedShard) -> Result<ShardOutput, InputError> {
-        Ok(out(&text_of(&s.inputs.read("text")?).to_uppercase()))
+        Ok(out(&text_of(&s.inputs.read(TEXT_IN)?).to_uppercase()))
     }
     fn summary(&self, _: &BTreeMap<String, f64>) -> String {
         "upper".into()
@@ -150,7 +157,7 @@ impl StageDef for Fit {
     }
     fn plan(&self, ctx: &Ctx<'_>, _: &usize) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
-        all_shards(ctx, Self::NAME, Self::UPSTREAM[0], &mut inputs)?;
+        all_shards(ctx, Self::NAME, Self::UPSTREAM[0], &UPPER_ALL, &mut inputs)?;
         Ok(Plan::one(inputs))
     }
     fn fit(
@@ -160,7 +167,7 @@ impl StageDef for Fit {
         s: &PlannedShard,
         work: &FitWork<'_>,
     ) -> Result<ArtifactOutput, InputError> {
-        let texts: Vec<String> = s.inputs.read_all("upper")?.iter().map(text_of).collect();
+        let texts: Vec<String> = s.inputs.read_all(&UPPER_ALL)?.iter().map(text_of).collect();
         let (mut epoch, mut state) = match work.load("checkpoint.json") {
             Some(b) => serde_json::from_slice::<(usize, String)>(&b).unwrap(),
             None => (0, String::new()),
@@ -202,22 +209,22 @@ impl StageDef for Apply {
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Upper>(), StageRef::of::<Fit>()];
     fn params(_: &Config) {}
     fn plan(&self, ctx: &Ctx<'_>, _: &()) -> Result<Plan, PipelineError> {
-        let mut plan = per_upstream_shard(ctx, Self::NAME, Self::UPSTREAM[0], "upper")?;
+        let mut plan = per_upstream_shard(ctx, Self::NAME, Self::UPSTREAM[0], UPPER_IN)?;
         let fit = upstream_manifest(ctx, Self::NAME, Self::UPSTREAM[1])?;
         let e = &fit.shards["all"];
         for s in &mut plan.shards {
             let dir = Self::UPSTREAM[1].output_dir(ctx);
             s.inputs
-                .artifact("model", "fit", dir, e.blake3.clone().unwrap());
+                .artifact(MODEL_IN.0, "fit", dir, e.blake3.clone().unwrap());
         }
         Ok(plan)
     }
     fn run(&self, _: &Ctx<'_>, _: &(), s: &PlannedShard) -> Result<ShardOutput, InputError> {
-        let w = fs::read_to_string(s.inputs.artifact_dir("model")?.join("weights.txt")).unwrap();
+        let w = fs::read_to_string(s.inputs.artifact_dir(MODEL_IN)?.join("weights.txt")).unwrap();
         Ok(out(&format!(
             "{}:{}",
             &w[..8],
-            text_of(&s.inputs.read("upper")?)
+            text_of(&s.inputs.read(UPPER_IN)?)
         )))
     }
     fn summary(&self, _: &BTreeMap<String, f64>) -> String {
@@ -572,6 +579,7 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "model_audio_only",
             "model_text_only",
             "model_no_embedding",
+            "ridge",
             "predict",
             "render",
             "fgd_model",

@@ -22,7 +22,7 @@ use gesture_nn::models::train::{Checkpoint, FitError, Hooks, LogRow, PhaseSpec, 
 use gesture_nn::models::weights::Weights;
 
 use crate::engine::faults::crash_point;
-use crate::engine::inputs::Inputs;
+use crate::engine::inputs::{ArtifactIn, Inputs};
 use crate::engine::parquet_io;
 use crate::engine::progress::EpochProgress;
 use crate::engine::stage::{ArtifactOutput, FitWork};
@@ -82,7 +82,7 @@ impl<T: ?Sized> Loaded<T> {
     pub fn get_with(
         &self,
         inputs: &Inputs,
-        name: &str,
+        name: ArtifactIn,
         load: impl FnOnce(&Path) -> Result<Arc<T>, InputError>,
     ) -> Result<Arc<T>, InputError> {
         let input = inputs.artifact_input(name)?;
@@ -108,7 +108,7 @@ impl<T: ?Sized> Default for Loaded<T> {
 
 impl<T: Artifact> Loaded<T> {
     /// The artifact of input `name`, loaded on first use.
-    pub fn get(&self, inputs: &Inputs, name: &str) -> Result<Arc<T>, InputError> {
+    pub fn get(&self, inputs: &Inputs, name: ArtifactIn) -> Result<Arc<T>, InputError> {
         self.get_with(inputs, name, |dir| Ok(Arc::new(T::load(dir)?)))
     }
 }

@@ -1,8 +1,15 @@
 //! A planned shard's inputs: one map from name to what the input is (a
 //! corpus file, an upstream shard, an upstream artifact), where it is, and
-//! its fingerprint. The fingerprints, by name, make the shard's key; stages
-//! read their inputs by name (`inputs.read("sentences")`), never by position.
+//! its fingerprint. The fingerprints, by name, make the shard's key.
+//!
+//! Stages name their inputs by typed constants, never by a string at the
+//! call: [`TableIn`] (one table shard), [`Family`] (one shard or corpus file
+//! per id, `<name>/<id>`), [`ArtifactIn`] (a fitted artifact) and
+//! [`CorpusIn`] (a corpus file). A stage's planner adds and its run reads
+//! through the same constant, so a misspelt name does not compile, and a
+//! run cannot read an artifact as a table or a family as one shard.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -10,6 +17,44 @@ use arrow_array::RecordBatch;
 use gesture_core::InputError;
 
 use crate::engine::parquet_io;
+
+/// The name of one table-shard input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TableIn(pub &'static str);
+
+/// The name of an artifact input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArtifactIn(pub &'static str);
+
+/// The name of one corpus-file input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CorpusIn(pub &'static str);
+
+/// A family of inputs, one per id, named `<family>/<id>`: the shards of a
+/// split, every shard of an upstream table, the beats file of each
+/// recording. Per-split families (`dev_motion`) are made by [`Family::split`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Family(Cow<'static, str>);
+
+impl Family {
+    pub const fn named(name: &'static str) -> Self {
+        Family(Cow::Borrowed(name))
+    }
+
+    /// `<split>_<self>`: this family's inputs of one split.
+    pub fn split(&self, split: &str) -> Self {
+        Family(Cow::Owned(format!("{split}_{}", self.0)))
+    }
+
+    pub fn name(&self) -> &str {
+        &self.0
+    }
+
+    /// The input name of member `id`.
+    pub fn of(&self, id: &str) -> String {
+        format!("{}/{id}", self.0)
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputKind {
@@ -96,10 +141,6 @@ impl Inputs {
         self.0.get(name)
     }
 
-    pub fn contains(&self, name: &str) -> bool {
-        self.0.contains_key(name)
-    }
-
     pub fn iter(&self) -> impl Iterator<Item = (&String, &Input)> {
         self.0.iter()
     }
@@ -112,6 +153,11 @@ impl Inputs {
             .collect()
     }
 
+    /// The fingerprint of input `name`, if planned.
+    pub fn fingerprint(&self, name: &str) -> Option<&str> {
+        self.0.get(name).map(|i| i.fingerprint.as_str())
+    }
+
     fn of_kind(&self, name: &str, kind: InputKind) -> Result<&Input, InputError> {
         self.0
             .get(name)
@@ -119,52 +165,80 @@ impl Inputs {
             .ok_or_else(|| InputError::new(format!("internal: no {kind:?} input named '{name}'")))
     }
 
-    /// The shard file of input `name`.
-    pub fn table(&self, name: &str) -> Result<&Path, InputError> {
-        Ok(&self.of_kind(name, InputKind::Shard)?.path)
+    /// The shard file of input `k`.
+    pub fn table(&self, k: TableIn) -> Result<&Path, InputError> {
+        Ok(&self.of_kind(k.0, InputKind::Shard)?.path)
     }
 
-    /// The shard of input `name`, read.
-    pub fn read(&self, name: &str) -> Result<RecordBatch, InputError> {
-        read_shard(self.table(name)?)
+    /// The shard of input `k`, read.
+    pub fn read(&self, k: TableIn) -> Result<RecordBatch, InputError> {
+        read_shard(self.table(k)?)
     }
 
-    /// Every shard input named `{prefix}/<id>`, as (id, path), by id.
-    pub fn tables(&self, prefix: &str) -> Vec<(&str, &Path)> {
+    /// Whether member `id` of `family` is a planned shard.
+    pub fn has_member(&self, family: &Family, id: &str) -> bool {
+        self.of_kind(&family.of(id), InputKind::Shard).is_ok()
+    }
+
+    /// Member `id` of `family`, read.
+    pub fn read_member(&self, family: &Family, id: &str) -> Result<RecordBatch, InputError> {
+        read_shard(&self.of_kind(&family.of(id), InputKind::Shard)?.path)
+    }
+
+    /// Every shard of `family`, as (id, path), by id.
+    pub fn tables(&self, family: &Family) -> Vec<(&str, &Path)> {
+        self.members(family, InputKind::Shard)
+    }
+
+    fn members(&self, family: &Family, kind: InputKind) -> Vec<(&str, &Path)> {
         self.0
             .iter()
-            .filter(|(_, i)| i.kind == InputKind::Shard)
+            .filter(|(_, i)| i.kind == kind)
             .filter_map(|(k, i)| {
-                let id = k.strip_prefix(prefix)?.strip_prefix('/')?;
+                let id = k.strip_prefix(family.name())?.strip_prefix('/')?;
                 Some((id, i.path.as_path()))
             })
             .collect()
     }
 
-    /// Every shard input named `{prefix}/<id>`, read, by id.
-    pub fn read_all(&self, prefix: &str) -> Result<Vec<RecordBatch>, InputError> {
-        self.tables(prefix)
+    /// Every shard of `family`, read, by id.
+    pub fn read_all(&self, family: &Family) -> Result<Vec<RecordBatch>, InputError> {
+        self.tables(family)
             .into_iter()
             .map(|(_, p)| read_shard(p))
             .collect()
     }
 
-    /// The corpus-relative path of corpus input `name`, if planned.
-    pub fn corpus_path(&self, name: &str) -> Option<&str> {
+    /// The corpus-relative path of corpus input `k`, if planned.
+    pub fn corpus_path(&self, k: CorpusIn) -> Option<&str> {
+        self.corpus_at(k.0)
+    }
+
+    /// The corpus-relative path of member `id` of corpus `family`, if planned.
+    pub fn corpus_member(&self, family: &Family, id: &str) -> Option<&str> {
+        self.corpus_at(&family.of(id))
+    }
+
+    fn corpus_at(&self, name: &str) -> Option<&str> {
         self.0
             .get(name)
             .filter(|i| i.kind == InputKind::Corpus)
             .and_then(|i| i.path.to_str())
     }
 
-    /// The folder of artifact input `name`.
-    pub fn artifact_dir(&self, name: &str) -> Result<&Path, InputError> {
-        Ok(&self.artifact_input(name)?.path)
+    /// Whether artifact input `k` is planned (a fit that failed is not).
+    pub fn has_artifact(&self, k: ArtifactIn) -> bool {
+        self.artifact_input(k).is_ok()
     }
 
-    /// Artifact input `name`: its folder and fingerprint.
-    pub fn artifact_input(&self, name: &str) -> Result<&Input, InputError> {
-        self.of_kind(name, InputKind::Artifact)
+    /// The folder of artifact input `k`.
+    pub fn artifact_dir(&self, k: ArtifactIn) -> Result<&Path, InputError> {
+        Ok(&self.artifact_input(k)?.path)
+    }
+
+    /// Artifact input `k`: its folder and fingerprint.
+    pub fn artifact_input(&self, k: ArtifactIn) -> Result<&Input, InputError> {
+        self.of_kind(k.0, InputKind::Artifact)
     }
 }
 

@@ -20,7 +20,7 @@ use crate::engine::hashes::FileHashes;
 use crate::engine::manifest::IssueRecord;
 use crate::error::PipelineError;
 
-pub use crate::engine::inputs::{Input, InputKind, Inputs};
+pub use crate::engine::inputs::{ArtifactIn, CorpusIn, Family, Input, InputKind, Inputs, TableIn};
 
 /// What a run needs to know about its surroundings; no config (see [`bind`]).
 pub struct Ctx<'a> {

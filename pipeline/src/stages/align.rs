@@ -12,12 +12,12 @@ use gesture_formats::textgrid;
 use gesture_schemas::ALIGNMENTS;
 use gesture_stages::tables::lexicon_table::Pronouncer;
 
-use super::align_model::{AlignModel, add_lexicon, recording_input, textgrid_file};
+use super::align_model::{AlignModel, LEXICON_IN, add_lexicon, recording_input, textgrid_file};
 use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
-use super::plan::{per_recording, upstream_manifest};
+use super::plan::{RECORDINGS, SENTENCES, per_recording, upstream_manifest};
 use super::segment::Segment;
-use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{ArtifactIn, CorpusIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
 use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
@@ -30,8 +30,8 @@ pub struct Align {
 
 const MODEL: StageRef = StageRef::of::<AlignModel>();
 /// The input name of the model and of an imported TextGrid.
-const MODEL_INPUT: &str = "acoustic_model";
-const TEXTGRID: &str = "textgrid";
+const MODEL_INPUT: ArtifactIn = ArtifactIn("acoustic_model");
+const TEXTGRID: CorpusIn = CorpusIn("textgrid");
 
 impl StageDef for Align {
     type Params = AlignParams;
@@ -62,12 +62,12 @@ impl StageDef for Align {
                     .hashes
                     .hash(&ctx.data_dir.join(&tg))
                     .unwrap_or_else(|e| format!("unreadable:{e}"));
-                s.inputs.corpus(TEXTGRID, &tg, format!("{tg}:{h}"));
+                s.inputs.corpus(TEXTGRID.0, &tg, format!("{tg}:{h}"));
             } else if let Some(e) = model {
                 // Without a model (its fit failed) the shard fails, saying so.
                 let fp = e.blake3.clone().unwrap_or_default();
                 s.inputs
-                    .artifact(MODEL_INPUT, MODEL.name, MODEL.output_dir(ctx), fp);
+                    .artifact(MODEL_INPUT.0, MODEL.name, MODEL.output_dir(ctx), fp);
             }
         }
         Ok(plan)
@@ -79,18 +79,18 @@ impl StageDef for Align {
         params: &AlignParams,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        let pron = Pronouncer::from_table(&shard.inputs.read("lexicon")?)?;
+        let pron = Pronouncer::from_table(&shard.inputs.read(LEXICON_IN)?)?;
         if let Some(rel) = shard.inputs.corpus_path(TEXTGRID) {
             let bytes = std::fs::read(ctx.data_dir.join(rel))
                 .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
             let tg = textgrid::parse(&bytes).map_err(|e| e.in_file(rel))?;
-            let sentences = shard.inputs.read("sentences")?;
+            let sentences = shard.inputs.read(SENTENCES)?;
             return gesture_align::textgrids::import_textgrid(
                 &shard.id, &sentences, &tg, &pron, params,
             )
             .map_err(|e| e.in_file(rel));
         }
-        if !shard.inputs.contains(MODEL_INPUT) {
+        if !shard.inputs.has_artifact(MODEL_INPUT) {
             return Err(InputError::new(format!(
                 "no acoustic model: stage {} failed (see {}/_failures)",
                 MODEL.name, MODEL.name
@@ -100,8 +100,8 @@ impl StageDef for Align {
         let input = recording_input(
             ctx,
             &shard.id,
-            shard.inputs.table("sentences")?,
-            shard.inputs.table("recordings")?,
+            shard.inputs.table(SENTENCES)?,
+            shard.inputs.table(RECORDINGS)?,
             &pron,
             params,
         )?;

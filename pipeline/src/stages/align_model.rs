@@ -24,9 +24,16 @@ use super::lexicon::LexiconStage;
 use super::plan::{add_corpus_shard, per_recording, recording_audio};
 use super::segment::Segment;
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef,
+    ArtifactDef, ArtifactOutput, Ctx, Family, FitWork, Inputs, Output, Plan, PlannedShard,
+    StageDef, StageRef, TableIn,
 };
+
+/// The lexicon's one shard, input of the aligner's stages.
+pub const LEXICON_IN: TableIn = TableIn("lexicon");
+/// The training recordings' shards: each [`per_recording`] shard's inputs
+/// (`plan::SENTENCES`, `plan::RECORDINGS`) as members `<name>/<id>`.
+const SENTENCES_OF: Family = Family::named("sentences");
+const RECORDINGS_OF: Family = Family::named("recordings");
 use crate::engine::config::Config;
 use crate::engine::fit::{Artifact, read_file};
 use crate::engine::inputs::read_shard;
@@ -187,7 +194,7 @@ pub fn textgrid_file(ctx: &Ctx<'_>, params: &AlignParams, id: &str) -> Option<St
 
 /// Add the lexicon's one shard as input `lexicon`, or say that it failed.
 pub fn add_lexicon(ctx: &Ctx<'_>, me: &str, inputs: &mut Inputs) -> Result<(), PipelineError> {
-    add_corpus_shard(ctx, me, LEXICON, "lexicon", inputs)
+    add_corpus_shard(ctx, me, LEXICON, LEXICON_IN, inputs)
 }
 
 /// The aligner's input for one recording: its sentences, pronounced, and its audio's features.
@@ -224,6 +231,8 @@ impl StageDef for AlignModel {
             if textgrid_file(ctx, params, &s.id).is_some() {
                 continue;
             }
+            // The recording's SENTENCES and RECORDINGS inputs become members
+            // `<name>/<id>` of SENTENCES_OF and RECORDINGS_OF.
             inputs.absorb(&s.inputs, |name| format!("{name}/{}", s.id));
             training += 1;
         }
@@ -240,13 +249,13 @@ impl StageDef for AlignModel {
         shard: &PlannedShard,
         work: &FitWork<'_>,
     ) -> Result<ArtifactOutput, InputError> {
-        let pron = Pronouncer::from_table(&shard.inputs.read("lexicon")?)?;
+        let pron = Pronouncer::from_table(&shard.inputs.read(LEXICON_IN)?)?;
         let recordings: BTreeMap<&str, &Path> =
-            shard.inputs.tables("recordings").into_iter().collect();
+            shard.inputs.tables(&RECORDINGS_OF).into_iter().collect();
         let started = std::time::Instant::now();
         let ok: Vec<RecordingInput> = shard
             .inputs
-            .tables("sentences")
+            .tables(&SENTENCES_OF)
             .par_iter()
             .filter_map(|(id, sentences)| {
                 let rec = recordings.get(id)?;

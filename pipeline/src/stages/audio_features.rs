@@ -10,7 +10,7 @@ use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::audio_features;
 
 use super::ingest::Ingest;
-use super::plan::{per_recording, recording_audio};
+use super::plan::{RECORDINGS, SENTENCES, per_recording, recording_audio};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
@@ -37,8 +37,8 @@ impl StageDef for AudioFeatures {
         params: &AudioParams,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        let sentences = shard.inputs.read("sentences")?;
-        let (file, samples, rate) = recording_audio(ctx, &shard.inputs.read("recordings")?)?;
+        let sentences = shard.inputs.read(SENTENCES)?;
+        let (file, samples, rate) = recording_audio(ctx, &shard.inputs.read(RECORDINGS)?)?;
         audio_features::audio_table(&sentences, &samples, rate, params)
             .map_err(|e| e.in_file(&file))
     }

@@ -11,7 +11,10 @@ use super::audio_features::AudioFeatures;
 use super::ingest::Ingest;
 use super::motion_stats::stats_summary;
 use super::plan::train_split;
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{Ctx, Family, Output, Plan, PlannedShard, StageDef, StageRef};
+
+/// The train split's shards, one per recording.
+const AUDIO_FEATURES: Family = Family::named("audio_features");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -28,10 +31,15 @@ impl StageDef for AudioStats {
 
     fn params(_config: &Config) {}
     fn plan(&self, ctx: &Ctx<'_>, _: &()) -> Result<Plan, PipelineError> {
-        train_split(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+        train_split(
+            ctx,
+            Self::NAME,
+            (Self::UPSTREAM[0], Self::UPSTREAM[1]),
+            &AUDIO_FEATURES,
+        )
     }
     fn run(&self, _ctx: &Ctx<'_>, _: &(), shard: &PlannedShard) -> Result<ShardOutput, InputError> {
-        audio_features::audio_stats(&shard.inputs.read_all("audio_features")?)
+        audio_features::audio_stats(&shard.inputs.read_all(&AUDIO_FEATURES)?)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         stats_summary(stats)

@@ -12,7 +12,7 @@ use gesture_schemas::DAE_CODES;
 use super::dae_model::DaeModelStage;
 use super::motion::Motion;
 use super::plan::{add_artifact_to_all, per_upstream_shard};
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{ArtifactIn, Ctx, Output, Plan, PlannedShard, StageDef, StageRef, TableIn};
 use crate::engine::config::Config;
 use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
@@ -26,7 +26,8 @@ pub struct DaeCodes {
 
 const MOTION: StageRef = StageRef::of::<Motion>();
 const MODEL: StageRef = StageRef::of::<DaeModelStage>();
-const MODEL_INPUT: &str = "dae";
+const MODEL_INPUT: ArtifactIn = ArtifactIn("dae");
+const MOTION_IN: TableIn = TableIn("motion");
 
 impl StageDef for DaeCodes {
     /// The joints the motion table holds (checked against the model's).
@@ -41,7 +42,7 @@ impl StageDef for DaeCodes {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, _: &Vec<String>) -> Result<Plan, PipelineError> {
-        let mut plan = per_upstream_shard(ctx, Self::NAME, MOTION, "motion")?;
+        let mut plan = per_upstream_shard(ctx, Self::NAME, MOTION, MOTION_IN)?;
         add_artifact_to_all(ctx, Self::NAME, &mut plan, MODEL, MODEL_INPUT)?;
         Ok(plan)
     }
@@ -52,7 +53,7 @@ impl StageDef for DaeCodes {
         joints: &Vec<String>,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        if !shard.inputs.contains(MODEL_INPUT) {
+        if !shard.inputs.has_artifact(MODEL_INPUT) {
             return Err(InputError::new(
                 "no DAE model: dae_model failed; see `gesture status`",
             ));
@@ -60,7 +61,7 @@ impl StageDef for DaeCodes {
         let model = self.dae.get(&shard.inputs, MODEL_INPUT)?;
         model.check_joints(joints, "motion")?;
         let file = format!("motion/{}.parquet", shard.id);
-        codes::codes_table(&shard.inputs.read("motion")?, &model).map_err(|e| e.in_file(&file))
+        codes::codes_table(&shard.inputs.read(MOTION_IN)?, &model).map_err(|e| e.in_file(&file))
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

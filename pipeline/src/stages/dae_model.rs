@@ -21,9 +21,13 @@ use super::motion::Motion;
 use super::motion_stats::MotionStats;
 use super::plan::{add_corpus_shard, add_split};
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef,
+    ArtifactDef, ArtifactOutput, Ctx, Family, FitWork, Inputs, Output, Plan, PlannedShard,
+    StageDef, StageRef, TableIn,
 };
+
+const STATS_IN: TableIn = TableIn("motion_stats");
+/// The train split's motion shards; `dev_motion` the dev split's.
+const MOTION_OF: Family = Family::named("motion");
 use crate::engine::config::Config;
 use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
@@ -66,10 +70,10 @@ impl ModelArtifact for DaeModel {
     }
 }
 
-/// Every `{prefix}/<id>` motion shard's exp maps, concatenated.
-fn frames(inputs: &Inputs, prefix: &str) -> Result<Vec<f32>, InputError> {
+/// Every motion shard of `family`: their exp maps, concatenated.
+fn frames(inputs: &Inputs, family: &Family) -> Result<Vec<f32>, InputError> {
     let mut out = Vec::new();
-    for (id, path) in inputs.tables(prefix) {
+    for (id, path) in inputs.tables(family) {
         let b = crate::engine::inputs::read_shard(path)?;
         let (values, _) = float_list(&b, "expmap", "motion.expmap")
             .map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?;
@@ -102,10 +106,17 @@ impl StageDef for DaeModelStage {
 
     fn plan(&self, ctx: &Ctx<'_>, _: &DaeStageParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
-        add_corpus_shard(ctx, Self::NAME, STATS, "motion_stats", &mut inputs)?;
+        add_corpus_shard(ctx, Self::NAME, STATS, STATS_IN, &mut inputs)?;
         let pair = (MOTION, RECORDINGS);
-        add_split(ctx, Self::NAME, pair, "train", "motion", &mut inputs)?;
-        add_split(ctx, Self::NAME, pair, "dev", "dev_motion", &mut inputs)?;
+        add_split(ctx, Self::NAME, pair, "train", &MOTION_OF, &mut inputs)?;
+        add_split(
+            ctx,
+            Self::NAME,
+            pair,
+            "dev",
+            &MOTION_OF.split("dev"),
+            &mut inputs,
+        )?;
         Ok(Plan::one(inputs))
     }
 
@@ -117,10 +128,10 @@ impl StageDef for DaeModelStage {
         work: &FitWork<'_>,
     ) -> Result<ArtifactOutput, InputError> {
         let started = std::time::Instant::now();
-        let stats = shard.inputs.read("motion_stats")?;
+        let stats = shard.inputs.read(STATS_IN)?;
         let (mean, std) = (f64_column(&stats, "mean")?, f64_column(&stats, "std")?);
-        let train = frames(&shard.inputs, "motion")?;
-        let dev = frames(&shard.inputs, "dev_motion")?;
+        let train = frames(&shard.inputs, &MOTION_OF)?;
+        let dev = frames(&shard.inputs, &MOTION_OF.split("dev"))?;
         let data = FitData {
             joints: &params.joints,
             train: &train,
@@ -144,12 +155,7 @@ impl StageDef for DaeModelStage {
         let (model, log) = train_resumable(work, TRAINER, Some(&phase_name), |resume, hooks| {
             dae::fit(&data, &params.dae, resume, hooks)
         })?;
-        let stats_fp = shard
-            .inputs
-            .fingerprints()
-            .get("motion_stats")
-            .cloned()
-            .unwrap_or_default();
+        let stats_fp = shard.inputs.fingerprint(STATS_IN.0).unwrap_or_default();
         let config = serde_json::json!({
             "model": model,
             "params": params.dae,

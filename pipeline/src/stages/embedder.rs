@@ -24,9 +24,12 @@ use super::plan::all_shards;
 use super::segment::Segment;
 use super::spacy_model::{load_spacy, spacy_model_dir};
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef,
+    ArtifactDef, ArtifactOutput, Ctx, Family, FitWork, Inputs, Output, Plan, PlannedShard,
+    StageDef, StageRef,
 };
+
+/// Every recording's sentences (the static provider's PCA reads them).
+const SENTENCES_OF: Family = Family::named("sentences");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -77,7 +80,7 @@ impl StageDef for EmbedderStage {
             }
             Provider::Static => {
                 file("static_vectors".into(), Path::new(&params.static_vectors));
-                all_shards(ctx, Self::NAME, SENTENCES, &mut inputs)?;
+                all_shards(ctx, Self::NAME, SENTENCES, &SENTENCES_OF, &mut inputs)?;
             }
             Provider::None => {}
         }
@@ -125,7 +128,7 @@ impl StageDef for EmbedderStage {
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(path))?;
                 let (mut train, mut corpus) = (BTreeSet::new(), BTreeSet::new());
-                for batch in shard.inputs.read_all("sentences")? {
+                for batch in shard.inputs.read_all(&SENTENCES_OF)? {
                     let splits = batch
                         .column_by_name("split")
                         .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())

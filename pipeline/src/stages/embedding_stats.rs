@@ -11,7 +11,10 @@ use gesture_stages::tables::word_embeddings;
 use super::ingest::Ingest;
 use super::plan::train_split;
 use super::word_embeddings::WordEmbeddings;
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{Ctx, Family, Output, Plan, PlannedShard, StageDef, StageRef};
+
+/// The train split's shards, one per recording.
+const WORD_EMBEDDINGS: Family = Family::named("word_embeddings");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -28,10 +31,15 @@ impl StageDef for EmbeddingStats {
 
     fn params(_config: &Config) {}
     fn plan(&self, ctx: &Ctx<'_>, _: &()) -> Result<Plan, PipelineError> {
-        train_split(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+        train_split(
+            ctx,
+            Self::NAME,
+            (Self::UPSTREAM[0], Self::UPSTREAM[1]),
+            &WORD_EMBEDDINGS,
+        )
     }
     fn run(&self, _ctx: &Ctx<'_>, _: &(), shard: &PlannedShard) -> Result<ShardOutput, InputError> {
-        word_embeddings::embedding_stats(&shard.inputs.read_all("word_embeddings")?)
+        word_embeddings::embedding_stats(&shard.inputs.read_all(&WORD_EMBEDDINGS)?)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         format!(

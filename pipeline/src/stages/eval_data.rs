@@ -18,7 +18,16 @@ use gesture_nn::gesture::predict::{PredictedSentence, model_sentences, models_in
 use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
-use super::{Ctx, Inputs};
+use super::{Ctx, Family, Inputs};
+
+/// The families an evaluation reads, one member per recording; the
+/// evaluate stage takes each split's ([`Family::split`]), the FGD fit the
+/// train split's as they are.
+pub const MOTION_OF: Family = Family::named("motion");
+pub const RECORDINGS_OF: Family = Family::named("recordings");
+pub const PREDICTIONS_OF: Family = Family::named("predictions");
+/// Corpus files: each recording's `Beats/<recording>.csv`.
+pub const BEATS_OF: Family = Family::named("beats");
 
 /// One recording's motion, by sentence.
 pub struct RecordingMotion {
@@ -44,17 +53,17 @@ pub struct Render<'a> {
 }
 
 impl RecordingMotion {
-    /// Read `motion_prefix/<id>` and the recording's BVH (via `rec_prefix/<id>`);
+    /// Read member `id` of `motion` and the recording's BVH (via member `id` of `recordings`);
     /// None for a recording without motion (speech only).
     pub fn load(
         ctx: &Ctx<'_>,
         inputs: &Inputs,
         id: &str,
-        (motion_prefix, rec_prefix): (&str, &str),
+        (motion, recordings): (&Family, &Family),
     ) -> Result<Option<Self>, InputError> {
         let table = format!("motion/{id}.parquet");
-        let motion = inputs.read(&format!("{motion_prefix}/{id}"))?;
-        let recordings = inputs.read(&format!("{rec_prefix}/{id}"))?;
+        let motion = inputs.read_member(motion, id)?;
+        let recordings = inputs.read_member(recordings, id)?;
         let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
             return Ok(None);
         };
@@ -100,10 +109,10 @@ impl RecordingMotion {
     }
 }
 
-/// The recording ids of inputs `<prefix>/<id>`.
-pub fn ids(inputs: &Inputs, prefix: &str) -> Vec<String> {
+/// The recording ids of `family`'s shards.
+pub fn ids(inputs: &Inputs, family: &Family) -> Vec<String> {
     inputs
-        .tables(prefix)
+        .tables(family)
         .into_iter()
         .map(|(id, _)| id.to_string())
         .collect()
@@ -129,14 +138,14 @@ fn sentence_starts(b: &arrow_array::RecordBatch) -> Result<Vec<f64>, InputError>
     Ok(out)
 }
 
-/// Every sentence's exp maps of inputs `<prefix>/<id>`: (recording, sentence, exp maps).
+/// Every sentence's exp maps of `family`'s shards: (recording, sentence, exp maps).
 pub(super) fn pool(
     inputs: &Inputs,
-    prefix: &str,
+    family: &Family,
 ) -> Result<Vec<(String, String, Vec<f64>)>, InputError> {
     let mut out = Vec::new();
-    for id in ids(inputs, prefix) {
-        let b = inputs.read(&format!("{prefix}/{id}"))?;
+    for id in ids(inputs, family) {
+        let b = inputs.read_member(family, &id)?;
         for (s, v) in
             motion_table::sentences(&b).map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?
         {
@@ -185,18 +194,19 @@ pub(super) fn to_f32(v: &[f64]) -> Vec<f32> {
     v.iter().map(|&x| x as f32).collect()
 }
 
-/// Every model's predicted sentences in predictions input `name`, by
-/// model and sentence id; empty when the recording has no predictions.
+/// Every model's predicted sentences of recording `id` in predictions
+/// `family`, by model and sentence id; empty when it has no predictions.
 pub(super) fn predictions_of(
     inputs: &Inputs,
-    name: &str,
+    family: &Family,
+    id: &str,
 ) -> Result<BTreeMap<String, BTreeMap<String, PredictedSentence>>, InputError> {
     let mut out = BTreeMap::new();
-    if inputs.table(name).is_err() {
+    if !inputs.has_member(family, id) {
         return Ok(out);
     }
-    let b = inputs.read(name)?;
-    let file = format!("{}.parquet", name.replacen('_', "/", 1));
+    let b = inputs.read_member(family, id)?;
+    let file = format!("{}.parquet", family.of(id).replacen('_', "/", 1));
     for m in models_in(&b) {
         let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
         out.insert(
@@ -207,13 +217,14 @@ pub(super) fn predictions_of(
     Ok(out)
 }
 
-/// The beat onsets of corpus input `name` (a beats file), if planned.
+/// The beat onsets of recording `id` in beats `family` (corpus files), if planned.
 pub(super) fn beats_of(
     ctx: &Ctx<'_>,
     inputs: &Inputs,
-    name: &str,
+    family: &Family,
+    id: &str,
 ) -> Result<Option<Vec<f64>>, InputError> {
-    let Some(rel) = inputs.corpus_path(name) else {
+    let Some(rel) = inputs.corpus_member(family, id) else {
         return Ok(None);
     };
     let text = std::fs::read_to_string(ctx.data_dir.join(rel))

@@ -29,7 +29,8 @@ use serde::Serialize;
 
 use super::dae_model::{DaeModelStage, f64_column};
 use super::eval_data::{
-    RecordingMotion, Render, beats_of, ids, mismatched, pool, predictions_of, to_f32,
+    BEATS_OF, MOTION_OF, PREDICTIONS_OF, RECORDINGS_OF, RecordingMotion, Render, beats_of, ids,
+    mismatched, pool, predictions_of, to_f32,
 };
 use super::evaluate_report::{
     PREVIEW_SENTENCES, SUMMARY_FILE, plots, preview_section, summary_text,
@@ -41,9 +42,13 @@ use super::motion_stats::MotionStats;
 use super::plan::{add_corpus_shard, add_split, upstream_manifest};
 use super::predict::Predict;
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef, corpus_fingerprint,
+    ArtifactDef, ArtifactIn, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard,
+    StageDef, StageRef, TableIn, corpus_fingerprint,
 };
+
+const STATS_IN: TableIn = TableIn("motion_stats");
+const DAE_IN: ArtifactIn = ArtifactIn("dae");
+const FGD_IN: ArtifactIn = ArtifactIn("fgd");
 use crate::engine::config::Config;
 use crate::engine::fit::Artifact;
 use crate::engine::parquet_io;
@@ -79,12 +84,18 @@ pub struct EvaluateStageParams {
 }
 
 /// Add artifact `upstream` as input `name` when it was built.
-fn add_artifact(ctx: &Ctx<'_>, me: &str, upstream: StageRef, name: &str, inputs: &mut Inputs) {
+fn add_artifact(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    name: ArtifactIn,
+    inputs: &mut Inputs,
+) {
     if let Ok(m) = upstream_manifest(ctx, me, upstream)
         && let Some(e) = m.shards.get("all").filter(|e| !e.failed())
     {
         let fp = e.blake3.clone().unwrap_or_default();
-        inputs.artifact(name, upstream.name, upstream.output_dir(ctx), fp);
+        inputs.artifact(name.0, upstream.name, upstream.output_dir(ctx), fp);
     }
 }
 
@@ -106,11 +117,11 @@ impl StageDef for Evaluate {
 
     fn plan(&self, ctx: &Ctx<'_>, p: &EvaluateStageParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
-        add_corpus_shard(ctx, Self::NAME, STATS, "motion_stats", &mut inputs)?;
+        add_corpus_shard(ctx, Self::NAME, STATS, STATS_IN, &mut inputs)?;
         let mut splits = vec!["train".to_string()];
         splits.extend(p.evaluate.splits.iter().filter(|s| *s != "train").cloned());
         for split in &splits {
-            let (m, r) = (format!("{split}_motion"), format!("{split}_recordings"));
+            let (m, r) = (MOTION_OF.split(split), RECORDINGS_OF.split(split));
             add_split(
                 ctx,
                 Self::NAME,
@@ -135,19 +146,19 @@ impl StageDef for Evaluate {
                 Self::NAME,
                 (PREDICTIONS, RECORDINGS),
                 split,
-                &format!("{split}_predictions"),
+                &PREDICTIONS_OF.split(split),
                 &mut inputs,
             )?;
             for id in ids(&inputs, &r) {
                 let rel = format!("{BEATS_DIR}/{id}.csv");
                 if ctx.data_dir.join(&rel).is_file() {
                     let fp = corpus_fingerprint(ctx, &rel);
-                    inputs.corpus(format!("{split}_beats/{id}"), &rel, fp);
+                    inputs.corpus(BEATS_OF.split(split).of(&id), &rel, fp);
                 }
             }
         }
-        add_artifact(ctx, Self::NAME, DAE, "dae", &mut inputs);
-        add_artifact(ctx, Self::NAME, FGD, "fgd", &mut inputs);
+        add_artifact(ctx, Self::NAME, DAE, DAE_IN, &mut inputs);
+        add_artifact(ctx, Self::NAME, FGD, FGD_IN, &mut inputs);
         Ok(Plan::one(inputs))
     }
 
@@ -167,7 +178,7 @@ impl StageDef for Evaluate {
             fps: params.fps,
         };
         let width = params.motion_joints.len() * 3;
-        let mean = f64_column(&inputs.read("motion_stats")?, "mean")?;
+        let mean = f64_column(&inputs.read(STATS_IN)?, "mean")?;
         if mean.len() != width {
             return Err(InputError::at(
                 "motion_stats.mean",
@@ -175,14 +186,14 @@ impl StageDef for Evaluate {
             ));
         }
         let mut problems = Vec::new();
-        let dae = match inputs.artifact_dir("dae") {
+        let dae = match inputs.artifact_dir(DAE_IN) {
             Ok(d) => Some(DaeModel::load(d)?),
             Err(_) => {
                 problems.push("dae_reconstruction: no DAE model (dae_model not built)".to_string());
                 None
             }
         };
-        let encoder = match inputs.artifact_dir("fgd") {
+        let encoder = match inputs.artifact_dir(FGD_IN) {
             Ok(d) => Some(FgdModel::load(d)?),
             Err(_) => {
                 problems.push("FGD: no encoder (fgd_model not built or failed)".to_string());
@@ -191,7 +202,7 @@ impl StageDef for Evaluate {
         };
         let mut everything = Vec::new();
         for split in ["train".to_string()].iter().chain(&e.splits) {
-            everything.extend(pool(inputs, &format!("{split}_motion"))?);
+            everything.extend(pool(inputs, &MOTION_OF.split(split))?);
         }
         // The previews' sentences: the first few of the test split (else the last split scored).
         let preview_split = e.splits.iter().find(|s| *s == "test").or(e.splits.last());
@@ -208,17 +219,17 @@ impl StageDef for Evaluate {
                 Sequences::new(),
                 Sequences::new(),
             );
-            let prefixes = (format!("{split}_motion"), format!("{split}_recordings"));
+            let families = (MOTION_OF.split(split), RECORDINGS_OF.split(split));
             let mut models: BTreeMap<String, Sequences> = BTreeMap::new();
             let mut extras = Extras::default();
-            for id in ids(inputs, &prefixes.0) {
+            for id in ids(inputs, &families.0) {
                 let Some(rec) =
-                    RecordingMotion::load(ctx, inputs, &id, (&prefixes.0, &prefixes.1))?
+                    RecordingMotion::load(ctx, inputs, &id, (&families.0, &families.1))?
                 else {
                     continue;
                 };
-                let predicted = predictions_of(inputs, &format!("{split}_predictions/{id}"))?;
-                let onsets = beats_of(ctx, inputs, &format!("{split}_beats/{id}"))?;
+                let predicted = predictions_of(inputs, &PREDICTIONS_OF.split(split), &id)?;
+                let onsets = beats_of(ctx, inputs, &BEATS_OF.split(split), &id)?;
                 for ((sentence, expmap), &start) in rec.sentences.iter().zip(&rec.starts) {
                     let frames = expmap.len() / width;
                     if frames < 4 {

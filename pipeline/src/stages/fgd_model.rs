@@ -13,7 +13,7 @@ use gesture_core::InputError;
 use gesture_eval::eval::fgd::{self, FgdModel, FgdParams};
 use serde::Serialize;
 
-use super::eval_data::{RecordingMotion, Render, ids};
+use super::eval_data::{MOTION_OF, RECORDINGS_OF, RecordingMotion, Render, ids};
 use super::ingest::Ingest;
 use super::motion::Motion;
 use super::plan::add_split;
@@ -84,7 +84,7 @@ impl StageDef for FgdModelStage {
             Self::NAME,
             (MOTION, RECORDINGS),
             "train",
-            "motion",
+            &MOTION_OF,
             &mut inputs,
         )?;
         add_split(
@@ -92,7 +92,7 @@ impl StageDef for FgdModelStage {
             Self::NAME,
             (RECORDINGS, RECORDINGS),
             "train",
-            "recordings",
+            &RECORDINGS_OF,
             &mut inputs,
         )?;
         Ok(Plan::one(inputs))
@@ -112,9 +112,9 @@ impl StageDef for FgdModelStage {
             fps: params.fps,
         };
         let mut train = Vec::new();
-        for id in ids(&shard.inputs, "motion") {
+        for id in ids(&shard.inputs, &MOTION_OF) {
             let Some(rec) =
-                RecordingMotion::load(ctx, &shard.inputs, &id, ("motion", "recordings"))?
+                RecordingMotion::load(ctx, &shard.inputs, &id, (&MOTION_OF, &RECORDINGS_OF))?
             else {
                 continue;
             };

@@ -178,8 +178,8 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         let config = serde_json::json!({
             "model": model,
             "params": params,
-            AUDIO_STATS: fingerprints.get(AUDIO_STATS),
-            EMBEDDING_STATS: fingerprints.get(EMBEDDING_STATS),
+            AUDIO_STATS.0: fingerprints.get(AUDIO_STATS.0),
+            EMBEDDING_STATS.0: fingerprints.get(EMBEDDING_STATS.0),
             "layout": v.layout().iter().map(|d| d.name.clone()).collect::<Vec<_>>(),
             "train_frames": train_frames,
             "dev_frames": dev_frames,

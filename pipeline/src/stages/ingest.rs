@@ -10,7 +10,9 @@ use gesture_stages::tables::ingest::{self, IngestParams, RecordingSource, Source
 use rayon::prelude::*;
 
 use super::plan::SPLIT_LABEL;
-use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, corpus_fingerprint};
+use super::{
+    CorpusIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, corpus_fingerprint,
+};
 use crate::engine::config::Config;
 use crate::engine::fsutil::list_files;
 use crate::engine::hashes::blake3_hex;
@@ -20,7 +22,10 @@ use crate::error::PipelineError;
 pub struct Ingest;
 
 /// The corpus files of a recording, as shard inputs.
-const FILES: [&str; 3] = ["audio", "motion", "transcript"];
+const AUDIO: CorpusIn = CorpusIn("audio");
+const MOTION: CorpusIn = CorpusIn("motion");
+const TRANSCRIPT: CorpusIn = CorpusIn("transcript");
+const FILES: [CorpusIn; 3] = [AUDIO, MOTION, TRANSCRIPT];
 
 impl StageDef for Ingest {
     type Params = IngestParams;
@@ -57,7 +62,7 @@ impl StageDef for Ingest {
                 let files = [Some(&r.audio), r.motion.as_ref(), r.transcript.as_ref()];
                 for (name, f) in FILES.iter().zip(files) {
                     if let Some(f) = f {
-                        inputs.corpus(*name, f, corpus_fingerprint(ctx, f));
+                        inputs.corpus(name.0, f, corpus_fingerprint(ctx, f));
                     }
                 }
                 PlannedShard { id: r.id, inputs }
@@ -82,8 +87,8 @@ impl StageDef for Ingest {
             bytes: Vec<u8>,
             blake3: String,
         }
-        let read = |name: &str| -> Result<Option<Read>, InputError> {
-            let Some(input) = shard.inputs.get(name) else {
+        let read = |name: CorpusIn| -> Result<Option<Read>, InputError> {
+            let Some(input) = shard.inputs.get(name.0) else {
                 return Ok(None);
             };
             let rel = shard.inputs.corpus_path(name).unwrap_or_default();
@@ -99,10 +104,10 @@ impl StageDef for Ingest {
                 blake3,
             }))
         };
-        let audio = read("audio")?
-            .ok_or_else(|| InputError::new("internal: ingest shard without audio"))?;
-        let motion = read("motion")?;
-        let transcript = read("transcript")?;
+        let audio =
+            read(AUDIO)?.ok_or_else(|| InputError::new("internal: ingest shard without audio"))?;
+        let motion = read(MOTION)?;
+        let transcript = read(TRANSCRIPT)?;
         fn src_of(f: &Read) -> SourceFile<'_> {
             SourceFile {
                 path: &f.path,

@@ -11,7 +11,10 @@ use gesture_stages::tables::lexicon_table::{self, LexiconParams};
 
 use super::plan::all_shards;
 use super::segment::Segment;
-use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{Ctx, Family, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+
+/// Every recording's sentences.
+const SENTENCES: Family = Family::named("sentences");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -29,7 +32,7 @@ impl StageDef for LexiconStage {
     }
     fn plan(&self, ctx: &Ctx<'_>, params: &LexiconParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
-        all_shards(ctx, Self::NAME, Self::UPSTREAM[0], &mut inputs)?;
+        all_shards(ctx, Self::NAME, Self::UPSTREAM[0], &SENTENCES, &mut inputs)?;
         let user = &params.user_lexicon;
         if !user.is_empty() {
             let h = ctx
@@ -57,7 +60,7 @@ impl StageDef for LexiconStage {
         };
         let lexicon = Lexicon::new(text.as_deref().map(|t| (t, user.as_str())))
             .map_err(|e| InputError::new(e.to_string()).in_file(user))?;
-        lexicon_table::lexicon_table(&shard.inputs.read_all("sentences")?, &lexicon)
+        lexicon_table::lexicon_table(&shard.inputs.read_all(&SENTENCES)?, &lexicon)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         lexicon_table::summary(stats)

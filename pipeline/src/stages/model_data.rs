@@ -22,36 +22,36 @@ use super::embedding_stats::EmbeddingStats;
 use super::ingest::Ingest;
 use super::plan::{add_corpus_shard, add_split};
 use super::text_features::TextFeatures;
-use super::{Ctx, Inputs, Plan, StageRef};
+use super::{Ctx, Family, Inputs, Plan, StageRef, TableIn};
 use crate::error::PipelineError;
 
-/// The input names of one split's tables (each followed by `/<recording>`).
-#[derive(Debug, Clone, Copy)]
+/// The input families of one split's tables, one member per recording.
+#[derive(Debug, Clone)]
 pub struct SplitTables {
     /// The split, as ingest labels recordings.
     pub split: &'static str,
-    pub text: &'static str,
-    pub audio: &'static str,
-    pub codes: &'static str,
+    pub text: Family,
+    pub audio: Family,
+    pub codes: Family,
 }
 
 pub const TRAIN: SplitTables = SplitTables {
     split: "train",
-    text: "text_features",
-    audio: "audio_features",
-    codes: "dae_codes",
+    text: Family::named("text_features"),
+    audio: Family::named("audio_features"),
+    codes: Family::named("dae_codes"),
 };
 
 pub const DEV: SplitTables = SplitTables {
     split: "dev",
-    text: "dev_text_features",
-    audio: "dev_audio_features",
-    codes: "dev_dae_codes",
+    text: Family::named("dev_text_features"),
+    audio: Family::named("dev_audio_features"),
+    codes: Family::named("dev_dae_codes"),
 };
 
-/// Input names of the vectoriser's normalisation.
-pub const AUDIO_STATS: &str = "audio_stats";
-pub const EMBEDDING_STATS: &str = "embedding_stats";
+/// The vectoriser's normalisation.
+pub const AUDIO_STATS: TableIn = TableIn("audio_stats");
+pub const EMBEDDING_STATS: TableIn = TableIn("embedding_stats");
 
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
@@ -81,12 +81,19 @@ pub fn plan_model_data(ctx: &Ctx<'_>, me: &str) -> Result<Plan, PipelineError> {
     let embedding = StageRef::of::<EmbeddingStats>();
     add_corpus_shard(ctx, me, embedding, EMBEDDING_STATS, &mut inputs)?;
     for split in [TRAIN, DEV] {
-        for (stage, name) in [
-            (TEXT, split.text),
-            (AUDIO, split.audio),
-            (CODES, split.codes),
+        for (stage, family) in [
+            (TEXT, &split.text),
+            (AUDIO, &split.audio),
+            (CODES, &split.codes),
         ] {
-            add_split(ctx, me, (stage, RECORDINGS), split.split, name, &mut inputs)?;
+            add_split(
+                ctx,
+                me,
+                (stage, RECORDINGS),
+                split.split,
+                family,
+                &mut inputs,
+            )?;
         }
     }
     Ok(Plan::one(inputs))
@@ -122,8 +129,8 @@ impl ModelData {
     pub fn read(inputs: &Inputs, groups: &[Group]) -> Result<Self, InputError> {
         let vectoriser = vectoriser_of(inputs, groups)?;
         Ok(ModelData {
-            train: split_rows(inputs, &vectoriser, TRAIN)?,
-            dev: split_rows(inputs, &vectoriser, DEV)?,
+            train: split_rows(inputs, &vectoriser, &TRAIN)?,
+            dev: split_rows(inputs, &vectoriser, &DEV)?,
             vectoriser,
         })
     }
@@ -133,13 +140,13 @@ impl ModelData {
 fn split_rows(
     inputs: &Inputs,
     v: &Vectoriser,
-    split: SplitTables,
+    split: &SplitTables,
 ) -> Result<SplitRows, InputError> {
     let (mut x, mut y) = (Sequences::new(v.width()), Sequences::new(0));
     let mut without = 0;
-    let audio: BTreeMap<&str, _> = inputs.tables(split.audio).into_iter().collect();
-    let codes: BTreeMap<&str, _> = inputs.tables(split.codes).into_iter().collect();
-    for (id, text) in inputs.tables(split.text) {
+    let audio: BTreeMap<&str, _> = inputs.tables(&split.audio).into_iter().collect();
+    let codes: BTreeMap<&str, _> = inputs.tables(&split.codes).into_iter().collect();
+    for (id, text) in inputs.tables(&split.text) {
         let (Some(a), Some(c)) = (audio.get(id), codes.get(id)) else {
             continue;
         };

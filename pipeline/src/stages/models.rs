@@ -21,7 +21,7 @@ use gesture_nn::ridge::RidgeModel;
 
 use super::gesture_model::{AudioOnly, Full, GestureModelStage, NoEmbedding, TextOnly};
 use super::ridge_model::RidgeStage;
-use super::{Stage, StageDef, StageRef, bind};
+use super::{ArtifactIn, Stage, StageDef, StageRef, bind};
 use crate::engine::config::Config;
 use crate::engine::fit::Artifact;
 
@@ -85,6 +85,13 @@ pub const fn with_models<const K: usize, const N: usize>(base: [StageRef; K]) ->
         i += 1;
     }
     out
+}
+
+impl ModelEntry {
+    /// The input its artifact is to a stage that reads every model.
+    pub const fn input(&self) -> ArtifactIn {
+        ArtifactIn(self.system)
+    }
 }
 
 /// Every model, for iterating at run time.

@@ -11,7 +11,7 @@ use gesture_schemas::MOTION;
 use gesture_stages::tables::motion_table;
 
 use super::ingest::Ingest;
-use super::plan::{corpus_file, per_recording};
+use super::plan::{RECORDINGS, SENTENCES, corpus_file, per_recording};
 use super::segment::Segment;
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
@@ -38,8 +38,8 @@ impl StageDef for Motion {
         params: &MotionParams,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        let sentences = shard.inputs.read("sentences")?;
-        let recordings = shard.inputs.read("recordings")?;
+        let sentences = shard.inputs.read(SENTENCES)?;
+        let recordings = shard.inputs.read(RECORDINGS)?;
         let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
             return motion_table::motion_table(&sentences, None, params);
         };

@@ -10,7 +10,10 @@ use gesture_stages::tables::motion_table;
 use super::ingest::Ingest;
 use super::motion::Motion;
 use super::plan::train_split;
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{Ctx, Family, Output, Plan, PlannedShard, StageDef, StageRef};
+
+/// The train split's shards, one per recording.
+const MOTION: Family = Family::named("motion");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -28,7 +31,12 @@ impl StageDef for MotionStats {
         config.motion.joints.clone()
     }
     fn plan(&self, ctx: &Ctx<'_>, _: &Vec<String>) -> Result<Plan, PipelineError> {
-        train_split(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
+        train_split(
+            ctx,
+            Self::NAME,
+            (Self::UPSTREAM[0], Self::UPSTREAM[1]),
+            &MOTION,
+        )
     }
     fn run(
         &self,
@@ -36,7 +44,7 @@ impl StageDef for MotionStats {
         joints: &Vec<String>,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        motion_table::motion_stats(&shard.inputs.read_all("motion")?, joints)
+        motion_table::motion_stats(&shard.inputs.read_all(&MOTION)?, joints)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         stats_summary(stats)

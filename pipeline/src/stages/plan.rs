@@ -7,7 +7,7 @@ use arrow_array::RecordBatch;
 use arrow_array::{Array, StringArray};
 use gesture_core::InputError;
 
-use super::{Ctx, Inputs, Plan, PlannedShard, StageRef};
+use super::{ArtifactIn, Ctx, Family, Inputs, Plan, PlannedShard, StageRef, TableIn};
 use crate::engine::hashes::blake3_hex;
 use crate::engine::manifest::{Manifest, ShardEntry};
 use crate::engine::parquet_io;
@@ -15,6 +15,10 @@ use crate::error::PipelineError;
 
 /// The label ingest puts on each recordings shard: the recording's split.
 pub const SPLIT_LABEL: &str = "split";
+
+/// A recording's sentences and recordings shards, as [`per_recording`] plans them.
+pub const SENTENCES: TableIn = TableIn("sentences");
+pub const RECORDINGS: TableIn = TableIn("recordings");
 
 /// An upstream stage's manifest, or an error saying which stage to run first.
 pub fn upstream_manifest(
@@ -59,12 +63,12 @@ pub fn add_corpus_shard(
     ctx: &Ctx<'_>,
     me: &str,
     upstream: StageRef,
-    name: &str,
+    name: TableIn,
     inputs: &mut Inputs,
 ) -> Result<(), PipelineError> {
     let m = upstream_manifest(ctx, me, upstream)?;
     match m.shards.get("all") {
-        Some(e) if add_shard(inputs, ctx, name, upstream, e) => Ok(()),
+        Some(e) if add_shard(inputs, ctx, name.0, upstream, e) => Ok(()),
         _ => Err(PipelineError::Other(format!(
             "{me} needs {}, whose build failed; see `gesture status`",
             upstream.name
@@ -77,7 +81,7 @@ pub fn per_upstream_shard(
     ctx: &Ctx<'_>,
     me: &str,
     upstream: StageRef,
-    name: &str,
+    name: TableIn,
 ) -> Result<Plan, PipelineError> {
     let m = upstream_manifest(ctx, me, upstream)?;
     let shards = m
@@ -85,7 +89,7 @@ pub fn per_upstream_shard(
         .iter()
         .filter_map(|(id, e)| {
             let mut inputs = Inputs::default();
-            add_shard(&mut inputs, ctx, name, upstream, e).then(|| PlannedShard {
+            add_shard(&mut inputs, ctx, name.0, upstream, e).then(|| PlannedShard {
                 id: id.clone(),
                 inputs,
             })
@@ -103,11 +107,7 @@ pub fn per_recording(
     sentences: StageRef,
     recordings: StageRef,
 ) -> Result<Plan, PipelineError> {
-    per_shard_of_all(
-        ctx,
-        me,
-        &[(sentences, "sentences"), (recordings, "recordings")],
-    )
+    per_shard_of_all(ctx, me, &[(sentences, SENTENCES), (recordings, RECORDINGS)])
 }
 
 /// One shard per id that every `(upstream, input name)` has a successful
@@ -115,7 +115,7 @@ pub fn per_recording(
 pub fn per_shard_of_all(
     ctx: &Ctx<'_>,
     me: &str,
-    upstreams: &[(StageRef, &str)],
+    upstreams: &[(StageRef, TableIn)],
 ) -> Result<Plan, PipelineError> {
     let manifests = upstreams
         .iter()
@@ -130,7 +130,7 @@ pub fn per_shard_of_all(
         .filter_map(|id| {
             let mut inputs = Inputs::default();
             for ((u, name), m) in upstreams.iter().zip(&manifests) {
-                if !add_shard(&mut inputs, ctx, *name, *u, m.shards.get(id)?) {
+                if !add_shard(&mut inputs, ctx, name.0, *u, m.shards.get(id)?) {
                     return None;
                 }
             }
@@ -151,14 +151,14 @@ pub fn add_artifact_to_all(
     me: &str,
     plan: &mut Plan,
     upstream: StageRef,
-    name: &str,
+    name: ArtifactIn,
 ) -> Result<(), PipelineError> {
     let m = upstream_manifest(ctx, me, upstream)?;
     if let Some(e) = m.shards.get("all").filter(|e| !e.failed()) {
         let fp = e.blake3.clone().unwrap_or_default();
         for s in &mut plan.shards {
             s.inputs
-                .artifact(name, upstream.name, upstream.output_dir(ctx), fp.clone());
+                .artifact(name.0, upstream.name, upstream.output_dir(ctx), fp.clone());
         }
     }
     Ok(())
@@ -191,7 +191,7 @@ pub fn add_split(
     me: &str,
     (upstream, recordings): (StageRef, StageRef),
     split: &str,
-    prefix: &str,
+    family: &Family,
     inputs: &mut Inputs,
 ) -> Result<usize, PipelineError> {
     let m = upstream_manifest(ctx, me, upstream)?;
@@ -200,7 +200,7 @@ pub fn add_split(
     for (id, r) in &rec.shards {
         if split_of(ctx, recordings, r)? == split
             && let Some(e) = m.shards.get(id)
-            && add_shard(inputs, ctx, format!("{prefix}/{id}"), upstream, e)
+            && add_shard(inputs, ctx, family.of(id), upstream, e)
         {
             n += 1;
         }
@@ -209,42 +209,36 @@ pub fn add_split(
 }
 
 /// One shard, `all`, over the train recordings' shards of `upstream`
-/// (inputs `<table>/<recording id>`).
+/// (inputs `<family>/<recording id>`).
 pub fn train_split(
     ctx: &Ctx<'_>,
     me: &str,
-    upstream: StageRef,
-    recordings: StageRef,
+    (upstream, recordings): (StageRef, StageRef),
+    family: &Family,
 ) -> Result<Plan, PipelineError> {
     let mut inputs = Inputs::default();
-    let prefix = upstream.output.name();
     add_split(
         ctx,
         me,
         (upstream, recordings),
         "train",
-        prefix,
+        family,
         &mut inputs,
     )?;
     Ok(Plan::one(inputs))
 }
 
-/// Every successful shard of `upstream` as inputs `<table>/<shard id>` of one shard.
+/// Every successful shard of `upstream` as inputs `<family>/<shard id>` of one shard.
 pub fn all_shards(
     ctx: &Ctx<'_>,
     me: &str,
     upstream: StageRef,
+    family: &Family,
     inputs: &mut Inputs,
 ) -> Result<(), PipelineError> {
     let m = upstream_manifest(ctx, me, upstream)?;
     for (id, e) in &m.shards {
-        add_shard(
-            inputs,
-            ctx,
-            format!("{}/{id}", upstream.output.name()),
-            upstream,
-            e,
-        );
+        add_shard(inputs, ctx, family.of(id), upstream, e);
     }
     Ok(())
 }

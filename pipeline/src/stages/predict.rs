@@ -18,7 +18,7 @@ use super::model_data::{AUDIO_STATS, EMBEDDING_STATS, vectoriser_of};
 use super::models::{RENDERED, models, with_models};
 use super::plan::{add_artifact_to_all, add_corpus_shard, per_shard_of_all};
 use super::text_features::TextFeatures;
-use super::{Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{ArtifactIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, TableIn};
 use crate::engine::config::Config;
 use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
@@ -34,6 +34,9 @@ pub struct Predict {
 const TEXT: StageRef = StageRef::of::<TextFeatures>();
 const AUDIO: StageRef = StageRef::of::<AudioFeatures>();
 const DAE: StageRef = StageRef::of::<DaeModelStage>();
+const TEXT_IN: TableIn = TableIn("text");
+const AUDIO_IN: TableIn = TableIn("audio");
+const DAE_IN: ArtifactIn = ArtifactIn("dae");
 
 /// The features, their statistics, the DAE, and every model of the registry.
 const UPSTREAM: [StageRef; 5 + models_len()] = with_models([
@@ -60,7 +63,7 @@ impl StageDef for Predict {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, _: &SmoothingParams) -> Result<Plan, PipelineError> {
-        let mut plan = per_shard_of_all(ctx, Self::NAME, &[(TEXT, "text"), (AUDIO, "audio")])?;
+        let mut plan = per_shard_of_all(ctx, Self::NAME, &[(TEXT, TEXT_IN), (AUDIO, AUDIO_IN)])?;
         let mut shared = Inputs::default();
         for (stage, name) in [
             (StageRef::of::<AudioStats>(), AUDIO_STATS),
@@ -71,9 +74,9 @@ impl StageDef for Predict {
         for s in &mut plan.shards {
             s.inputs.absorb(&shared, |n| n.to_string());
         }
-        add_artifact_to_all(ctx, Self::NAME, &mut plan, DAE, "dae")?;
+        add_artifact_to_all(ctx, Self::NAME, &mut plan, DAE, DAE_IN)?;
         for m in models() {
-            add_artifact_to_all(ctx, Self::NAME, &mut plan, m.stage, m.system)?;
+            add_artifact_to_all(ctx, Self::NAME, &mut plan, m.stage, m.input())?;
         }
         Ok(plan)
     }
@@ -85,16 +88,16 @@ impl StageDef for Predict {
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
         let inputs = &shard.inputs;
-        if !inputs.contains("dae") {
+        if !inputs.has_artifact(DAE_IN) {
             return Err(InputError::new(
                 "no DAE model: run `gesture run --until dae_model` first",
             ));
         }
-        let dae = self.dae.get(inputs, "dae")?;
+        let dae = self.dae.get(inputs, DAE_IN)?;
         let mut loaded = Vec::new();
         for entry in models() {
-            if inputs.contains(entry.system) {
-                let m = self.models.get_with(inputs, entry.system, entry.load)?;
+            if inputs.has_artifact(entry.input()) {
+                let m = self.models.get_with(inputs, entry.input(), entry.load)?;
                 let v = vectoriser_of(inputs, m.inputs())?;
                 loaded.push((entry.system, m, v));
             }
@@ -114,8 +117,8 @@ impl StageDef for Predict {
             .collect();
         let file = format!("text_features/{}.parquet", shard.id);
         predict::predictions_table(
-            &inputs.read("text")?,
-            &inputs.read("audio")?,
+            &inputs.read(TEXT_IN)?,
+            &inputs.read(AUDIO_IN)?,
             &predictors,
             &dae,
             params,

@@ -28,9 +28,14 @@ use super::motion_stats::MotionStats;
 use super::plan::{add_corpus_shard, all_shards, corpus_file};
 use super::predict::Predict;
 use super::{
-    ArtifactDef, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard, StageDef,
-    StageRef, corpus_fingerprint,
+    ArtifactDef, ArtifactOutput, CorpusIn, Ctx, Family, FitWork, Inputs, Output, Plan,
+    PlannedShard, StageDef, StageRef, TableIn, corpus_fingerprint,
 };
+
+/// Every recording's predictions and recordings shards.
+const PREDICTIONS_OF: Family = Family::named("predictions");
+const RECORDINGS_OF: Family = Family::named("recordings");
+const STATS_IN: TableIn = TableIn("motion_stats");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -51,7 +56,7 @@ const PREDICTIONS: StageRef = StageRef::of::<Predict>();
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();
 const STATS: StageRef = StageRef::of::<MotionStats>();
 /// Input name of a configured reference BVH.
-const REFERENCE: &str = "reference_bvh";
+const REFERENCE: CorpusIn = CorpusIn("reference_bvh");
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RenderStageParams {
@@ -94,12 +99,12 @@ impl StageDef for Render {
 
     fn plan(&self, ctx: &Ctx<'_>, p: &RenderStageParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
-        all_shards(ctx, Self::NAME, PREDICTIONS, &mut inputs)?;
-        all_shards(ctx, Self::NAME, RECORDINGS, &mut inputs)?;
-        add_corpus_shard(ctx, Self::NAME, STATS, "motion_stats", &mut inputs)?;
+        all_shards(ctx, Self::NAME, PREDICTIONS, &PREDICTIONS_OF, &mut inputs)?;
+        all_shards(ctx, Self::NAME, RECORDINGS, &RECORDINGS_OF, &mut inputs)?;
+        add_corpus_shard(ctx, Self::NAME, STATS, STATS_IN, &mut inputs)?;
         if !p.render.reference.is_empty() {
             let rel = &p.render.reference;
-            inputs.corpus(REFERENCE, rel, corpus_fingerprint(ctx, rel));
+            inputs.corpus(REFERENCE.0, rel, corpus_fingerprint(ctx, rel));
         }
         Ok(Plan::one(inputs))
     }
@@ -117,7 +122,7 @@ impl StageDef for Render {
         let posed = PosedSkeleton::new(
             skeleton,
             &p.motion_joints,
-            f64_column(&inputs.read("motion_stats")?, "mean")?,
+            f64_column(&inputs.read(STATS_IN)?, "mean")?,
         )
         .map_err(|e| e.in_file(&file))?;
         let mut files = BTreeMap::new();
@@ -127,13 +132,13 @@ impl StageDef for Render {
         );
         let mut stats = BTreeMap::new();
         let (mut seconds, mut frames_out) = (0.0, 0.0);
-        for (id, path) in inputs.tables("predictions") {
+        for (id, path) in inputs.tables(&PREDICTIONS_OF) {
             let table = format!("predictions/{id}.parquet");
             let predictions =
                 crate::engine::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
             let sentences =
                 model_sentences(&predictions, RENDERED.system).map_err(|e| e.in_file(&table))?;
-            let recordings = inputs.read(&format!("recordings/{id}"))?;
+            let recordings = inputs.read_member(&RECORDINGS_OF, id)?;
             let duration = number(&recordings, "audio_duration_s").ok_or_else(|| {
                 InputError::at("recordings.audio_duration_s", "missing").in_file(&table)
             })?;
@@ -189,7 +194,7 @@ fn reference(
     } else {
         // Every recordings shard is an input (they name and hash the BVH files).
         let mut found = None;
-        for (_, path) in inputs.tables("recordings") {
+        for (_, path) in inputs.tables(&RECORDINGS_OF) {
             let recordings = crate::engine::inputs::read_shard(path)?;
             let split = recordings
                 .column_by_name("split")

@@ -94,8 +94,8 @@ impl StageDef for RidgeStage {
         let config = serde_json::json!({
             "model": model,
             "params": p,
-            AUDIO_STATS: fingerprints.get(AUDIO_STATS),
-            EMBEDDING_STATS: fingerprints.get(EMBEDDING_STATS),
+            AUDIO_STATS.0: fingerprints.get(AUDIO_STATS.0),
+            EMBEDDING_STATS.0: fingerprints.get(EMBEDDING_STATS.0),
         });
         let best = model.dev_mse.iter().copied().fold(f64::INFINITY, f64::min);
         let stats = BTreeMap::from([

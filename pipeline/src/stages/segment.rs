@@ -8,7 +8,7 @@ use gesture_schemas::SENTENCES;
 use gesture_stages::tables::segment::{self, SegmentParams};
 
 use super::ingest::Ingest;
-use super::plan::per_upstream_shard;
+use super::plan::{RECORDINGS as RECORDINGS_IN, per_upstream_shard};
 use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
 use crate::error::PipelineError;
@@ -28,7 +28,7 @@ impl StageDef for Segment {
         config.segment.clone()
     }
     fn plan(&self, ctx: &Ctx<'_>, _: &SegmentParams) -> Result<Plan, PipelineError> {
-        per_upstream_shard(ctx, Self::NAME, RECORDINGS, "recordings")
+        per_upstream_shard(ctx, Self::NAME, RECORDINGS, RECORDINGS_IN)
     }
     fn run(
         &self,
@@ -36,7 +36,7 @@ impl StageDef for Segment {
         params: &SegmentParams,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        segment::segment(&shard.inputs.read("recordings")?, params)
+        segment::segment(&shard.inputs.read(RECORDINGS_IN)?, params)
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         segment::summary(stats)

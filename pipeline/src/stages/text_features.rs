@@ -13,7 +13,11 @@ use super::align::Align;
 use super::plan::per_shard_of_all;
 use super::segment::Segment;
 use super::word_embeddings::WordEmbeddings;
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef, TableIn};
+
+const SENTENCES_IN: TableIn = TableIn("sentences");
+const ALIGNMENTS_IN: TableIn = TableIn("alignments");
+const EMBEDDINGS_IN: TableIn = TableIn("word_embeddings");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
@@ -40,9 +44,9 @@ impl StageDef for TextFeatures {
             ctx,
             Self::NAME,
             &[
-                (SENTENCES, "sentences"),
-                (ALIGNMENTS, "alignments"),
-                (EMBEDDINGS, "word_embeddings"),
+                (SENTENCES, SENTENCES_IN),
+                (ALIGNMENTS, ALIGNMENTS_IN),
+                (EMBEDDINGS, EMBEDDINGS_IN),
             ],
         )
     }
@@ -55,9 +59,9 @@ impl StageDef for TextFeatures {
     ) -> Result<ShardOutput, InputError> {
         let file = format!("alignments/{}.parquet", shard.id);
         text_features::text_features(
-            &shard.inputs.read("sentences")?,
-            &shard.inputs.read("alignments")?,
-            &shard.inputs.read("word_embeddings")?,
+            &shard.inputs.read(SENTENCES_IN)?,
+            &shard.inputs.read(ALIGNMENTS_IN)?,
+            &shard.inputs.read(EMBEDDINGS_IN)?,
             &QuestionSet::builtin(),
             params,
         )

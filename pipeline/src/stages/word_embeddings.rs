@@ -11,7 +11,7 @@ use gesture_stages::tables::word_embeddings::{self, Provider};
 use super::embedder::EmbedderStage;
 use super::plan::{add_artifact_to_all, per_upstream_shard};
 use super::segment::Segment;
-use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{ArtifactIn, Ctx, Output, Plan, PlannedShard, StageDef, StageRef, TableIn};
 use crate::engine::config::Config;
 use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
@@ -25,7 +25,8 @@ pub struct WordEmbeddings {
 
 const SENTENCES: StageRef = StageRef::of::<Segment>();
 const EMBEDDER: StageRef = StageRef::of::<EmbedderStage>();
-const EMBEDDER_INPUT: &str = "embedder";
+const EMBEDDER_INPUT: ArtifactIn = ArtifactIn("embedder");
+const SENTENCES_IN: TableIn = TableIn("sentences");
 
 impl StageDef for WordEmbeddings {
     /// The provider (its files are the embedder artifact's inputs).
@@ -40,7 +41,7 @@ impl StageDef for WordEmbeddings {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, _: &Provider) -> Result<Plan, PipelineError> {
-        let mut plan = per_upstream_shard(ctx, Self::NAME, SENTENCES, "sentences")?;
+        let mut plan = per_upstream_shard(ctx, Self::NAME, SENTENCES, SENTENCES_IN)?;
         add_artifact_to_all(ctx, Self::NAME, &mut plan, EMBEDDER, EMBEDDER_INPUT)?;
         Ok(plan)
     }
@@ -51,14 +52,14 @@ impl StageDef for WordEmbeddings {
         _: &Provider,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
-        if !shard.inputs.contains(EMBEDDER_INPUT) {
+        if !shard.inputs.has_artifact(EMBEDDER_INPUT) {
             return Err(InputError::new(
                 "no embedding provider: stage embedder failed; see `gesture status`",
             ));
         }
         let embedder = self.embedder.get(&shard.inputs, EMBEDDER_INPUT)?;
         let file = format!("sentences/{}.parquet", shard.id);
-        word_embeddings::word_embeddings(&shard.inputs.read("sentences")?, &embedder)
+        word_embeddings::word_embeddings(&shard.inputs.read(SENTENCES_IN)?, &embedder)
             .map_err(|e| e.in_file(&file))
     }
 
