@@ -779,6 +779,67 @@ fn assert_listed_outputs_complete(build: &Path, what: &str) {
     }
 }
 
+/// The position of `stage` in OUTPUTS (the run order).
+fn stage_index(stage: &str) -> usize {
+    OUTPUTS
+        .iter()
+        .position(|(s, _)| *s == stage)
+        .unwrap_or_else(|| panic!("{stage} is not in OUTPUTS"))
+}
+
+/// The build folder's top-level entry of a stage's outputs.
+fn stage_folder(stage: &str) -> &'static str {
+    OUTPUTS[stage_index(stage)].1.split('/').next().unwrap()
+}
+
+/// Copy of the finished build `reference` without the folders of `stage`
+/// and of every stage after it (and without its lock): what a fresh run's
+/// build folder holds when it reaches `stage`, since the stages run one
+/// after another in OUTPUTS' order and each writes the same bytes every
+/// time (`outputs_are_byte_identical_at_one_and_two_threads`).
+fn build_reaching(reference: &Path, stage: &str, to: &Path) {
+    fn copy(from: &Path, to: &Path) {
+        fs::create_dir_all(to).unwrap();
+        for e in fs::read_dir(from).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                copy(&p, &to.join(e.file_name()));
+            } else {
+                fs::copy(&p, to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    let later: Vec<&str> = OUTPUTS[stage_index(stage)..]
+        .iter()
+        .map(|(s, _)| stage_folder(s))
+        .collect();
+    fs::create_dir_all(to).unwrap();
+    for e in fs::read_dir(reference).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name == ".lock" || later.contains(&name.as_str()) {
+            continue;
+        }
+        if e.path().is_dir() {
+            copy(&e.path(), &to.join(&name));
+        } else {
+            fs::copy(e.path(), to.join(&name)).unwrap();
+        }
+    }
+}
+
+/// The files of `snapshot` in the folders of the stages up to `stage`.
+fn snapshot_until(snapshot: &BTreeMap<String, Vec<u8>>, stage: &str) -> BTreeMap<String, Vec<u8>> {
+    let upto: Vec<&str> = OUTPUTS[..=stage_index(stage)]
+        .iter()
+        .map(|(s, _)| stage_folder(s))
+        .collect();
+    snapshot
+        .iter()
+        .filter(|(k, _)| upto.contains(&k.split('/').next().unwrap()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
+}
+
 #[test]
 fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
     let c = Corpus::new("a_run_crashed_in_any_stage_resumes_to_the_same_bytes");
@@ -824,9 +885,19 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
         ]
         .map(String::from),
     );
+    // Each crash lands in a run of its stage alone (`--until`) on the
+    // reference's build as a fresh run has it on reaching that stage, and
+    // the resumed run must leave that stage's bytes and every earlier
+    // stage's as the reference has them. (The stages after it read only
+    // those bytes, so a whole run from scratch per point, 41 of them, would
+    // check nothing more, at about 10 minutes of this test.)
     for (i, point) in points.iter().enumerate() {
+        let stage = point.split(['@', ':']).nth(1).unwrap();
+        let until = ["run", "--until", stage];
+        let want = snapshot_until(&want, stage);
         let b = c.dir.path().join(format!("crash{i}"));
-        let o = c.gesture_in(&b, &["run"], &[("GESTURE_CRASH_AT", point)]);
+        build_reaching(&reference, stage, &b);
+        let o = c.gesture_in(&b, &until, &[("GESTURE_CRASH_AT", point)]);
         assert!(
             !o.status.success() && stderr(&o).contains("GESTURE_CRASH_AT: aborting"),
             "{point}: the run was not interrupted\n{}",
@@ -837,7 +908,7 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             snapshot(&b) != want,
             "{point}: the crash left a complete build"
         );
-        let o = c.gesture_in(&b, &["run"], &[]);
+        let o = c.gesture_in(&b, &until, &[]);
         assert_ok(&o);
         assert_same_files(&want, &snapshot(&b), &format!("crash at {point}"));
         if point.contains("@dae_model")
@@ -845,19 +916,19 @@ fn a_run_crashed_in_any_stage_resumes_to_the_same_bytes() {
             || point.contains("fit-step@model")
         {
             // The fit went on from its last epoch's checkpoint, and is then done.
-            let stage = point.split(['@', ':']).nth(1).unwrap();
             assert!(
                 stderr(&o).contains(&format!("[{stage}] resuming from the checkpoint after")),
                 "{point}: {}",
                 stderr(&o)
             );
-            let again = c.gesture_in(&b, &["run"], &[]);
+            let again = c.gesture_in(&b, &until, &[]);
             assert!(
                 stderr(&again).contains("Nothing to do"),
                 "{}",
                 stderr(&again)
             );
         }
+        fs::remove_dir_all(&b).unwrap();
     }
 }
 
@@ -886,6 +957,9 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
     for (stage, k) in moments {
         let out = OUTPUTS.iter().find(|(s, _)| *s == stage).unwrap().1;
         let b = c.dir.path().join(format!("kill-{stage}"));
+        // From the build a fresh run has on reaching the stage (as in the
+        // crash test), then the whole run from there.
+        build_reaching(&reference, stage, &b);
         let mut child = Command::new(BIN)
             .args(["run", "--data"])
             .arg(c.data())
@@ -1101,6 +1175,14 @@ fn release_root_layout_marks_test_data_as_test() {
     fs::create_dir_all(root.join("Test_data/Audio")).unwrap();
     fs::create_dir_all(root.join("Test_data/Transcripts")).unwrap();
     fs::rename(c.data(), root.join("Training_data")).unwrap();
+    // The corpus settings (the tests' short trainings) live at the root the
+    // run is given, not in Training_data: without this move the run trained
+    // the default (the paper's) schedules, 4 minutes of this test.
+    fs::rename(
+        root.join("Training_data/corpus.toml"),
+        root.join("corpus.toml"),
+    )
+    .unwrap();
     fs::write(
         root.join("Test_data/Audio/TestSeq001.wav"),
         support::wav_bytes(4.0, 16000, 3),
@@ -1331,8 +1413,8 @@ fn the_demo_corpus_ingests_and_segments_with_zero_failures() {
         "{}",
         stderr(&o)
     );
-    // The whole pipeline runs on it.
-    assert_ok(&run_on(&demo, &build, &[]));
+    // The whole pipeline on the demo corpus (its own settings, with the ridge
+    // baseline) is tests/gesture_model.rs's, which checks what it makes.
 }
 
 /// One demo recording's wrist speeds, each hand's over its own mean speed in

@@ -155,7 +155,10 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     check_bvh(test, &reference, &files);
 
     synthesizes_unseen_speech(test, &build, &reference, dir.path());
-    synthesis_equals_render(&build, &data, dir.path(), &files);
+    // Two recordings, Recording_001 (dev) and Recording_007 (test): each
+    // synthesis loads the build afresh (about 4 s), and the contract is per
+    // recording, so one of each split the model did not train on checks it.
+    synthesis_equals_render(&build, &data, dir.path(), &[&files[0], &files[6]]);
 
     // A second run has nothing to do; a new smoothing window reruns
     // prediction, rendering and evaluation, and no training.
@@ -282,7 +285,7 @@ fn moving_share(b: &gesture_formats::bvh::Bvh) -> f64 {
 /// with its corpus transcript, on the build that trained on that corpus,
 /// writes the very bytes of that build's `render/bvh/<recording>.bvh`
 /// (`rendered`): the same stages with the same params, in memory.
-fn synthesis_equals_render(build: &Path, data: &Path, tmp: &Path, rendered: &[PathBuf]) {
+fn synthesis_equals_render(build: &Path, data: &Path, tmp: &Path, rendered: &[&PathBuf]) {
     for f in rendered {
         let stem = f.file_stem().unwrap().to_str().unwrap();
         let audio = data.join(format!("Audio/{stem}.wav"));

@@ -16,6 +16,7 @@ use gesture_lexicon::{Lexicon, normalise};
 use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
 use gesture_stages::tables::segment::SentenceWords;
 
+use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
@@ -24,21 +25,24 @@ fn input_error(path: &Path, e: InputError) -> PipelineError {
     PipelineError::Other(e.in_file(&path.display().to_string()).to_string())
 }
 
-/// Read a saved acoustic model: the file, or `acoustic_model.json` in a folder.
+/// Read a saved acoustic model: the artifact folder (through its
+/// [`Artifact`] loader, as every stage reads it), or a model file itself.
 pub fn load_model(path: &Path) -> Result<AcousticModel, PipelineError> {
-    let file = if path.is_dir() {
-        path.join("acoustic_model.json")
+    let loaded = if path.is_dir() {
+        <AcousticModel as Artifact>::load(path)
     } else {
-        path.to_path_buf()
+        std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(format!("{}: {e}", path.display())))
+            .and_then(|text| {
+                AcousticModel::from_json(&text)
+                    .map_err(|m| InputError::new(format!("{}: {m}", path.display())))
+            })
     };
-    let text = std::fs::read_to_string(&file).map_err(|e| {
+    loaded.map_err(|e| {
         PipelineError::Other(format!(
-            "{}: cannot read the acoustic model: {e}; train one with `gesture run --until align_model` (it is saved in <build>/align_model/acoustic_model/) or pass --train-on DATA",
-            file.display()
+            "cannot read the acoustic model: {e}; train one with `gesture run --until align_model` (it is saved in <build>/align_model/acoustic_model/) or pass --train-on DATA"
         ))
-    })?;
-    AcousticModel::from_json(&text)
-        .map_err(|m| PipelineError::Other(format!("{}: {m}", file.display())))
+    })
 }
 
 /// Align one audio file to its transcript with `model`, writing a TextGrid.

@@ -39,17 +39,13 @@ const AUDIO_IN: TableIn = TableIn("audio");
 const DAE_IN: ArtifactIn = ArtifactIn("dae");
 
 /// The features, their statistics, the DAE, and every model of the registry.
-const UPSTREAM: [StageRef; 5 + models_len()] = with_models([
+const UPSTREAM: [StageRef; 5 + super::models::MODELS.len()] = with_models([
     TEXT,
     AUDIO,
     StageRef::of::<AudioStats>(),
     StageRef::of::<EmbeddingStats>(),
     DAE,
 ]);
-
-const fn models_len() -> usize {
-    super::models::MODELS.len()
-}
 
 impl StageDef for Predict {
     type Params = SmoothingParams;
