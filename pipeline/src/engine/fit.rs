@@ -183,12 +183,7 @@ pub fn model_artifact(
         (WEIGHTS_FILE.to_string(), weights.to_json()),
         (LOG_FILE.to_string(), log_bytes),
     ]);
-    Ok(ArtifactOutput {
-        files,
-        issues: Vec::new(),
-        stats,
-        timings: BTreeMap::from([("training_s".to_string(), started.elapsed().as_secs_f64())]),
-    })
+    Ok(ArtifactOutput::timed(files, stats, "training_s", started))
 }
 
 /// The loop's hooks: a bar per epoch, the log line, checkpoints in the work

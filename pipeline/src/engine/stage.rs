@@ -171,6 +171,25 @@ pub struct ArtifactOutput {
     pub timings: BTreeMap<String, f64>,
 }
 
+impl ArtifactOutput {
+    /// `files` and `stats`, with no issues, and the wall-clock seconds since
+    /// `started` as `timing` (e.g. `training_s`) for the `_timings.json` sidecar.
+    pub fn timed(
+        files: BTreeMap<String, Vec<u8>>,
+        stats: BTreeMap<String, f64>,
+        timing: &str,
+        started: std::time::Instant,
+    ) -> Self {
+        let seconds = started.elapsed().as_secs_f64();
+        ArtifactOutput {
+            files,
+            issues: Vec::new(),
+            stats,
+            timings: BTreeMap::from([(timing.to_string(), seconds)]),
+        }
+    }
+}
+
 /// The work folder of one fit: checkpoints survive a kill and are removed
 /// once the artifact is in place (or its key goes stale).
 pub struct FitWork<'a> {

@@ -291,17 +291,11 @@ impl StageDef for AlignModel {
             ("sentences".to_string(), sentences as f64),
             ("frames".to_string(), frames as f64),
         ]);
-        let total_s = started.elapsed().as_secs_f64();
-        let timings = BTreeMap::from([
-            ("features_s".to_string(), features_s),
-            ("training_s".to_string(), total_s - features_s),
-        ]);
-        Ok(ArtifactOutput {
-            files,
-            issues: Vec::new(),
-            stats,
-            timings,
-        })
+        let mut out = ArtifactOutput::timed(files, stats, "training_s", started);
+        // The feature extraction apart: `training_s` is the EM rounds alone.
+        out.timings.insert("features_s".to_string(), features_s);
+        *out.timings.get_mut("training_s").expect("just inserted") -= features_s;
+        Ok(out)
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

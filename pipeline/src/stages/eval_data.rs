@@ -206,7 +206,12 @@ pub(super) fn predictions_of(
         return Ok(out);
     }
     let b = inputs.read_member(family, id)?;
-    let file = format!("{}.parquet", family.of(id).replacen('_', "/", 1));
+    // The shard's own path (a split's family name, `test_predictions`, is not one).
+    let file = inputs
+        .tables(family)
+        .into_iter()
+        .find(|(member, _)| *member == id)
+        .map_or_else(|| family.of(id), |(_, path)| path.display().to_string());
     for m in models_in(&b) {
         let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
         out.insert(

@@ -407,13 +407,7 @@ impl StageDef for Evaluate {
             SUMMARY_FILE.to_string(),
             summary_text(&stats, &e.splits).into_bytes(),
         );
-        let timings = BTreeMap::from([("evaluate_s".to_string(), started.elapsed().as_secs_f64())]);
-        Ok(ArtifactOutput {
-            files,
-            issues: Vec::new(),
-            stats,
-            timings,
-        })
+        Ok(ArtifactOutput::timed(files, stats, "evaluate_s", started))
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

@@ -157,13 +157,7 @@ impl StageDef for Render {
             Self::NAME,
             files.len() - 1
         ));
-        let timings = BTreeMap::from([("render_s".to_string(), started.elapsed().as_secs_f64())]);
-        Ok(ArtifactOutput {
-            files,
-            issues: Vec::new(),
-            stats,
-            timings,
-        })
+        Ok(ArtifactOutput::timed(files, stats, "render_s", started))
     }
 
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {

@@ -24,7 +24,8 @@ pub const RIDGE_ARTIFACT: ArtifactDef = ArtifactDef {
     version: 1,
     doc: "The ridge baseline: config.json (input groups and widths, the penalty picked, \
           each penalty's dev MSE, params), weights.json (x_mean, x_std, y_mean, w) and \
-          training_log.parquet (one row per penalty: dev MSE as val_loss)",
+          training_log.parquet (one row per penalty tried: phase `penalty P`, epoch the \
+          try, dev MSE as val_loss, train_loss NaN: a closed-form fit has no training loss)",
 };
 
 #[derive(Default)]

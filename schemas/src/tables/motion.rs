@@ -163,36 +163,17 @@ pub const TRAINING_LOG: TableDef = TableDef {
     doc: "Loss curves of every training run. No wall-clock times: the log is promised \
           byte-identical; wall time goes to the console and the stage's `_timings.json`",
     columns: &[
-        col(
-            "model",
-            utf8,
-            false,
-            "",
-            "dae | gesture (the BiLSTM and its ablations) | fgd | ridge",
-        ),
+        col("model", utf8, false, "", "dae | blstm"),
         col(
             "phase",
             utf8,
             false,
             "",
-            "dae: pretrain1 (outer layers) | pretrain2 (inner layers) | finetune; gesture: train; \
-             fgd: autoencoder; ridge: `penalty P`, one row per penalty tried (its `epoch` the try, 1-based)",
+            "dae: pretrain1 (outer layers) | pretrain2 (inner layers) | finetune; blstm: train",
         ),
         col("epoch", i32_, false, "", "Epoch, 1-based"),
-        col(
-            "train_loss",
-            f64_,
-            false,
-            "MSE",
-            "Mean training loss; NaN for ridge, a closed-form fit with no training loss",
-        ),
-        col(
-            "val_loss",
-            f64_,
-            true,
-            "MSE",
-            "Validation loss (ridge: dev MSE at that penalty)",
-        ),
+        col("train_loss", f64_, false, "MSE", "Mean training loss"),
+        col("val_loss", f64_, true, "MSE", "Validation loss"),
         col("learning_rate", f64_, false, "", "Learning rate"),
         col(
             "best",
