@@ -798,15 +798,15 @@ fn stage_folder(stage: &str) -> &'static str {
 /// after another in OUTPUTS' order and each writes the same bytes every
 /// time (`outputs_are_byte_identical_at_one_and_two_threads`).
 fn build_reaching(reference: &Path, stage: &str, to: &Path) {
+    /// `from` (a file, or a folder and all below it) copied to `to`.
     fn copy(from: &Path, to: &Path) {
-        fs::create_dir_all(to).unwrap();
-        for e in fs::read_dir(from).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                copy(&p, &to.join(e.file_name()));
-            } else {
-                fs::copy(&p, to.join(e.file_name())).unwrap();
+        if from.is_dir() {
+            fs::create_dir_all(to).unwrap();
+            for e in fs::read_dir(from).unwrap().flatten() {
+                copy(&e.path(), &to.join(e.file_name()));
             }
+        } else {
+            fs::copy(from, to).unwrap();
         }
     }
     let later: Vec<&str> = OUTPUTS[stage_index(stage)..]
@@ -816,13 +816,8 @@ fn build_reaching(reference: &Path, stage: &str, to: &Path) {
     fs::create_dir_all(to).unwrap();
     for e in fs::read_dir(reference).unwrap().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if name == ".lock" || later.contains(&name.as_str()) {
-            continue;
-        }
-        if e.path().is_dir() {
+        if name != ".lock" && !later.contains(&name.as_str()) {
             copy(&e.path(), &to.join(&name));
-        } else {
-            fs::copy(e.path(), to.join(&name)).unwrap();
         }
     }
 }
@@ -955,7 +950,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
     ];
     let fits = ["align_model", "model"];
     for (stage, k) in moments {
-        let out = OUTPUTS.iter().find(|(s, _)| *s == stage).unwrap().1;
+        let out = OUTPUTS[stage_index(stage)].1;
         let b = c.dir.path().join(format!("kill-{stage}"));
         // From the build a fresh run has on reaching the stage (as in the
         // crash test), then the whole run from there.
@@ -1005,8 +1000,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         child.wait().unwrap();
         // The kill interrupted real work: the aligner (the stages before it)
         // or the evaluation (the stages after it) is not complete.
-        let before_align = OUTPUTS.iter().position(|(s, _)| *s == stage)
-            <= OUTPUTS.iter().position(|(s, _)| *s == "align");
+        let before_align = stage_index(stage) <= stage_index("align");
         let last = if before_align {
             "align/alignments"
         } else {

@@ -153,9 +153,9 @@ impl Inputs {
             .collect()
     }
 
-    /// The fingerprint of input `name`, if planned.
-    pub fn fingerprint(&self, name: &str) -> Option<&str> {
-        self.0.get(name).map(|i| i.fingerprint.as_str())
+    /// The fingerprint of table input `k`, if planned.
+    pub fn fingerprint(&self, k: TableIn) -> Option<&str> {
+        self.0.get(k.0).map(|i| i.fingerprint.as_str())
     }
 
     fn of_kind(&self, name: &str, kind: InputKind) -> Result<&Input, InputError> {
@@ -175,14 +175,14 @@ impl Inputs {
         read_shard(self.table(k)?)
     }
 
-    /// Whether member `id` of `family` is a planned shard.
-    pub fn has_member(&self, family: &Family, id: &str) -> bool {
-        self.of_kind(&family.of(id), InputKind::Shard).is_ok()
+    /// The shard file of member `id` of `family`.
+    pub fn member_table(&self, family: &Family, id: &str) -> Result<&Path, InputError> {
+        Ok(&self.of_kind(&family.of(id), InputKind::Shard)?.path)
     }
 
     /// Member `id` of `family`, read.
     pub fn read_member(&self, family: &Family, id: &str) -> Result<RecordBatch, InputError> {
-        read_shard(&self.of_kind(&family.of(id), InputKind::Shard)?.path)
+        read_shard(self.member_table(family, id)?)
     }
 
     /// Every shard of `family`, as (id, path), by id.

@@ -271,6 +271,7 @@ impl StageDef for AlignModel {
             .map(|s| s.frames.len())
             .sum();
         let features_s = started.elapsed().as_secs_f64();
+        let training_started = std::time::Instant::now();
         (work.log)(&format!(
             "[{}] training the acoustic model from a flat start on {sentences} sentences ({:.1} min of audio)",
             Self::NAME,
@@ -291,10 +292,9 @@ impl StageDef for AlignModel {
             ("sentences".to_string(), sentences as f64),
             ("frames".to_string(), frames as f64),
         ]);
-        let mut out = ArtifactOutput::timed(files, stats, "training_s", started);
-        // The feature extraction apart: `training_s` is the EM rounds alone.
+        // `training_s` is the EM rounds alone; the features apart.
+        let mut out = ArtifactOutput::timed(files, stats, "training_s", training_started);
         out.timings.insert("features_s".to_string(), features_s);
-        *out.timings.get_mut("training_s").expect("just inserted") -= features_s;
         Ok(out)
     }
 

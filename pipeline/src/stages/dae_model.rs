@@ -155,7 +155,7 @@ impl StageDef for DaeModelStage {
         let (model, log) = train_resumable(work, TRAINER, Some(&phase_name), |resume, hooks| {
             dae::fit(&data, &params.dae, resume, hooks)
         })?;
-        let stats_fp = shard.inputs.fingerprint(STATS_IN.0).unwrap_or_default();
+        let stats_fp = shard.inputs.fingerprint(STATS_IN).unwrap_or_default();
         let config = serde_json::json!({
             "model": model,
             "params": params.dae,

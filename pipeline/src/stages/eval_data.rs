@@ -19,6 +19,7 @@ use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
 use super::{Ctx, Family, Inputs};
+use crate::engine::inputs::read_shard;
 
 /// The families an evaluation reads, one member per recording; the
 /// evaluate stage takes each split's ([`Family::split`]), the FGD fit the
@@ -202,16 +203,11 @@ pub(super) fn predictions_of(
     id: &str,
 ) -> Result<BTreeMap<String, BTreeMap<String, PredictedSentence>>, InputError> {
     let mut out = BTreeMap::new();
-    if !inputs.has_member(family, id) {
+    let Ok(path) = inputs.member_table(family, id) else {
         return Ok(out);
-    }
-    let b = inputs.read_member(family, id)?;
-    // The shard's own path (a split's family name, `test_predictions`, is not one).
-    let file = inputs
-        .tables(family)
-        .into_iter()
-        .find(|(member, _)| *member == id)
-        .map_or_else(|| family.of(id), |(_, path)| path.display().to_string());
+    };
+    let b = read_shard(path)?;
+    let file = path.display().to_string();
     for m in models_in(&b) {
         let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
         out.insert(

@@ -174,12 +174,11 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
         let (model, log) = train_resumable(work, who, None, |resume, hooks| {
             gesture::fit(data(), params, resume, hooks)
         })?;
-        let fingerprints = shard.inputs.fingerprints();
         let config = serde_json::json!({
             "model": model,
             "params": params,
-            AUDIO_STATS.0: fingerprints.get(AUDIO_STATS.0),
-            EMBEDDING_STATS.0: fingerprints.get(EMBEDDING_STATS.0),
+            AUDIO_STATS.0: shard.inputs.fingerprint(AUDIO_STATS),
+            EMBEDDING_STATS.0: shard.inputs.fingerprint(EMBEDDING_STATS),
             "layout": v.layout().iter().map(|d| d.name.clone()).collect::<Vec<_>>(),
             "train_frames": train_frames,
             "dev_frames": dev_frames,

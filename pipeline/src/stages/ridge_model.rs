@@ -91,12 +91,11 @@ impl StageDef for RidgeStage {
                 best: penalty == model.penalty,
             })
             .collect();
-        let fingerprints = shard.inputs.fingerprints();
         let config = serde_json::json!({
             "model": model,
             "params": p,
-            AUDIO_STATS.0: fingerprints.get(AUDIO_STATS.0),
-            EMBEDDING_STATS.0: fingerprints.get(EMBEDDING_STATS.0),
+            AUDIO_STATS.0: shard.inputs.fingerprint(AUDIO_STATS),
+            EMBEDDING_STATS.0: shard.inputs.fingerprint(EMBEDDING_STATS),
         });
         let best = model.dev_mse.iter().copied().fold(f64::INFINITY, f64::min);
         let stats = BTreeMap::from([
