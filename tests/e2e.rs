@@ -1950,11 +1950,7 @@ fn until_runs_a_stage_and_its_ancestors_and_an_align_param_reruns_the_aligner_an
     // Every input a stage plans belongs to one of its declared upstreams.
     let config = gesture_pipeline::Config::layered(None, Some(&c.data())).unwrap();
     let hashes = gesture_pipeline::engine::hashes::FileHashes::open(&c.build());
-    let ctx = gesture_pipeline::stages::Ctx {
-        data_dir: c.data(),
-        build_dir: c.build(),
-        hashes: &hashes,
-    };
+    let ctx = gesture_pipeline::stages::Ctx::new(c.data(), c.build(), &hashes);
     let graph = gesture_pipeline::stages::registry::pipeline(&config);
     for s in graph.stages() {
         let declared: Vec<&str> = s.upstream().iter().map(|u| u.name).collect();

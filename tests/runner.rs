@@ -90,8 +90,7 @@ impl StageDef for Source {
     }
     fn plan(&self, ctx: &Ctx<'_>, _: &String) -> Result<Plan, PipelineError> {
         let mut shards = Vec::new();
-        for e in fs::read_dir(&ctx.data_dir).unwrap().flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
+        for name in ctx.corpus_files(1)? {
             if let Some(id) = name.strip_suffix(".txt") {
                 let mut inputs = Inputs::default();
                 inputs.corpus(FILE.0, &name, corpus_fingerprint(ctx, &name));
@@ -110,7 +109,7 @@ impl StageDef for Source {
         s: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
         let rel = s.inputs.corpus_path(FILE).unwrap();
-        let text = fs::read_to_string(ctx.data_dir.join(rel)).unwrap();
+        let text = String::from_utf8(ctx.read_corpus(rel)?).unwrap();
         if text.starts_with("bad") {
             return Err(InputError::new("bad content").in_file(rel));
         }
@@ -152,6 +151,7 @@ impl StageDef for Fit {
     const VERSION: u32 = 1;
     const OUTPUT: Output = Output::Artifact(&MODEL);
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Upper>()];
+    const FITTED: bool = true;
     fn params(_: &Config) -> usize {
         5
     }
@@ -271,11 +271,7 @@ fn graph(s: &Setup, suffix: &str, epochs: usize) -> Graph {
 
 fn run_in(data: &Path, build: &Path, g: &Graph) -> BTreeMap<String, StageReport> {
     let hashes = FileHashes::open(build);
-    let ctx = Ctx {
-        data_dir: data.to_path_buf(),
-        build_dir: build.to_path_buf(),
-        hashes: &hashes,
-    };
+    let ctx = Ctx::new(data.to_path_buf(), build.to_path_buf(), &hashes);
     let reports = runner::run(&ctx, g, &Selection::default(), false, Progress::plain()).unwrap();
     reports.into_iter().map(|r| (r.stage.clone(), r)).collect()
 }
@@ -643,5 +639,53 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
     assert!(
         dot.contains("align_model -> align;") && dot.contains("corpus -> ingest;"),
         "{dot}"
+    );
+}
+
+/// In memory, as `gesture synthesize` runs: the graph's own stages on corpus
+/// files held in memory, reading the fitted stage from the build, make the
+/// shards a run on disk makes, write nothing, and leave a supplied output
+/// as it was given.
+#[test]
+fn an_in_memory_run_makes_what_a_run_on_disk_makes_and_writes_nothing() {
+    use gesture_pipeline::engine::memory::{self, InMemory};
+    let s = setup(&[("a.txt", "one"), ("b.txt", "two")]);
+    let g = graph(&s, "!", 5);
+    run(&s, &g);
+    let listing = |dir: &Path| gesture_pipeline::engine::fsutil::list_files(dir, 8).unwrap();
+    let before = listing(&s.build);
+    // The fitted stage is read from the build, not run.
+    let stages = memory::subgraph(&g, "apply", &Default::default()).unwrap();
+    let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+    assert_eq!(names, ["source", "upper", "apply"]);
+    let corpus = BTreeMap::from([
+        ("a.txt".to_string(), b"one".to_vec()),
+        ("c.txt".to_string(), b"three".to_vec()),
+    ]);
+    let mut mem = InMemory::new(corpus.clone());
+    let ran = memory::run(&stages, &s.build, &mut mem).unwrap();
+    assert_eq!(ran.seconds.len(), 3);
+    let text = |m: &InMemory, stage: &str, id: &str| text_of(m.table(stage, id).unwrap());
+    assert_eq!(text(&mem, "apply", "a"), applied(&s.build, "a"));
+    let model = &applied(&s.build, "a")[..8];
+    assert_eq!(text(&mem, "apply", "c"), format!("{model}:THREE!"));
+    assert!(mem.table("apply", "b").is_none());
+    assert_eq!(listing(&s.build), before);
+    // A supplied output is kept and read downstream; what only it reads is not run.
+    let mut mem = InMemory::new(corpus);
+    let upper = g.get("upper").unwrap();
+    mem.supply(upper, vec![("z".to_string(), out("GIVEN"))]);
+    let ran = memory::run(&stages, &s.build, &mut mem).unwrap();
+    let ran_names: Vec<&str> = ran.seconds.iter().map(|(n, _)| *n).collect();
+    assert_eq!(ran_names, ["apply"]);
+    assert_eq!(text(&mem, "apply", "z"), format!("{model}:GIVEN"));
+    // A stage that fails says which stage and shard.
+    let mut mem = InMemory::new(BTreeMap::from([("d.txt".to_string(), b"bad".to_vec())]));
+    let e = memory::run(&stages, &s.build, &mut mem)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("stage source, d") && e.contains("bad content"),
+        "{e}"
     );
 }

@@ -56,11 +56,11 @@ fn load(paths: &Paths) -> anyhow::Result<Config> {
 }
 
 fn context<'a>(config: &'a Config, hashes: &'a FileHashes) -> Ctx<'a> {
-    Ctx {
-        data_dir: absolute(&config.paths.data),
-        build_dir: absolute(&config.paths.build),
+    Ctx::new(
+        absolute(&config.paths.data),
+        absolute(&config.paths.build),
         hashes,
-    }
+    )
 }
 
 fn dispatch(command: Command) -> anyhow::Result<u8> {

@@ -12,6 +12,7 @@
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use arrow_array::RecordBatch;
 use gesture_core::InputError;
@@ -66,7 +67,7 @@ pub enum InputKind {
     Artifact,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Input {
     pub kind: InputKind,
     /// What must be unchanged for the shard to be reused.
@@ -75,10 +76,27 @@ pub struct Input {
     pub stage: Option<&'static str>,
     /// Corpus files: relative to the corpus folder; shards and artifacts: absolute.
     pub path: PathBuf,
+    /// A shard an in-memory run made (`gesture synthesize`): read from here,
+    /// `path` only names it.
+    pub batch: Option<Arc<RecordBatch>>,
 }
 
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Inputs(BTreeMap<String, Input>);
+
+/// One table-shard input, to be read.
+#[derive(Debug, Clone, Copy)]
+pub struct TableRef<'a>(&'a Input);
+
+impl TableRef<'_> {
+    /// The shard, read (from memory in an in-memory run).
+    pub fn read(&self) -> Result<RecordBatch, InputError> {
+        match &self.0.batch {
+            Some(b) => Ok(b.as_ref().clone()),
+            None => read_shard(&self.0.path),
+        }
+    }
+}
 
 impl Inputs {
     pub fn corpus(&mut self, name: impl Into<String>, rel: &str, fingerprint: String) {
@@ -111,6 +129,28 @@ impl Inputs {
         self.insert(name, InputKind::Artifact, Some(stage), dir, fingerprint);
     }
 
+    /// A shard an in-memory run made, as input `name` (`path` names it).
+    pub fn shard_in_memory(
+        &mut self,
+        name: impl Into<String>,
+        stage: &'static str,
+        path: PathBuf,
+        fingerprint: String,
+        batch: Arc<RecordBatch>,
+    ) {
+        let name = name.into();
+        self.insert(
+            name.clone(),
+            InputKind::Shard,
+            Some(stage),
+            path,
+            fingerprint,
+        );
+        if let Some(i) = self.0.get_mut(&name) {
+            i.batch = Some(batch);
+        }
+    }
+
     fn insert(
         &mut self,
         name: impl Into<String>,
@@ -126,6 +166,7 @@ impl Inputs {
                 fingerprint,
                 stage,
                 path,
+                batch: None,
             },
         );
     }
@@ -165,48 +206,41 @@ impl Inputs {
             .ok_or_else(|| InputError::new(format!("internal: no {kind:?} input named '{name}'")))
     }
 
-    /// The shard file of input `k`.
-    pub fn table(&self, k: TableIn) -> Result<&Path, InputError> {
-        Ok(&self.of_kind(k.0, InputKind::Shard)?.path)
+    /// Table input `k`.
+    pub fn table(&self, k: TableIn) -> Result<TableRef<'_>, InputError> {
+        Ok(TableRef(self.of_kind(k.0, InputKind::Shard)?))
     }
 
     /// The shard of input `k`, read.
     pub fn read(&self, k: TableIn) -> Result<RecordBatch, InputError> {
-        read_shard(self.table(k)?)
+        self.table(k)?.read()
     }
 
-    /// The shard file of member `id` of `family`.
+    /// The shard file of member `id` of `family` (for messages; read with [`Self::read_member`]).
     pub fn member_table(&self, family: &Family, id: &str) -> Result<&Path, InputError> {
         Ok(&self.of_kind(&family.of(id), InputKind::Shard)?.path)
     }
 
     /// Member `id` of `family`, read.
     pub fn read_member(&self, family: &Family, id: &str) -> Result<RecordBatch, InputError> {
-        read_shard(self.member_table(family, id)?)
+        TableRef(self.of_kind(&family.of(id), InputKind::Shard)?).read()
     }
 
-    /// Every shard of `family`, as (id, path), by id.
-    pub fn tables(&self, family: &Family) -> Vec<(&str, &Path)> {
-        self.members(family, InputKind::Shard)
-    }
-
-    fn members(&self, family: &Family, kind: InputKind) -> Vec<(&str, &Path)> {
+    /// Every shard of `family`, as (id, shard), by id.
+    pub fn tables(&self, family: &Family) -> Vec<(&str, TableRef<'_>)> {
         self.0
             .iter()
-            .filter(|(_, i)| i.kind == kind)
+            .filter(|(_, i)| i.kind == InputKind::Shard)
             .filter_map(|(k, i)| {
                 let id = k.strip_prefix(family.name())?.strip_prefix('/')?;
-                Some((id, i.path.as_path()))
+                Some((id, TableRef(i)))
             })
             .collect()
     }
 
     /// Every shard of `family`, read, by id.
     pub fn read_all(&self, family: &Family) -> Result<Vec<RecordBatch>, InputError> {
-        self.tables(family)
-            .into_iter()
-            .map(|(_, p)| read_shard(p))
-            .collect()
+        self.tables(family).iter().map(|(_, t)| t.read()).collect()
     }
 
     /// The corpus-relative path of corpus input `k`, if planned.

@@ -12,6 +12,7 @@ pub mod inputs;
 pub mod keys;
 pub mod lock;
 pub mod manifest;
+pub mod memory;
 pub mod parquet_io;
 pub mod progress;
 pub mod runner;

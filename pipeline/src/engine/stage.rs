@@ -4,7 +4,10 @@
 //! shards with their named [`Inputs`] (each input's fingerprint goes into
 //! the shard's key); [`StageDef::run`] makes one table shard and
 //! [`StageDef::fit`] one artifact. Everything else (keys, skipping, files,
-//! manifests, threads) is the runner's.
+//! manifests, threads) is the runner's. The same stages run in memory
+//! (`engine::memory`): a [`Stage`] binds again to the params a build's
+//! manifest stores ([`Stage::rebind`]), and [`StageDef::FITTED`] marks the
+//! stages such a run reads from the build.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -14,6 +17,7 @@ use gesture_core::Issue;
 use gesture_core::ShardOutput;
 use gesture_schemas::TableDef;
 use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 use crate::engine::config::Config;
 use crate::engine::hashes::FileHashes;
@@ -23,12 +27,92 @@ use crate::error::PipelineError;
 pub use crate::engine::inputs::{ArtifactIn, CorpusIn, Family, Input, InputKind, Inputs, TableIn};
 
 /// What a run needs to know about its surroundings; no config (see [`bind`]).
+///
+/// Stages read corpus files through it ([`Ctx::read_corpus`]), never from
+/// `data_dir` directly, so that an in-memory run ([`InMemory`]) can hand
+/// them files that are on no disk.
 pub struct Ctx<'a> {
     /// Corpus folder (absolute).
     pub data_dir: PathBuf,
     /// Build folder (absolute).
     pub build_dir: PathBuf,
     pub hashes: &'a FileHashes,
+    /// An in-memory run: its corpus files and the outputs made so far, in
+    /// front of the build folder (whose fitted stages it reads).
+    pub memory: Option<&'a dyn MemoryView>,
+}
+
+/// What an in-memory run holds, as planners and readers ask for it
+/// (`engine::memory::InMemory` implements it).
+pub trait MemoryView: Sync {
+    /// Its corpus files' names, relative to the corpus.
+    fn corpus_names(&self) -> Vec<String>;
+    fn corpus_file(&self, rel: &str) -> Option<&[u8]>;
+    /// The manifest planners read for stage `stage`; None to read the build's.
+    fn manifest(&self, stage: &str) -> Option<crate::engine::manifest::Manifest>;
+    /// Shard file `file` of stage `stage`'s table, made in memory.
+    fn batch(&self, stage: &str, file: &str) -> Option<std::sync::Arc<arrow_array::RecordBatch>>;
+}
+
+impl<'a> Ctx<'a> {
+    /// A run over the corpus folder `data_dir` into the build folder `build_dir`.
+    pub fn new(data_dir: PathBuf, build_dir: PathBuf, hashes: &'a FileHashes) -> Self {
+        Ctx {
+            data_dir,
+            build_dir,
+            hashes,
+            memory: None,
+        }
+    }
+
+    /// Every corpus file, relative to the corpus folder (`/`-separated),
+    /// down to `max_depth` folders.
+    pub fn corpus_files(&self, max_depth: usize) -> Result<Vec<String>, PipelineError> {
+        match self.memory {
+            Some(m) => Ok(m.corpus_names()),
+            None => crate::engine::fsutil::list_files(&self.data_dir, max_depth),
+        }
+    }
+
+    /// Whether corpus file `rel` exists.
+    pub fn has_corpus_file(&self, rel: &str) -> bool {
+        match self.memory {
+            Some(m) => m.corpus_file(rel).is_some(),
+            None => self.data_dir.join(rel).is_file(),
+        }
+    }
+
+    /// Corpus file `rel`'s bytes; the error names it.
+    pub fn read_corpus(&self, rel: &str) -> Result<Vec<u8>, InputError> {
+        let cannot = |e: String| InputError::new(format!("cannot read: {e}")).in_file(rel);
+        match self.memory {
+            Some(m) => m
+                .corpus_file(rel)
+                .map(<[u8]>::to_vec)
+                .ok_or_else(|| cannot("not among the files given".into())),
+            None => std::fs::read(self.data_dir.join(rel)).map_err(|e| cannot(e.to_string())),
+        }
+    }
+
+    /// Corpus file `rel` as UTF-8 text; the error names it.
+    pub fn read_corpus_text(&self, rel: &str) -> Result<String, InputError> {
+        String::from_utf8(self.read_corpus(rel)?)
+            .map_err(|_| InputError::new("cannot read: not valid UTF-8 text").in_file(rel))
+    }
+
+    /// The blake3 of corpus file `rel` (cached on disk), or why it cannot be read.
+    pub fn corpus_hash(&self, rel: &str) -> Result<String, String> {
+        match self.memory {
+            Some(m) => m
+                .corpus_file(rel)
+                .map(crate::engine::hashes::blake3_hex)
+                .ok_or_else(|| "not among the files given".to_string()),
+            None => self
+                .hashes
+                .hash(&self.data_dir.join(rel))
+                .map_err(|e| e.to_string()),
+        }
+    }
 }
 
 /// A fitted artifact: a folder of files a stage writes as one unit.
@@ -225,6 +309,9 @@ pub trait StageDef: Send + Sync + 'static {
     const OUTPUT: Output;
     /// The stages whose outputs this one reads.
     const UPSTREAM: &'static [StageRef];
+    /// The output is learned from the training split (a model, a statistic):
+    /// an in-memory run reads it from the build rather than making it anew.
+    const FITTED: bool = false;
 
     /// This stage's params: all of the config its code may read.
     fn params(config: &Config) -> Self::Params;
@@ -269,6 +356,8 @@ pub trait Stage: Sync {
     fn version(&self) -> u32;
     fn output(&self) -> Output;
     fn upstream(&self) -> &'static [StageRef];
+    /// See [`StageDef::FITTED`].
+    fn fitted(&self) -> bool;
     fn as_ref(&self) -> StageRef {
         StageRef {
             name: self.name(),
@@ -277,6 +366,9 @@ pub trait Stage: Sync {
     }
     /// The params as stored in the manifest and hashed into keys.
     fn params(&self) -> &serde_json::Value;
+    /// The same stage bound to `params` (as a manifest stores them): how
+    /// an in-memory run takes the params a build ran with.
+    fn rebind(&self, params: &serde_json::Value) -> Result<Box<dyn Stage>, String>;
     fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError>;
     fn run(&self, ctx: &Ctx<'_>, shard: &PlannedShard) -> Result<ShardOutput, InputError>;
     fn fit(
@@ -289,21 +381,50 @@ pub trait Stage: Sync {
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String;
 }
 
+type Rebind = fn(&serde_json::Value) -> Result<Box<dyn Stage>, String>;
+
 struct Bound<S: StageDef> {
     def: S,
     params: S::Params,
     json: serde_json::Value,
+    /// None for stages bound by [`with_params`] (tests, tools).
+    rebind: Option<Rebind>,
 }
 
 /// `def` with the params it takes from `config`.
-pub fn bind<S: StageDef>(def: S, config: &Config) -> Box<dyn Stage> {
-    with_params(def, S::params(config))
+pub fn bind<S: StageDef + Default>(def: S, config: &Config) -> Box<dyn Stage>
+where
+    S::Params: DeserializeOwned,
+{
+    rebindable(def, S::params(config))
+}
+
+fn rebindable<S: StageDef + Default>(def: S, params: S::Params) -> Box<dyn Stage>
+where
+    S::Params: DeserializeOwned,
+{
+    let json = serde_json::to_value(&params).expect("params serialise");
+    let rebind: Rebind = |json| {
+        let params = serde_json::from_value(json.clone()).map_err(|e| e.to_string())?;
+        Ok(rebindable(S::default(), params))
+    };
+    Box::new(Bound {
+        def,
+        params,
+        json,
+        rebind: Some(rebind),
+    })
 }
 
 /// `def` with explicit params (tests, tools).
 pub fn with_params<S: StageDef>(def: S, params: S::Params) -> Box<dyn Stage> {
     let json = serde_json::to_value(&params).expect("params serialise");
-    Box::new(Bound { def, params, json })
+    Box::new(Bound {
+        def,
+        params,
+        json,
+        rebind: None,
+    })
 }
 
 impl<S: StageDef> Stage for Bound<S> {
@@ -319,8 +440,17 @@ impl<S: StageDef> Stage for Bound<S> {
     fn upstream(&self) -> &'static [StageRef] {
         S::UPSTREAM
     }
+    fn fitted(&self) -> bool {
+        S::FITTED
+    }
     fn params(&self) -> &serde_json::Value {
         &self.json
+    }
+    fn rebind(&self, params: &serde_json::Value) -> Result<Box<dyn Stage>, String> {
+        let rebind = self
+            .rebind
+            .ok_or_else(|| format!("stage {} was bound for a test", S::NAME))?;
+        rebind(params)
     }
     fn plan(&self, ctx: &Ctx<'_>) -> Result<Plan, PipelineError> {
         self.def.plan(ctx, &self.params)
@@ -346,7 +476,7 @@ impl<S: StageDef> Stage for Bound<S> {
 
 /// The corpus file at `rel`, by path and content hash: a corpus input's fingerprint.
 pub fn corpus_fingerprint(ctx: &Ctx<'_>, rel: &str) -> String {
-    match ctx.hashes.hash(&ctx.data_dir.join(rel)) {
+    match ctx.corpus_hash(rel) {
         Ok(h) => format!("{rel}:{h}"),
         // Reading it in `run` fails with the reason; the key changes once it is readable.
         Err(e) => format!("{rel}:unreadable:{e}"),

@@ -17,7 +17,10 @@ use super::ingest::Ingest;
 use super::lexicon::LexiconStage;
 use super::plan::{RECORDINGS, SENTENCES, per_recording, upstream_manifest};
 use super::segment::Segment;
-use super::{ArtifactIn, CorpusIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef};
+use super::{
+    ArtifactIn, CorpusIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef,
+    corpus_fingerprint,
+};
 use crate::engine::config::Config;
 use crate::engine::fit::Loaded;
 use crate::error::PipelineError;
@@ -58,11 +61,8 @@ impl StageDef for Align {
         for s in &mut plan.shards {
             s.inputs.absorb(&lexicon, str::to_string);
             if let Some(tg) = textgrid_file(ctx, params, &s.id) {
-                let h = ctx
-                    .hashes
-                    .hash(&ctx.data_dir.join(&tg))
-                    .unwrap_or_else(|e| format!("unreadable:{e}"));
-                s.inputs.corpus(TEXTGRID.0, &tg, format!("{tg}:{h}"));
+                s.inputs
+                    .corpus(TEXTGRID.0, &tg, corpus_fingerprint(ctx, &tg));
             } else if let Some(e) = model {
                 // Without a model (its fit failed) the shard fails, saying so.
                 let fp = e.blake3.clone().unwrap_or_default();
@@ -81,8 +81,7 @@ impl StageDef for Align {
     ) -> Result<ShardOutput, InputError> {
         let pron = Pronouncer::from_table(&shard.inputs.read(LEXICON_IN)?)?;
         if let Some(rel) = shard.inputs.corpus_path(TEXTGRID) {
-            let bytes = std::fs::read(ctx.data_dir.join(rel))
-                .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+            let bytes = ctx.read_corpus(rel)?;
             let tg = textgrid::parse(&bytes).map_err(|e| e.in_file(rel))?;
             let sentences = shard.inputs.read(SENTENCES)?;
             return gesture_align::textgrids::import_textgrid(

@@ -36,9 +36,10 @@ const SENTENCES_OF: Family = Family::named("sentences");
 const RECORDINGS_OF: Family = Family::named("recordings");
 use crate::engine::config::Config;
 use crate::engine::fit::{Artifact, read_file};
-use crate::engine::inputs::read_shard;
+use crate::engine::inputs::TableRef;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct AlignModel;
 
 pub const ACOUSTIC_MODEL: ArtifactDef = ArtifactDef {
@@ -189,7 +190,7 @@ pub fn textgrid_file(ctx: &Ctx<'_>, params: &AlignParams, id: &str) -> Option<St
         return None;
     }
     let rel = format!("{}/{id}.TextGrid", dir.trim_end_matches('/'));
-    ctx.data_dir.join(&rel).is_file().then_some(rel)
+    ctx.has_corpus_file(&rel).then_some(rel)
 }
 
 /// Add the lexicon's one shard as input `lexicon`, or say that it failed.
@@ -201,13 +202,13 @@ pub fn add_lexicon(ctx: &Ctx<'_>, me: &str, inputs: &mut Inputs) -> Result<(), P
 pub fn recording_input(
     ctx: &Ctx<'_>,
     id: &str,
-    sentences: &Path,
-    recordings: &Path,
+    sentences: TableRef<'_>,
+    recordings: TableRef<'_>,
     pron: &Pronouncer,
     params: &AlignParams,
 ) -> Result<RecordingInput, InputError> {
-    let (file, samples, rate) = recording_audio(ctx, &read_shard(recordings)?)?;
-    let rows = segment::sentence_words(&read_shard(sentences)?)?;
+    let (file, samples, rate) = recording_audio(ctx, &recordings.read()?)?;
+    let rows = segment::sentence_words(&sentences.read()?)?;
     gesture_align::recording_input(id, &rows, &samples, rate, pron, params)
         .map_err(|e| e.in_file(&file))
 }
@@ -217,6 +218,7 @@ impl StageDef for AlignModel {
     const NAME: &'static str = "align_model";
     const VERSION: u32 = gesture_align::VERSION;
     const OUTPUT: Output = Output::Artifact(&ACOUSTIC_MODEL);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = &[SENTENCES, RECORDINGS, LEXICON];
 
     fn params(config: &Config) -> AlignParams {
@@ -250,7 +252,7 @@ impl StageDef for AlignModel {
         work: &FitWork<'_>,
     ) -> Result<ArtifactOutput, InputError> {
         let pron = Pronouncer::from_table(&shard.inputs.read(LEXICON_IN)?)?;
-        let recordings: BTreeMap<&str, &Path> =
+        let recordings: BTreeMap<&str, TableRef<'_>> =
             shard.inputs.tables(&RECORDINGS_OF).into_iter().collect();
         let started = std::time::Instant::now();
         let ok: Vec<RecordingInput> = shard
@@ -260,7 +262,7 @@ impl StageDef for AlignModel {
             .filter_map(|(id, sentences)| {
                 let rec = recordings.get(id)?;
                 // A recording that cannot be read fails in `align`, with the reason.
-                recording_input(ctx, id, sentences, rec, &pron, params).ok()
+                recording_input(ctx, id, *sentences, *rec, &pron, params).ok()
             })
             .collect();
         let refs: Vec<&RecordingInput> = ok.iter().collect();

@@ -16,6 +16,7 @@ use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct AudioFeatures;
 
 impl StageDef for AudioFeatures {

@@ -18,6 +18,7 @@ const AUDIO_FEATURES: Family = Family::named("audio_features");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct AudioStats;
 
 impl StageDef for AudioStats {
@@ -26,6 +27,7 @@ impl StageDef for AudioStats {
     const NAME: &'static str = "audio_stats";
     const VERSION: u32 = audio_features::VERSION;
     const OUTPUT: Output = Output::Table(&AUDIO_STATS);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] =
         &[StageRef::of::<AudioFeatures>(), StageRef::of::<Ingest>()];
 

@@ -14,7 +14,7 @@ use arrow_array::{Array, Float64Array};
 use gesture_core::InputError;
 use gesture_core::columns::float_list;
 use gesture_nn::dae::{self, DaeModel, DaeParams, FitData};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -32,6 +32,7 @@ use crate::engine::config::Config;
 use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct DaeModelStage;
 
 pub const DAE_ARTIFACT: ArtifactDef = ArtifactDef {
@@ -53,7 +54,7 @@ const RECORDINGS: StageRef = StageRef::of::<Ingest>();
 const STATS: StageRef = StageRef::of::<MotionStats>();
 
 /// The stage's params: the `[dae]` table and the joints it encodes.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DaeStageParams {
     pub dae: DaeParams,
     pub joints: Vec<String>,
@@ -73,8 +74,8 @@ impl ModelArtifact for DaeModel {
 /// Every motion shard of `family`: their exp maps, concatenated.
 fn frames(inputs: &Inputs, family: &Family) -> Result<Vec<f32>, InputError> {
     let mut out = Vec::new();
-    for (id, path) in inputs.tables(family) {
-        let b = crate::engine::inputs::read_shard(path)?;
+    for (id, shard) in inputs.tables(family) {
+        let b = shard.read()?;
         let (values, _) = float_list(&b, "expmap", "motion.expmap")
             .map_err(|e| e.in_file(&format!("motion/{id}.parquet")))?;
         out.extend(values);
@@ -95,6 +96,7 @@ impl StageDef for DaeModelStage {
     const NAME: &'static str = "dae_model";
     const VERSION: u32 = dae::VERSION;
     const OUTPUT: Output = Output::Artifact(&DAE_ARTIFACT);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = &[MOTION, STATS, RECORDINGS];
 
     fn params(config: &Config) -> DaeStageParams {

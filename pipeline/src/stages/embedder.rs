@@ -33,6 +33,7 @@ const SENTENCES_OF: Family = Family::named("sentences");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct EmbedderStage;
 
 pub const EMBEDDER_ARTIFACT: ArtifactDef = ArtifactDef {
@@ -56,6 +57,7 @@ impl StageDef for EmbedderStage {
     const NAME: &'static str = "embedder";
     const VERSION: u32 = gesture_embed::VERSION;
     const OUTPUT: Output = Output::Artifact(&EMBEDDER_ARTIFACT);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = &[SENTENCES];
 
     fn params(config: &Config) -> EmbeddingsParams {

@@ -18,6 +18,7 @@ const WORD_EMBEDDINGS: Family = Family::named("word_embeddings");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct EmbeddingStats;
 
 impl StageDef for EmbeddingStats {
@@ -26,6 +27,7 @@ impl StageDef for EmbeddingStats {
     const NAME: &'static str = "embedding_stats";
     const VERSION: u32 = word_embeddings::VERSION;
     const OUTPUT: Output = Output::Table(&EMBEDDING_STATS);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] =
         &[StageRef::of::<WordEmbeddings>(), StageRef::of::<Ingest>()];
 

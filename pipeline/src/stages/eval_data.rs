@@ -19,7 +19,6 @@ use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
 use super::{Ctx, Family, Inputs};
-use crate::engine::inputs::read_shard;
 
 /// The families an evaluation reads, one member per recording; the
 /// evaluate stage takes each split's ([`Family::split`]), the FGD fit the
@@ -206,8 +205,8 @@ pub(super) fn predictions_of(
     let Ok(path) = inputs.member_table(family, id) else {
         return Ok(out);
     };
-    let b = read_shard(path)?;
     let file = path.display().to_string();
+    let b = inputs.read_member(family, id)?;
     for m in models_in(&b) {
         let sentences = model_sentences(&b, &m).map_err(|e| e.in_file(&file))?;
         out.insert(
@@ -228,8 +227,7 @@ pub(super) fn beats_of(
     let Some(rel) = inputs.corpus_member(family, id) else {
         return Ok(None);
     };
-    let text = std::fs::read_to_string(ctx.data_dir.join(rel))
-        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+    let text = ctx.read_corpus_text(rel)?;
     Ok(Some(
         parse_beats(&text, rel)?
             .into_iter()

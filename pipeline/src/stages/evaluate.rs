@@ -25,7 +25,7 @@ use gesture_eval::eval::beats::BEATS_DIR;
 use gesture_eval::eval::extras::Extras;
 use gesture_eval::eval::score::{Sequences, score};
 use gesture_eval::eval::{EvaluateParams, metrics_table};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::dae_model::{DaeModelStage, f64_column};
 use super::eval_data::{
@@ -56,6 +56,7 @@ use crate::error::PipelineError;
 use gesture_eval::eval::fgd::FgdModel;
 use gesture_nn::dae::model::DaeModel;
 
+#[derive(Default)]
 pub struct Evaluate;
 
 pub const EVALUATION_ARTIFACT: ArtifactDef = ArtifactDef {
@@ -76,7 +77,7 @@ const FGD: StageRef = StageRef::of::<FgdModelStage>();
 const PREDICTIONS: StageRef = StageRef::of::<Predict>();
 
 /// The stage's params.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvaluateStageParams {
     pub evaluate: EvaluateParams,
     pub motion_joints: Vec<String>,
@@ -151,7 +152,7 @@ impl StageDef for Evaluate {
             )?;
             for id in ids(&inputs, &r) {
                 let rel = format!("{BEATS_DIR}/{id}.csv");
-                if ctx.data_dir.join(&rel).is_file() {
+                if ctx.has_corpus_file(&rel) {
                     let fp = corpus_fingerprint(ctx, &rel);
                     inputs.corpus(BEATS_OF.split(split).of(&id), &rel, fp);
                 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use gesture_core::InputError;
 use gesture_eval::eval::fgd::{self, FgdModel, FgdParams};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::eval_data::{MOTION_OF, RECORDINGS_OF, RecordingMotion, Render, ids};
 use super::ingest::Ingest;
@@ -25,6 +25,7 @@ use crate::engine::config::Config;
 use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct FgdModelStage;
 
 pub const FGD_ARTIFACT: ArtifactDef = ArtifactDef {
@@ -39,7 +40,7 @@ const MOTION: StageRef = StageRef::of::<Motion>();
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();
 
 /// The stage's params.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FgdStageParams {
     pub fgd: FgdParams,
     /// The evaluated joints.
@@ -66,6 +67,7 @@ impl StageDef for FgdModelStage {
     const NAME: &'static str = "fgd_model";
     const VERSION: u32 = fgd::VERSION;
     const OUTPUT: Output = Output::Artifact(&FGD_ARTIFACT);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS];
 
     fn params(config: &Config) -> FgdStageParams {

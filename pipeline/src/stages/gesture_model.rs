@@ -25,7 +25,7 @@ use super::{
 use crate::engine::config::Config;
 use crate::engine::fit::{ModelArtifact, Trainer, model_artifact, train_resumable};
 use crate::error::PipelineError;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which model a [`GestureModelStage`] fits: the full one or an ablation.
 pub trait Variant: Send + Sync + 'static {
@@ -51,7 +51,7 @@ impl<V: Variant> Default for GestureModelStage<V> {
 
 /// The params of one model's stage: its own settings, and whether the
 /// config asks for it (an ablation not named in `[model] ablations` plans nothing).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModelStageParams {
     pub trained: bool,
     pub model: GestureParams,
@@ -122,6 +122,7 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
     const NAME: &'static str = V::STAGE;
     const VERSION: u32 = gesture::VERSION;
     const OUTPUT: Output = Output::Artifact(V::ARTIFACT);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = MODEL_UPSTREAM;
 
     fn params(config: &Config) -> ModelStageParams {

@@ -14,11 +14,11 @@ use super::{
     CorpusIn, Ctx, Inputs, Output, Plan, PlannedShard, StageDef, StageRef, corpus_fingerprint,
 };
 use crate::engine::config::Config;
-use crate::engine::fsutil::list_files;
 use crate::engine::hashes::blake3_hex;
 use crate::engine::manifest::IssueRecord;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct Ingest;
 
 /// The corpus files of a recording, as shard inputs.
@@ -39,13 +39,13 @@ impl StageDef for Ingest {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, _: &IngestParams) -> Result<Plan, PipelineError> {
-        if !ctx.data_dir.is_dir() {
+        if ctx.memory.is_none() && !ctx.data_dir.is_dir() {
             return Err(PipelineError::NoCorpus {
                 path: ctx.data_dir.clone(),
                 hint: "; pass --data DIR or set paths.data in the config".into(),
             });
         }
-        let files = list_files(&ctx.data_dir, 3)?;
+        let files = ctx.corpus_files(3)?;
         let found = ingest::discover(&files);
         if found.recordings.is_empty() {
             return Err(PipelineError::Other(format!(
@@ -92,8 +92,7 @@ impl StageDef for Ingest {
                 return Ok(None);
             };
             let rel = shard.inputs.corpus_path(name).unwrap_or_default();
-            let bytes = std::fs::read(ctx.data_dir.join(rel))
-                .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(rel))?;
+            let bytes = ctx.read_corpus(rel)?;
             let blake3 = blake3_hex(&bytes);
             if input.fingerprint != format!("{rel}:{blake3}") {
                 return Err(InputError::new("file changed during the run; run again").in_file(rel));

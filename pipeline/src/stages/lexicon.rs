@@ -18,6 +18,7 @@ const SENTENCES: Family = Family::named("sentences");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct LexiconStage;
 
 impl StageDef for LexiconStage {
@@ -36,8 +37,7 @@ impl StageDef for LexiconStage {
         let user = &params.user_lexicon;
         if !user.is_empty() {
             let h = ctx
-                .hashes
-                .hash(&ctx.data_dir.join(user))
+                .corpus_hash(user)
                 .unwrap_or_else(|e| format!("unreadable:{e}"));
             inputs.corpus(format!("user_lexicon/{user}"), user, h);
         }
@@ -53,10 +53,7 @@ impl StageDef for LexiconStage {
         let text = if user.is_empty() {
             None
         } else {
-            Some(
-                std::fs::read_to_string(ctx.data_dir.join(user))
-                    .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(user))?,
-            )
+            Some(ctx.read_corpus_text(user)?)
         };
         let lexicon = Lexicon::new(text.as_deref().map(|t| (t, user.as_str())))
             .map_err(|e| InputError::new(e.to_string()).in_file(user))?;

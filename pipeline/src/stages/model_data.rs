@@ -150,8 +150,7 @@ fn split_rows(
         let (Some(a), Some(c)) = (audio.get(id), codes.get(id)) else {
             continue;
         };
-        let read = crate::engine::inputs::read_shard;
-        let rows = recording_rows(v, &read(text)?, &read(a)?, Some(&read(c)?))
+        let rows = recording_rows(v, &text.read()?, &a.read()?, Some(&c.read()?))
             .map_err(|e| e.in_file(&format!("text_features/{id}.parquet")))?;
         let codes = rows.codes.expect("codes were given");
         if y.width == 0 {

@@ -37,7 +37,10 @@ pub struct ModelEntry {
     pub load: fn(&Path) -> Result<Arc<dyn CodePredictor>, InputError>,
 }
 
-fn bind_stage<S: StageDef + Default>(config: &Config) -> Box<dyn Stage> {
+fn bind_stage<S: StageDef + Default>(config: &Config) -> Box<dyn Stage>
+where
+    S::Params: serde::de::DeserializeOwned,
+{
     bind(S::default(), config)
 }
 
@@ -48,7 +51,10 @@ fn load_model<M: Artifact + CodePredictor + 'static>(
 }
 
 /// The entry of model stage `S`, whose artifact is an `M`.
-const fn entry<S: StageDef + Default, M: Artifact + CodePredictor + 'static>() -> ModelEntry {
+const fn entry<S: StageDef + Default, M: Artifact + CodePredictor + 'static>() -> ModelEntry
+where
+    S::Params: serde::de::DeserializeOwned,
+{
     ModelEntry {
         system: S::NAME,
         stage: StageRef::of::<S>(),

@@ -17,6 +17,7 @@ use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct Motion;
 
 impl StageDef for Motion {

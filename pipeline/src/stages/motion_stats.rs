@@ -17,6 +17,7 @@ const MOTION: Family = Family::named("motion");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct MotionStats;
 
 impl StageDef for MotionStats {
@@ -25,6 +26,7 @@ impl StageDef for MotionStats {
     const NAME: &'static str = "motion_stats";
     const VERSION: u32 = motion_table::VERSION;
     const OUTPUT: Output = Output::Table(&MOTION_STATS);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Motion>(), StageRef::of::<Ingest>()];
 
     fn params(config: &Config) -> Vec<String> {

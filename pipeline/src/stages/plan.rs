@@ -20,12 +20,16 @@ pub const SPLIT_LABEL: &str = "split";
 pub const SENTENCES: TableIn = TableIn("sentences");
 pub const RECORDINGS: TableIn = TableIn("recordings");
 
-/// An upstream stage's manifest, or an error saying which stage to run first.
+/// An upstream stage's manifest (in an in-memory run, its in-memory
+/// output's first), or an error saying which stage to run first.
 pub fn upstream_manifest(
     ctx: &Ctx<'_>,
     me: &str,
     upstream: StageRef,
 ) -> Result<Manifest, PipelineError> {
+    if let Some(m) = ctx.memory.and_then(|m| m.manifest(upstream.name)) {
+        return Ok(m);
+    }
     Manifest::load(&upstream.manifest_path(ctx))?.ok_or_else(|| {
         PipelineError::Other(format!(
             "{me} reads {} of stage {}, which has not been built in {}; run `gesture run --until {}` first",
@@ -48,12 +52,12 @@ pub fn add_shard(
     let Some(file) = &e.file else {
         return false;
     };
-    inputs.shard(
-        name,
-        upstream.name,
-        upstream.output_dir(ctx).join(file),
-        e.blake3.clone().unwrap_or_default(),
-    );
+    let path = upstream.output_dir(ctx).join(file);
+    let fingerprint = e.blake3.clone().unwrap_or_default();
+    match ctx.memory.and_then(|m| m.batch(upstream.name, file)) {
+        Some(batch) => inputs.shard_in_memory(name, upstream.name, path, fingerprint, batch),
+        None => inputs.shard(name, upstream.name, path, fingerprint),
+    }
     true
 }
 
@@ -259,8 +263,7 @@ pub fn corpus_file(
     let Some(file) = text(&format!("{kind}_file")) else {
         return Ok(None);
     };
-    let bytes = std::fs::read(ctx.data_dir.join(&file))
-        .map_err(|e| InputError::new(format!("cannot read: {e}")).in_file(&file))?;
+    let bytes = ctx.read_corpus(&file)?;
     if Some(blake3_hex(&bytes)) != text(&format!("{kind}_blake3")) {
         return Err(InputError::new("changed since ingest read it; run again").in_file(&file));
     }

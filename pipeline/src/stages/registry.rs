@@ -87,4 +87,38 @@ mod tests {
         }
         assert_eq!(RENDERED.system, "model");
     }
+
+    #[test]
+    fn synthesis_runs_the_stages_a_new_recording_passes_through() {
+        let graph = pipeline(&Config::default());
+        let stages = crate::engine::memory::subgraph(&graph, "render", &Default::default())
+            .expect("render is registered");
+        let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "ingest",
+                "segment",
+                "audio_features",
+                "lexicon",
+                "align",
+                "word_embeddings",
+                "text_features",
+                "predict",
+                "render"
+            ]
+        );
+    }
+
+    #[test]
+    fn every_stage_rebinds_to_the_params_its_manifest_stores() {
+        let graph = pipeline(&Config::default());
+        for s in graph.stages() {
+            let again = s
+                .rebind(s.params())
+                .unwrap_or_else(|e| panic!("{}: {e}", s.name()));
+            assert_eq!(again.name(), s.name());
+            assert_eq!(again.params(), s.params(), "{}", s.name());
+        }
+    }
 }

@@ -39,6 +39,7 @@ const STATS_IN: TableIn = TableIn("motion_stats");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct Render;
 
 pub const BVH_ARTIFACT: ArtifactDef = ArtifactDef {
@@ -64,6 +65,12 @@ pub struct RenderStageParams {
     pub motion_joints: Vec<String>,
     /// The frame grid's rate, Hz.
     pub fps: f64,
+    /// The model rendered: None (every `gesture run`) renders the registry's
+    /// [`RENDERED`]; `gesture synthesize` names the audio-only model for
+    /// speech without words. Left out of the params when None, so builds
+    /// keep their keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<String>,
 }
 
 /// A recordings shard's float column `name` (one row), if set.
@@ -94,6 +101,7 @@ impl StageDef for Render {
             render: config.render.clone(),
             motion_joints: config.motion.joints.clone(),
             fps: config.segment.fps,
+            system: None,
         }
     }
 
@@ -132,12 +140,11 @@ impl StageDef for Render {
         );
         let mut stats = BTreeMap::new();
         let (mut seconds, mut frames_out) = (0.0, 0.0);
-        for (id, path) in inputs.tables(&PREDICTIONS_OF) {
+        let system = p.system.as_deref().unwrap_or(RENDERED.system);
+        for (id, shard) in inputs.tables(&PREDICTIONS_OF) {
             let table = format!("predictions/{id}.parquet");
-            let predictions =
-                crate::engine::inputs::read_shard(path).map_err(|e| e.in_file(&table))?;
-            let sentences =
-                model_sentences(&predictions, RENDERED.system).map_err(|e| e.in_file(&table))?;
+            let predictions = shard.read().map_err(|e| e.in_file(&table))?;
+            let sentences = model_sentences(&predictions, system).map_err(|e| e.in_file(&table))?;
             let recordings = inputs.read_member(&RECORDINGS_OF, id)?;
             let duration = number(&recordings, "audio_duration_s").ok_or_else(|| {
                 InputError::at("recordings.audio_duration_s", "missing").in_file(&table)
@@ -178,18 +185,15 @@ fn reference(
     p: &RenderParams,
 ) -> Result<(String, Bvh), InputError> {
     let (file, bytes) = if !p.reference.is_empty() {
-        let bytes = std::fs::read(ctx.data_dir.join(&p.reference)).map_err(|e| {
-            InputError::new(format!(
-                "cannot read the reference BVH ([render] reference): {e}"
-            ))
-            .in_file(&p.reference)
-        })?;
+        let bytes = ctx
+            .read_corpus(&p.reference)
+            .map_err(|e| InputError::new(format!("the reference BVH ([render] reference): {e}")))?;
         (p.reference.clone(), bytes)
     } else {
         // Every recordings shard is an input (they name and hash the BVH files).
         let mut found = None;
-        for (_, path) in inputs.tables(&RECORDINGS_OF) {
-            let recordings = crate::engine::inputs::read_shard(path)?;
+        for (_, shard) in inputs.tables(&RECORDINGS_OF) {
+            let recordings = shard.read()?;
             let split = recordings
                 .column_by_name("split")
                 .and_then(|c| c.as_any().downcast_ref::<StringArray>())

@@ -42,6 +42,7 @@ impl StageDef for RidgeStage {
     const NAME: &'static str = "ridge";
     const VERSION: u32 = ridge::VERSION;
     const OUTPUT: Output = Output::Artifact(&RIDGE_ARTIFACT);
+    const FITTED: bool = true;
     const UPSTREAM: &'static [StageRef] = MODEL_UPSTREAM;
 
     fn params(config: &Config) -> RidgeParams {

@@ -13,6 +13,7 @@ use super::{Ctx, Output, Plan, PlannedShard, StageDef, StageRef};
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct Segment;
 
 const RECORDINGS: StageRef = StageRef::of::<Ingest>();

@@ -21,6 +21,7 @@ const EMBEDDINGS_IN: TableIn = TableIn("word_embeddings");
 use crate::engine::config::Config;
 use crate::error::PipelineError;
 
+#[derive(Default)]
 pub struct TextFeatures;
 
 const SENTENCES: StageRef = StageRef::of::<Segment>();

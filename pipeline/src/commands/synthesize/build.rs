@@ -4,11 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow_array::RecordBatch;
 use gesture_core::InputError;
 use serde::de::DeserializeOwned;
 
-use crate::engine::parquet_io;
 use crate::error::PipelineError;
 use crate::stages::{StageDef, StageRef};
 
@@ -34,21 +32,30 @@ pub(super) fn missing(build: &Path, stage: &str, what: &str, path: &Path) -> Pip
     ))
 }
 
+/// The params stage `stage` of `build` ran with, as its manifest stores them.
+pub(super) fn built_params_json(
+    build: &Path,
+    stage: StageRef,
+) -> Result<serde_json::Value, PipelineError> {
+    let path = stage.manifest_in(build);
+    let text = std::fs::read(&path)
+        .map_err(|_| missing(build, stage.name, &format!("{} stage", stage.name), &path))?;
+    let mut manifest: serde_json::Value =
+        serde_json::from_slice(&text).map_err(|e| PipelineError::Manifest {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+    Ok(manifest["params"].take())
+}
+
 /// The params stage `S` of `build` ran with, from its manifest.
 pub(super) fn built_params<S: StageDef>(build: &Path) -> Result<S::Params, PipelineError>
 where
     S::Params: DeserializeOwned,
 {
-    let path = StageRef::of::<S>().manifest_in(build);
-    let text = std::fs::read(&path)
-        .map_err(|_| missing(build, S::NAME, &format!("{} stage", S::NAME), &path))?;
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&text).map_err(|e| PipelineError::Manifest {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-    serde_json::from_value(manifest["params"].clone()).map_err(|e| PipelineError::Manifest {
-        path,
+    let stage = StageRef::of::<S>();
+    serde_json::from_value(built_params_json(build, stage)?).map_err(|e| PipelineError::Manifest {
+        path: stage.manifest_in(build),
         message: format!("params: {e} (built by another version of gesture?)"),
     })
 }
@@ -65,20 +72,6 @@ pub(super) fn artifact(build: &Path, stage: StageRef) -> Result<PathBuf, Pipelin
         return Err(missing(build, stage.name, stage.name, &dir));
     }
     Ok(dir)
-}
-
-/// The one shard of a corpus-wide table (`<stage>/<table>/all.parquet`).
-pub(super) fn corpus_table(build: &Path, stage: StageRef) -> Result<RecordBatch, PipelineError> {
-    let path = output_dir(build, stage).join("all.parquet");
-    if !path.is_file() {
-        return Err(missing(
-            build,
-            stage.name,
-            &format!("{} table", stage.name),
-            &path,
-        ));
-    }
-    parquet_io::read(&path)
 }
 
 pub(super) fn in_build(build: &Path, e: InputError) -> PipelineError {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use gesture_align::textgrids::to_textgrid;
-use gesture_formats::{bvh, textgrid};
+use gesture_formats::textgrid;
 
 use super::{Synthesizer, Words};
 use crate::engine::fsutil::write_atomic;
@@ -41,7 +41,7 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     let s = last.expect("repeat >= 1");
     runs.sort_by(f64::total_cmp);
     let median = runs[runs.len() / 2];
-    write_atomic(&r.output, bvh::write(&s.bvh).as_bytes())?;
+    write_atomic(&r.output, s.bvh_text.as_bytes())?;
     let mut out = format!(
         "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
         r.audio.display(),
@@ -83,7 +83,7 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
         out += &format!("  {}\n", crate::commands::preview::write(&view, p)?);
     }
     out += &format!(
-        "  time: {median:.3} s{} ({:.0}x real time; {}), after loading the models in {load_s:.2} s\n",
+        "  time: {median:.3} s{} ({:.0}x real time; {}); the build read in {load_s:.2} s, its models on the first run\n",
         if r.repeat > 1 {
             format!(" (median of {})", r.repeat)
         } else {

@@ -1,42 +1,37 @@
-//! Loading a build for synthesis: its fitted models, statistics and the
-//! params each stage ran with.
+//! Loading a build for synthesis: the registry's stages from the corpus
+//! files to `render`, each bound to the params that stage of the build ran
+//! with (its manifest), and what synthesis's own steps read.
 
+use std::collections::BTreeSet;
 use std::path::Path;
 
 use gesture_align::model::AcousticModel;
-use gesture_formats::bvh::{self};
 use gesture_lexicon::Lexicon;
-use gesture_nn::dae::model::DaeModel;
 use gesture_stages::tables::lexicon_table::LexiconParams;
 use gesture_text::layout::Group;
-use gesture_text::questions::QuestionSet;
-use gesture_text::vector::Vectoriser;
 
+use crate::engine::config::Config;
 use crate::engine::fit::Artifact;
+use crate::engine::memory;
 use crate::error::PipelineError;
 use crate::stages::align::Align;
 use crate::stages::align_model::AlignModel;
 use crate::stages::audio_features::AudioFeatures;
-use crate::stages::audio_stats::AudioStats;
-use crate::stages::dae_model::DaeModelStage;
-use crate::stages::embedder::EmbedderStage;
-use crate::stages::embedding_stats::EmbeddingStats;
 use crate::stages::ingest::Ingest;
 use crate::stages::lexicon::LexiconStage;
 use crate::stages::models::{RENDERED, models};
-use crate::stages::motion_stats::MotionStats;
-use crate::stages::predict::Predict;
-use crate::stages::render::{PosedSkeleton, Render, RenderStageParams, SKELETON_FILE};
+use crate::stages::registry::pipeline;
+use crate::stages::render::{Render, SKELETON_FILE};
 use crate::stages::segment::Segment;
-use crate::stages::text_features::TextFeatures;
-use crate::stages::{StageDef, StageRef};
-use gesture_embed::Embedder;
+use crate::stages::{Stage, StageDef, StageRef};
 
-use super::build::{artifact, built_params, corpus_table, in_build, missing, other, output_dir};
-use super::{Fitted, Synthesizer};
+use super::build::{
+    artifact, built_params, built_params_json, in_build, missing, other, output_dir,
+};
+use super::{SKELETON_IN_MEMORY, Synthesizer};
 
 impl Synthesizer {
-    /// Load the fitted models, statistics and params of `build`.
+    /// Load the stages, params and fitted models of `build`.
     pub fn load(build: &Path) -> Result<Self, PipelineError> {
         if !build.is_dir() {
             return Err(other(format!(
@@ -54,74 +49,74 @@ impl Synthesizer {
             )));
         }
         let lexicon = Lexicon::new(None).map_err(|e| other(e.to_string()))?;
-        let acoustic_dir = artifact(build, StageRef::of::<AlignModel>())?;
-        let acoustic = AcousticModel::load(&acoustic_dir).map_err(|e| in_build(build, e))?;
-        let embedder = Embedder::load(&artifact(build, StageRef::of::<EmbedderStage>())?)
+        let acoustic = AcousticModel::load(&artifact(build, StageRef::of::<AlignModel>())?)
             .map_err(|e| in_build(build, e))?;
-        let dae = DaeModel::load(&artifact(build, StageRef::of::<DaeModelStage>())?)
-            .map_err(|e| in_build(build, e))?;
-        let audio_stats = corpus_table(build, StageRef::of::<AudioStats>())?;
-        let embedding_stats = corpus_table(build, StageRef::of::<EmbeddingStats>())?;
-        let fitted = |entry: &'static crate::stages::models::ModelEntry| {
-            let model =
-                (entry.load)(&artifact(build, entry.stage)?).map_err(|e| in_build(build, e))?;
-            let vectoriser = Vectoriser::new(
-                model.inputs(),
-                QuestionSet::builtin(),
-                &audio_stats,
-                &embedding_stats,
-            )
-            .map_err(|e| in_build(build, e))?;
-            Ok::<_, PipelineError>(Fitted {
-                name: entry.system,
-                model,
-                vectoriser,
-            })
-        };
-        let full = fitted(RENDERED)?;
+        artifact(build, RENDERED.stage)?;
+        let render_dir = artifact(build, StageRef::of::<Render>())?;
+        let skeleton_path = render_dir.join(SKELETON_FILE);
+        let skeleton = std::fs::read(&skeleton_path)
+            .map_err(|_| missing(build, Render::NAME, "render skeleton", &skeleton_path))?;
+
+        // The registry's subgraph, each stage bound to the build's params;
+        // render draws on the skeleton the build's render wrote.
+        let graph = pipeline(&Config::default());
+        let mut stages = Vec::new();
+        for stage in memory::subgraph(&graph, Render::NAME, &BTreeSet::new())? {
+            let mut params = built_params_json(build, stage.as_ref())?;
+            if stage.name() == Render::NAME {
+                params["render"]["reference"] = SKELETON_IN_MEMORY.into();
+            }
+            stages.push(rebind(build, stage, &params)?);
+        }
         // For speech without words: the first model of the registry that this
         // build fitted and that reads the audio alone (the audio-only
         // ablation, when `[model] ablations` names it); a broken one is an error.
         let mut audio_only = None;
         for entry in models() {
             if entry.system != RENDERED.system && output_dir(build, entry.stage).is_dir() {
-                let f = fitted(entry)?;
-                if f.model.inputs().iter().all(|g| *g == Group::Audio) {
-                    audio_only = Some(f);
+                let model = (entry.load)(&output_dir(build, entry.stage))
+                    .map_err(|e| in_build(build, e))?;
+                if model.inputs().iter().all(|g| *g == Group::Audio) {
+                    audio_only = Some(entry.system);
                     break;
                 }
             }
         }
-        let render: RenderStageParams = built_params::<Render>(build)?;
-        let render_dir = artifact(build, StageRef::of::<Render>())?;
-        let skeleton_path = render_dir.join(SKELETON_FILE);
-        let skeleton_text = std::fs::read_to_string(&skeleton_path)
-            .map_err(|_| missing(build, Render::NAME, "render skeleton", &skeleton_path))?;
-        let skeleton = bvh::parse(&skeleton_text)
-            .map_err(|e| other(e.in_file(&skeleton_path.display().to_string()).to_string()))?;
-        let mean = crate::stages::dae_model::f64_column(
-            &corpus_table(build, StageRef::of::<MotionStats>())?,
-            "mean",
-        )
-        .map_err(|e| in_build(build, e))?;
-        let posed = PosedSkeleton::new(skeleton, &render.motion_joints, mean)
-            .map_err(|e| in_build(build, e))?;
+        let render_audio_only = match audio_only {
+            Some(system) => {
+                let render = stages
+                    .iter()
+                    .find(|s| s.name() == Render::NAME)
+                    .expect("render is the subgraph's target");
+                let mut params = render.params().clone();
+                params["system"] = system.into();
+                Some(rebind(build, render.as_ref(), &params)?)
+            }
+            None => None,
+        };
         Ok(Self {
             build: build.to_path_buf(),
             ingest: built_params::<Ingest>(build)?,
             segment: built_params::<Segment>(build)?,
             audio: built_params::<AudioFeatures>(build)?,
             align: built_params::<Align>(build)?,
-            text: built_params::<TextFeatures>(build)?,
-            smoothing: built_params::<Predict>(build)?,
-            render,
             lexicon,
             acoustic,
-            embedder,
-            dae,
-            full,
-            audio_only,
-            posed,
+            skeleton,
+            stages,
+            audio_only: audio_only.zip(render_audio_only),
         })
     }
+}
+
+/// `stage` bound to `params`; an error names the build's manifest.
+fn rebind(
+    build: &Path,
+    stage: &dyn Stage,
+    params: &serde_json::Value,
+) -> Result<Box<dyn Stage>, PipelineError> {
+    stage.rebind(params).map_err(|e| PipelineError::Manifest {
+        path: stage.as_ref().manifest_in(build),
+        message: format!("params: {e} (built by another version of gesture?)"),
+    })
 }

@@ -1,14 +1,20 @@
 //! `gesture synthesize`: new speech (a WAV file and, when known, its words)
-//! to a BVH with a trained build's artifacts, in memory: the same stage
-//! functions as `gesture run` (ingest, segment, align, audio and text
-//! features, predict, render), with the params each stage of that build ran
-//! with, read from its manifests.
+//! to a BVH with a trained build, in memory: the registry's stages from the
+//! corpus files to `render` (ingest, segment, lexicon, align, audio and
+//! word features, text features, predict, render), the very stage
+//! definitions `gesture run` runs, each bound to the params that stage of
+//! the build ran with (its manifest), on the audio and words held in memory
+//! as a one-recording corpus ([`crate::engine::memory`]). The fitted stages
+//! (the acoustic model, the embedder, the DAE, the models, the statistics)
+//! are read from the build.
 //!
 //! Words: a transcript file (any form ingest reads), a plain text, or none.
-//! Untimed words are first aligned as one utterance over the whole audio;
-//! their times then split them into sentences as a timed transcript's are.
-//! Without words the audio-only ablation predicts, over one sentence that
-//! spans the audio.
+//! What synthesis does in front of the stages is only for speech that is
+//! not a corpus recording: untimed words are first aligned as one utterance
+//! over the whole audio, and ingest's table is made from them with the times
+//! found (the function the ingest stage calls); without words, segment's
+//! table is one sentence over the audio and align's one silence over it,
+//! and the audio-only model is rendered.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,29 +23,25 @@ use std::time::Instant;
 use arrow_array::RecordBatch;
 use gesture_align::model::AcousticModel;
 use gesture_align::{AlignParams, Aligned, SentenceAlignment};
-use gesture_core::InputError;
-use gesture_embed::Embedder;
-use gesture_formats::bvh::Bvh;
+use gesture_core::{InputError, Severity, ShardOutput};
+use gesture_formats::bvh::{self, Bvh};
 use gesture_formats::transcript::{self, Transcript};
 use gesture_formats::wav;
 use gesture_lexicon::Lexicon;
-use gesture_nn::dae::model::DaeModel;
-use gesture_nn::gesture::predict::{
-    CodePredictor, Predictor, SmoothingParams, model_sentences, predictions_table,
-};
 use gesture_signal::audio::AudioParams;
-use gesture_stages::tables::audio_features::audio_table;
 use gesture_stages::tables::ingest::{IngestParams, RecordingSource, SourceFile, ingest_parsed};
 use gesture_stages::tables::lexicon_table::{Pronouncer, words_table};
-use gesture_stages::tables::segment::{self, SegmentParams, SentenceWords, sentence_words};
-use gesture_stages::tables::text_features::{TextFeaturesParams, text_features};
-use gesture_stages::tables::word_embeddings::word_embeddings;
-use gesture_text::questions::QuestionSet;
-use gesture_text::vector::Vectoriser;
+use gesture_stages::tables::segment::{self, SegmentParams, SentenceWords};
 
 use crate::engine::hashes::blake3_hex;
+use crate::engine::memory::{self, InMemory};
 use crate::error::PipelineError;
-use crate::stages::render::{PosedSkeleton, RenderStageParams, render_sentences};
+use crate::stages::align::Align;
+use crate::stages::ingest::Ingest;
+use crate::stages::models::{RENDERED, models};
+use crate::stages::render::Render;
+use crate::stages::segment::Segment;
+use crate::stages::{Stage, StageDef};
 
 mod build;
 mod command;
@@ -47,6 +49,11 @@ mod load;
 
 use build::other;
 pub use command::{Request, command};
+
+/// Where the build's render skeleton lies in the in-memory corpus (render's
+/// `[render] reference` in synthesis; outside the top level, so ingest
+/// does not take it for a recording's motion).
+const SKELETON_IN_MEMORY: &str = "render/_skeleton.bvh";
 
 /// The words that go with the audio.
 pub enum Words {
@@ -58,35 +65,29 @@ pub enum Words {
     None,
 }
 
-/// A fitted gesture model and the vectoriser of its inputs.
-struct Fitted {
-    name: &'static str,
-    model: std::sync::Arc<dyn CodePredictor>,
-    vectoriser: Vectoriser,
-}
-
-/// Everything a build fitted that synthesis needs, loaded once.
+/// A build loaded for synthesis, once.
 pub struct Synthesizer {
     build: PathBuf,
     ingest: IngestParams,
     segment: SegmentParams,
     audio: AudioParams,
     align: AlignParams,
-    text: TextFeaturesParams,
-    smoothing: SmoothingParams,
-    render: RenderStageParams,
     lexicon: Lexicon,
     acoustic: AcousticModel,
-    embedder: Embedder,
-    dae: DaeModel,
-    full: Fitted,
-    audio_only: Option<Fitted>,
-    posed: PosedSkeleton,
+    /// The build's `render/bvh/_skeleton.bvh`.
+    skeleton: Vec<u8>,
+    /// The registry's stages from the corpus files to render, in graph
+    /// order, bound to the build's params (they hold the models once loaded).
+    stages: Vec<Box<dyn Stage>>,
+    /// The model for speech without words and render bound to render it.
+    audio_only: Option<(&'static str, Box<dyn Stage>)>,
 }
 
 /// One synthesis: the motion and what was done to make it.
 pub struct Synthesis {
     pub bvh: Bvh,
+    /// The BVH file's bytes, as render made them.
+    pub bvh_text: String,
     /// The model that predicted (`model`, or without words `model_audio_only`).
     pub model: &'static str,
     /// No words were given: a model of the audio alone predicted.
@@ -94,9 +95,9 @@ pub struct Synthesis {
     /// The words and phones as aligned (none without words).
     pub alignments: Vec<SentenceAlignment>,
     pub duration_s: f64,
-    /// Things the user should know (poor transcript fit, sentences left to the mean pose).
+    /// Things the user should know (sentences left to the mean pose, and why).
     pub warnings: Vec<String>,
-    /// Wall-clock seconds by phase, in order.
+    /// Wall-clock seconds by phase (synthesis's own, then each stage), in order.
     pub timings: Vec<(&'static str, f64)>,
     /// Wall-clock seconds of the whole synthesis.
     pub total_s: f64,
@@ -112,10 +113,6 @@ impl Synthesizer {
     ) -> Result<Synthesis, PipelineError> {
         let started = Instant::now();
         let mut timings = Vec::new();
-        let mut lap = |name: &'static str, t: &mut Instant| {
-            timings.push((name, t.elapsed().as_secs_f64()));
-            *t = Instant::now();
-        };
         let mut t = Instant::now();
         let audio_err = |e: InputError| other(e.in_file(audio_name).to_string());
         let (samples, rate) = wav::read_mono(audio_bytes).map_err(audio_err)?;
@@ -126,12 +123,19 @@ impl Synthesizer {
             .and_then(|s| s.to_str())
             .unwrap_or("audio")
             .to_string();
+        let audio_file = format!("{id}.wav");
+        let mut corpus = BTreeMap::from([
+            (audio_file.clone(), audio_bytes.to_vec()),
+            (SKELETON_IN_MEMORY.to_string(), self.skeleton.clone()),
+        ]);
         let (transcript_name, transcript) = match words {
             Words::Transcript(p) => {
                 let bytes = std::fs::read(p).map_err(PipelineError::io(p))?;
                 let name = p.display().to_string();
                 let t = transcript::parse(&name, &bytes)
                     .map_err(|e| other(e.in_file(&name).to_string()))?;
+                let ext = name.rsplit_once('.').map_or("", |(_, e)| e);
+                corpus.insert(format!("{id}.{}", ext.to_ascii_lowercase()), bytes);
                 (name, Some(t))
             }
             Words::Text(text) => {
@@ -148,97 +152,10 @@ impl Synthesizer {
                 "{transcript_name}: no words; leave out --transcript and --text to synthesize from the audio alone"
             )));
         }
-        let pron = match &transcript {
-            Some(t) => {
-                let tokens: Vec<String> = t.words().map(|w| w.word.clone()).collect();
-                let lex = words_table(&tokens, &self.lexicon)
-                    .map_err(|e| other(e.in_file(&transcript_name).to_string()))?;
-                Some(
-                    Pronouncer::from_table(&lex.batch)
-                        .map_err(|e| other(e.in_file(&transcript_name).to_string()))?,
-                )
-            }
-            None => None,
-        };
-        lap("read", &mut t);
-        let mut warnings = Vec::new();
-        // Untimed words: one alignment over the whole audio gives them times.
-        let transcript = match (transcript, &pron) {
-            (Some(untimed), Some(pron)) if untimed.words().all(|w| w.start_s.is_none()) => {
-                let timed = self.time_words(&id, untimed, &samples, rate, pron)?;
-                lap("align_untimed", &mut t);
-                Some(timed)
-            }
-            (given, _) => given,
-        };
-        let audio_blake3 = blake3_hex(audio_bytes);
-        let src = RecordingSource {
-            id: &id,
-            subset: None,
-            audio: SourceFile {
-                path: audio_name,
-                bytes: audio_bytes,
-                blake3: &audio_blake3,
-            },
-            motion: None,
-            transcript: transcript.as_ref().map(|_| SourceFile {
-                path: &transcript_name,
-                bytes: &[],
-                blake3: "",
-            }),
-        };
-        let recordings = ingest_parsed(&src, transcript.as_ref(), &self.ingest)
-            .map_err(|e| other(e.to_string()))?;
-        warnings.extend(recordings.issues.iter().map(|i| i.error.to_string()));
-        let sentences = match &transcript {
-            Some(_) => segment::segment(&recordings.batch, &self.segment),
-            None => segment::unworded(&recordings.batch, &self.segment),
-        }
-        .map_err(|e| other(e.to_string()))?;
-        warnings.extend(
-            sentences
-                .issues
-                .iter()
-                .map(|i| format!("{}: {}", i.item.as_deref().unwrap_or(&id), i.error)),
-        );
-        let sentences = sentences.batch;
-        lap("segment", &mut t);
-        let alignments = match &pron {
-            Some(pron) if transcript.is_some() => {
-                self.align_sentences(&id, &sentences, &samples, rate, pron, &mut warnings)?
-            }
-            _ => silent_alignments(&sentences)?,
-        };
-        if alignments.is_empty() {
-            return Err(other(format!(
-                "{audio_name}: no sentence of {transcript_name} could be aligned: {}",
-                warnings.join("; ")
-            )));
-        }
-        let alignment_table =
-            gesture_align::table(&id, &alignments).map_err(|e| other(e.to_string()))?;
-        lap("align", &mut t);
-        let audio = audio_table(&sentences, &samples, rate, &self.audio)
-            .map_err(audio_err)?
-            .batch;
-        lap("audio_features", &mut t);
-        let embeddings = word_embeddings(&sentences, &self.embedder)
-            .map_err(|e| other(e.to_string()))?
-            .batch;
-        lap("word_embeddings", &mut t);
-        let text = text_features(
-            &sentences,
-            &alignment_table,
-            &embeddings,
-            &QuestionSet::builtin(),
-            &self.text,
-        )
-        .map_err(|e| other(e.to_string()))?
-        .batch;
-        lap("text_features", &mut t);
-        let fitted = match (&transcript, &self.audio_only) {
-            (Some(_), _) => &self.full,
-            (None, Some(a)) => a,
+        timings.push(("read", t.elapsed().as_secs_f64()));
+        let (model, render) = match (&transcript, &self.audio_only) {
+            (Some(_), _) => (RENDERED.system, self.stage(Render::NAME)),
+            (None, Some((system, render))) => (*system, render.as_ref()),
             (None, None) => {
                 return Err(other(format!(
                     "{}: without words synthesis needs the audio-only model, which this build has not \
@@ -249,30 +166,70 @@ impl Synthesizer {
                 )));
             }
         };
-        let predictor = Predictor {
-            name: fitted.name,
-            model: fitted.model.as_ref(),
-            vectoriser: &fitted.vectoriser,
-        };
-        let predictions =
-            predictions_table(&text, &audio, &[predictor], &self.dae, &self.smoothing)
+        let mut memory = InMemory::new(corpus);
+        // Predict with the model rendered only (and the paper's, which predict requires).
+        for m in models() {
+            if m.system != model && m.system != RENDERED.system {
+                memory.hide(m.stage.name);
+            }
+        }
+        let mut stages: Vec<&dyn Stage> = self.stages.iter().map(|s| s.as_ref()).collect();
+        *stages.last_mut().expect("render is last") = render;
+        t = Instant::now();
+        match &transcript {
+            Some(untimed) if untimed.words().all(|w| w.start_s.is_none()) => {
+                let timed = self.time_words(&id, untimed.clone(), &samples, rate)?;
+                timings.push(("align_untimed", t.elapsed().as_secs_f64()));
+                // Ingest's table, as the stage makes it, with the words timed.
+                let blake3 = blake3_hex(audio_bytes);
+                let src = RecordingSource {
+                    id: &id,
+                    subset: None,
+                    audio: SourceFile {
+                        path: &audio_file,
+                        bytes: audio_bytes,
+                        blake3: &blake3,
+                    },
+                    motion: None,
+                    transcript: Some(SourceFile {
+                        path: &transcript_name,
+                        bytes: &[],
+                        blake3: "",
+                    }),
+                };
+                let out = ingest_parsed(&src, Some(&timed), &self.ingest)
+                    .map_err(|e| other(e.to_string()))?;
+                memory.supply(self.stage(Ingest::NAME), vec![(id.clone(), out)]);
+            }
+            Some(_) => {}
+            None => self.supply_unworded(&id, &mut memory)?,
+        }
+        let ran = memory::run(&stages, &self.build, &mut memory)?;
+        timings.extend(ran.seconds);
+        let warnings: Vec<String> = ran.issues.iter().map(warning).collect();
+        let alignments = match memory.table(Align::NAME, &id) {
+            Some(b) if transcript.is_some() => gesture_align::from_table(b)
                 .map_err(|e| other(e.to_string()))?
-                .batch;
-        let predicted =
-            model_sentences(&predictions, fitted.name).map_err(|e| other(e.to_string()))?;
-        lap("predict", &mut t);
-        let bvh = render_sentences(
-            &self.posed,
-            &predicted,
-            &self.render,
-            duration_s,
-            self.posed.skeleton.fps(),
-        )
-        .map_err(|e| other(e.to_string()))?;
-        lap("render", &mut t);
+                .into_iter()
+                .collect(),
+            _ => Vec::new(),
+        };
+        if transcript.is_some() && alignments.is_empty() {
+            return Err(other(format!(
+                "{audio_name}: no sentence of {transcript_name} could be aligned: {}",
+                warnings.join("; ")
+            )));
+        }
+        let bvh_text = memory
+            .artifact(Render::NAME)
+            .and_then(|a| a.files.get(&format!("{id}.bvh")))
+            .map(|b| String::from_utf8_lossy(b).into_owned())
+            .ok_or_else(|| other(format!("internal: render made no {id}.bvh")))?;
+        let bvh = bvh::parse(&bvh_text).map_err(|e| other(e.to_string()))?;
         Ok(Synthesis {
             bvh,
-            model: fitted.name,
+            bvh_text,
+            model,
             without_words: transcript.is_none(),
             alignments,
             duration_s,
@@ -282,6 +239,33 @@ impl Synthesizer {
         })
     }
 
+    /// Stage `name` of the subgraph.
+    fn stage(&self, name: &str) -> &dyn Stage {
+        self.stages
+            .iter()
+            .find(|s| s.name() == name)
+            .map(|s| s.as_ref())
+            .expect("a stage of the synthesis subgraph")
+    }
+
+    /// Without words: ingest's table by its stage, then segment's (one
+    /// sentence over the audio) and align's (one silence over it) supplied.
+    fn supply_unworded(&self, id: &str, memory: &mut InMemory) -> Result<(), PipelineError> {
+        let ingest = self.stage(Ingest::NAME);
+        memory::run(&[ingest], &self.build, memory)?;
+        let recordings = memory
+            .table(Ingest::NAME, id)
+            .ok_or_else(|| other(format!("internal: ingest made no {id}")))?;
+        let sentences =
+            segment::unworded(recordings, &self.segment).map_err(|e| other(e.to_string()))?;
+        let alignments = silent_alignments(&sentences.batch)?;
+        let table = gesture_align::table(id, &alignments).map_err(|e| other(e.to_string()))?;
+        memory.supply(self.stage(Segment::NAME), vec![(id.to_string(), sentences)]);
+        let aligned = ShardOutput::new(table, Vec::new(), BTreeMap::new());
+        memory.supply(self.stage(Align::NAME), vec![(id.to_string(), aligned)]);
+        Ok(())
+    }
+
     /// `t` with times from one alignment of all its words over the whole audio.
     fn time_words(
         &self,
@@ -289,14 +273,16 @@ impl Synthesizer {
         mut t: Transcript,
         samples: &[f32],
         rate: u32,
-        pron: &Pronouncer,
     ) -> Result<Transcript, PipelineError> {
+        let tokens: Vec<String> = t.words().map(|w| w.word.clone()).collect();
+        let lex = words_table(&tokens, &self.lexicon).map_err(|e| other(e.to_string()))?;
+        let pron = Pronouncer::from_table(&lex.batch).map_err(|e| other(e.to_string()))?;
         let rows = [SentenceWords {
             sentence_id: format!("{id}_all"),
             span: None,
             words: t.words().map(|w| w.word.clone()).collect(),
         }];
-        let input = gesture_align::recording_input(id, &rows, samples, rate, pron, &self.align)
+        let input = gesture_align::recording_input(id, &rows, samples, rate, &pron, &self.align)
             .map_err(|e| other(e.to_string()))?;
         if input.sentences.is_empty() {
             return Err(other(format!(
@@ -345,37 +331,16 @@ impl Synthesizer {
         }
         Ok(t)
     }
+}
 
-    /// Align each timed sentence; poor fits are kept with a warning, failures left out.
-    fn align_sentences(
-        &self,
-        id: &str,
-        sentences: &RecordBatch,
-        samples: &[f32],
-        rate: u32,
-        pron: &Pronouncer,
-        warnings: &mut Vec<String>,
-    ) -> Result<Vec<SentenceAlignment>, PipelineError> {
-        let rows = sentence_words(sentences).map_err(|e| other(e.to_string()))?;
-        let input = gesture_align::recording_input(id, &rows, samples, rate, pron, &self.align)
-            .map_err(|e| other(e.to_string()))?;
-        warnings.extend(input.issues.iter().map(|i| {
-            format!(
-                "{}: {} (its frames take the mean pose)",
-                i.item.as_deref().unwrap_or(id),
-                i.error
-            )
-        }));
-        let results = gesture_align::align_recording(&input, &self.acoustic, &self.align);
-        let sorted = gesture_align::Sorted::new(&input, results);
-        warnings.extend(
-            sorted.failed.iter().map(|(id, why)| {
-                format!("{id}: not aligned ({why}); its frames take the mean pose")
-            }),
-        );
-        warnings.extend(sorted.poor_fit_warning(self.align.max_transcript_cost));
-        Ok(sorted.aligned)
-    }
+/// A shard's issue as the user reads it: the sentence (or stage) and why.
+fn warning(i: &memory::StageIssue) -> String {
+    let what = i.issue.item.as_deref().unwrap_or(&i.shard);
+    let left_out = match i.issue.severity {
+        Severity::Dropped => "; its frames take the mean pose",
+        _ => "",
+    };
+    format!("{what} ({}): {}{left_out}", i.stage, i.issue.error)
 }
 
 /// An error for audio there is nothing to gesture to.
