@@ -88,10 +88,14 @@ testdeps:
 # Tests run in release: `cargo test --release` reuses `cargo build --release`.
 test: venv models testdeps lint
 	@mkdir -p target
-	@set -o pipefail; $(CARGO) test --release --workspace 2>&1 | tee target/test.log
-	@skipped=$$(grep -c '^SKIPPED' target/test.log || true); \
-	  if [ "$$skipped" != "0" ]; then echo "== $$skipped SKIPPED checks:"; grep '^SKIPPED' target/test.log | sort -u; fi
-	@awk '/^test result:/ { p += $$4; f += $$6 } END { printf "%d passed, %d failed\n", p, f }' target/test.log
+	@set -o pipefail; status=0; \
+	  $(CARGO) test --release --workspace --no-fail-fast 2>&1 | tee target/test.log || status=$$?; \
+	  skipped=$$(grep -c '^SKIPPED' target/test.log || true); \
+	  if [ "$$skipped" != "0" ]; then echo "== $$skipped SKIPPED checks:"; grep '^SKIPPED' target/test.log | sort -u; fi; \
+	  if grep -q 'under CI=true a missing' target/test.log; then \
+	    echo "== missing under CI=true (each fails its test):"; grep 'under CI=true a missing' target/test.log | sort -u; fi; \
+	  awk '/^test result:/ { p += $$4; f += $$6 } END { printf "%d passed, %d failed\n", p, f }' target/test.log; \
+	  exit $$status
 
 # The main job on the embedded default corpus (data/demo); the shared fixtures
 # laid out as a GENEA corpus stand in when it is missing.

@@ -450,7 +450,10 @@ fn pocketsphinx_words(json: &Path) -> Vec<(f64, f64, String)> {
 
 #[test]
 fn librivox_words_agree_with_pocketsphinx_when_trained_with_the_demo_corpus() {
-    let Some(fixtures) = support::fixtures("librivox_words_agree_with_pocketsphinx") else {
+    let Some(fixtures) = support::fixtures_with(
+        "librivox_words_agree_with_pocketsphinx",
+        &["librivox-pocketsphinx"],
+    ) else {
         return;
     };
     let lv = fixtures.join("librivox-pocketsphinx");
@@ -596,7 +599,10 @@ fn scores(stderr: &str) -> Vec<(String, f64)> {
 
 #[test]
 fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts() {
-    let Some(fixtures) = support::fixtures("the_mismatch_cut_off_keeps_real_matched_speech") else {
+    let Some(fixtures) = support::fixtures_with(
+        "the_mismatch_cut_off_keeps_real_matched_speech",
+        &["librivox-pocketsphinx", "praatio", "dsg-tts"],
+    ) else {
         return;
     };
     // Real speech with its correct transcripts beside the demo, trained on

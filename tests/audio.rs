@@ -15,14 +15,13 @@ const BIN: &str = env!("CARGO_BIN_EXE_gesture");
 #[test]
 fn voicing_and_f0_agree_with_praat_on_real_speech() {
     let test = "voicing_and_f0_agree_with_praat_on_real_speech";
-    let Some(fx) = support::fixtures(test) else {
+    let Some(fx) = support::fixtures_with(
+        test,
+        &["trinity-audio", "zeggs-067", "librivox-pocketsphinx"],
+    ) else {
         return;
     };
     let Some(py) = support::python_with(test, &["parselmouth", "scipy", "pyarrow"]) else {
-        assert!(
-            std::env::var("CI").ok().as_deref() != Some("true"),
-            "CI=true: parselmouth must be installed (make venv)"
-        );
         return;
     };
     let mut wavs = vec![

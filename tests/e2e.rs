@@ -82,39 +82,36 @@ impl Corpus {
         )
         .unwrap();
         let mut from_fixtures = Vec::new();
-        if let Some(fx) = support::fixtures(test) {
+        let sets = ["zeggs-067", "trinity-gesticulator", "trinity-audio"];
+        if let Some(fx) = support::fixtures_with(test, &sets) {
             // Real mocap with its real speech (no transcript: audio + motion only).
             let zeggs = fx.join("zeggs-067");
-            if zeggs.is_dir() {
-                fs::copy(
-                    zeggs.join("067_Speech_2_x_1_0.wav"),
-                    data.join("Audio/Recording_005.wav"),
-                )
-                .unwrap();
-                fs::copy(
-                    zeggs.join("067_Speech_2_x_1_0.bvh"),
-                    data.join("Motion/Recording_005.bvh"),
-                )
-                .unwrap();
-                from_fixtures.push("Recording_005".to_string());
-            }
+            fs::copy(
+                zeggs.join("067_Speech_2_x_1_0.wav"),
+                data.join("Audio/Recording_005.wav"),
+            )
+            .unwrap();
+            fs::copy(
+                zeggs.join("067_Speech_2_x_1_0.bvh"),
+                data.join("Motion/Recording_005.bvh"),
+            )
+            .unwrap();
+            from_fixtures.push("Recording_005".to_string());
             // The Trinity skeleton and a real Google STT transcript, with real 44.1 kHz stereo speech.
             let tri = fx.join("trinity-gesticulator");
             let audio = fx.join("trinity-audio/audio3_20sec.wav");
-            if tri.is_dir() && audio.is_file() {
-                fs::copy(&audio, data.join("Audio/Recording_006.wav")).unwrap();
-                fs::copy(
-                    tri.join("gesticulator_jeremy_howard_20fps.bvh"),
-                    data.join("Motion/Recording_006.bvh"),
-                )
-                .unwrap();
-                fs::copy(
-                    tri.join("jeremy_howard.json"),
-                    data.join("Transcripts/Recording_006.json"),
-                )
-                .unwrap();
-                from_fixtures.push("Recording_006".to_string());
-            }
+            fs::copy(&audio, data.join("Audio/Recording_006.wav")).unwrap();
+            fs::copy(
+                tri.join("gesticulator_jeremy_howard_20fps.bvh"),
+                data.join("Motion/Recording_006.bvh"),
+            )
+            .unwrap();
+            fs::copy(
+                tri.join("jeremy_howard.json"),
+                data.join("Transcripts/Recording_006.json"),
+            )
+            .unwrap();
+            from_fixtures.push("Recording_006".to_string());
         }
         Corpus {
             dir,
@@ -1816,12 +1813,7 @@ fn schemas_readme_is_current() {
 #[test]
 fn every_table_reads_in_pyarrow_duckdb_and_polars() {
     let test = "every_table_reads_in_pyarrow_duckdb_and_polars";
-    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
     let Some(py) = support::python_with(test, &["pyarrow"]) else {
-        assert!(
-            !ci,
-            "CI=true: the reader venv must be installed (make venv)"
-        );
         return;
     };
     let c = Corpus::new(test);
@@ -1846,8 +1838,30 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
                 rows(&c.build(), s.name(), t.name),
             ));
         }
+        if let gesture_pipeline::stages::Output::Artifact(a) = s.output() {
+            // The Parquet files inside artifacts: the evaluation's metrics,
+            // the training logs.
+            let dir = c.build().join(s.name()).join(a.name);
+            let files = gesture_pipeline::engine::fsutil::list_files(&dir, 4).unwrap_or_default();
+            for f in files.iter().filter(|f| f.ends_with(".parquet")) {
+                let rows = gesture_pipeline::engine::parquet_io::read(&dir.join(f))
+                    .unwrap()
+                    .num_rows() as u64;
+                expected.push((format!("{}/{}/{f}", s.name(), a.name), rows));
+            }
+        }
         let failures = read_failures(&c.build(), s.name()).len() as u64;
         expected.push((format!("{}/_failures", s.name()), failures));
+    }
+    for inside in [
+        "evaluate/evaluation/metrics.parquet",
+        "dae_model/dae/training_log.parquet",
+        "model/gesture/training_log.parquet",
+    ] {
+        assert!(
+            expected.iter().any(|(k, n)| k == inside && *n > 0),
+            "{inside}: not in the build, or empty"
+        );
     }
     let ingest_failures = read_failures(&c.build(), "ingest");
     assert!(
@@ -1867,7 +1881,6 @@ fn every_table_reads_in_pyarrow_duckdb_and_polars() {
         for reader in ["duckdb", "polars"] {
             match counts[key][reader].as_u64() {
                 Some(got) => assert_eq!(got, *n, "{reader} {key}"),
-                None if ci => panic!("CI=true: {reader} is not installed for {}", py.display()),
                 None => support::skipped(
                     test,
                     &format!("{reader} not installed for {}", py.display()),

@@ -265,30 +265,32 @@ fn perturbed(bvh: &str) -> String {
 #[test]
 fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
     let t = "the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn";
-    let Some(path) = support::fixture(t, "zeggs-067/067_Speech_2_x_1_0.bvh") else {
-        return;
-    };
     let Some(py) = support::python_with(t, &["numpy", "scipy", "sklearn", "pyarrow"]) else {
         return;
     };
-    let text = fs::read_to_string(path).unwrap();
-    let lines = frame_lines(&text);
-    let third = lines.len() / 3;
     let dir = tempfile::tempdir().unwrap();
     let (natural, system) = (dir.path().join("natural"), dir.path().join("perturbed"));
-    fs::create_dir_all(&natural).unwrap();
-    fs::create_dir_all(&system).unwrap();
-    for (i, part) in [
-        &lines[..third],
-        &lines[third..2 * third],
-        &lines[2 * third..],
-    ]
-    .iter()
-    .enumerate()
-    {
-        let seq = with_frames(&text, part);
-        fs::write(natural.join(format!("part{i}.bvh")), &seq).unwrap();
-        fs::write(system.join(format!("part{i}.bvh")), perturbed(&seq)).unwrap();
+    // Real mocap (the ZEGGS take in three parts, against itself perturbed),
+    // when the fixtures are here; the demo pair below needs none.
+    let mocap = support::fixture(t, "zeggs-067/067_Speech_2_x_1_0.bvh");
+    if let Some(path) = &mocap {
+        let text = fs::read_to_string(path).unwrap();
+        let lines = frame_lines(&text);
+        let third = lines.len() / 3;
+        fs::create_dir_all(&natural).unwrap();
+        fs::create_dir_all(&system).unwrap();
+        for (i, part) in [
+            &lines[..third],
+            &lines[third..2 * third],
+            &lines[2 * third..],
+        ]
+        .iter()
+        .enumerate()
+        {
+            let seq = with_frames(&text, part);
+            fs::write(natural.join(format!("part{i}.bvh")), &seq).unwrap();
+            fs::write(system.join(format!("part{i}.bvh")), perturbed(&seq)).unwrap();
+        }
     }
     // The demo's procedural motion, three recordings, against the next
     // recording's (the mismatched control; the fourth joins, so the pooled
@@ -306,12 +308,17 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
     }
     // The default histogram and the 2020 script's own (--compat genea2020),
     // then the demo pair.
-    let cases = [
-        (&natural, &system, [].as_slice()),
-        (&natural, &system, &["--compat", "genea2020"]),
-        (&demo_natural, &demo_mismatched, [].as_slice()),
-    ];
-    for (k, (natural, system, extra)) in cases.iter().enumerate() {
+    // Tolerances (relative): the README's figures for the ZEGGS take (9e-16
+    // for CCA, 2e-16 for AJ and AA, 1.2e-15 for the Hellinger distances)
+    // asserted at 1e-12; the demo pair's nearly collinear positions, where
+    // CCA's pseudo-inverse cut-off decides the last digits, at 1e-10 (the
+    // README: CCA within 2.4e-11, the Hellinger distance 1.4e-13).
+    let mut cases = vec![(&demo_natural, &demo_mismatched, [].as_slice(), "1e-10")];
+    if mocap.is_some() {
+        cases.push((&natural, &system, [].as_slice(), "1e-12"));
+        cases.push((&natural, &system, &["--compat", "genea2020"], "1e-12"));
+    }
+    for (k, (natural, system, extra, tolerance)) in cases.iter().enumerate() {
         let out = dir.path().join(format!("report{k}"));
         let system = format!("perturbed={}", system.display());
         let mut args = vec![
@@ -331,7 +338,7 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
         let o = Command::new(&py)
             .arg(script)
             .arg(&out)
-            .args(["20", "10,13", "1e-6"])
+            .args(["20", "10,13", tolerance])
             .output()
             .unwrap();
         let said = String::from_utf8_lossy(&o.stdout);

@@ -1,6 +1,9 @@
-"""Read every table of a gesture build folder with pyarrow, DuckDB and polars.
+"""Read every table of a gesture build folder with pyarrow, DuckDB and polars,
+and every Parquet file inside its artifacts (the evaluation's metrics, the
+training logs).
 
-Prints JSON: {"<stage>/<table>": {"pyarrow": rows, "duckdb": rows|null, "polars": rows|null}, "doc": ...}.
+Prints JSON: {"<stage>/<table>" or "<stage>/<artifact>/<file>.parquet":
+{"pyarrow": rows, "duckdb": rows|null, "polars": rows|null}, "doc": ...}.
 Used by tests/e2e.rs to check the tables are plain, readable Parquet.
 """
 import glob
@@ -24,9 +27,14 @@ out = {}
 tables = sorted(
     os.path.dirname(m) for m in glob.glob(os.path.join(build, "*", "*", "_manifest.json"))
 ) + sorted(glob.glob(os.path.join(build, "*", "_failures")))
-for d in tables:
+in_artifacts = [
+    f
+    for f in sorted(glob.glob(os.path.join(build, "*", "*", "**", "*.parquet"), recursive=True))
+    if not any(f.startswith(t + os.sep) for t in tables)
+]
+for d in tables + in_artifacts:
     key = os.path.relpath(d, build)
-    pattern = os.path.join(d, "*.parquet")
+    pattern = d if d.endswith(".parquet") else os.path.join(d, "*.parquet")
     table = ds.dataset(d, format="parquet").to_table()
     entry = {"pyarrow": table.num_rows, "duckdb": None, "polars": None}
     if duckdb is not None:

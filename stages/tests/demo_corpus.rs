@@ -141,9 +141,9 @@ fn the_committed_demo_corpus_is_at_most_15_mb() {
     // Motion/ is generated at build time (gesture demo-motion) and not committed.
     let mut bytes = 0;
     for sub in ["Audio", "Transcripts", "Alignments"] {
-        let Ok(dir) = std::fs::read_dir(demo().join(sub)) else {
-            continue;
-        };
+        let path = demo().join(sub);
+        let dir = std::fs::read_dir(&path)
+            .unwrap_or_else(|e| panic!("{}: {e} (a committed folder)", path.display()));
         for e in dir.flatten() {
             bytes += e.metadata().unwrap().len();
         }

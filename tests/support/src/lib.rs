@@ -4,36 +4,82 @@
 //!   `../shared/fixtures` (override with `GESTURE_FIXTURES`). When they are
 //!   absent the test prints a visible `SKIPPED` line (written straight to the
 //!   process's stderr, which the test harness does not capture) and the
-//!   caller returns early.
+//!   caller returns early; under `CI=true` ([`in_ci`]) it fails instead,
+//!   naming what is missing, as it does for a Python package or model
+//!   ([`skipped`]). A check this machine cannot make (a CPU feature) says so
+//!   with [`unsupported`], in CI too.
 //! - Generators for small WAV, BVH and Google STT JSON files, so the tests
 //!   that must always run have inputs of their own.
 
 use std::io::{Cursor, Write};
 use std::path::PathBuf;
 
-/// Print a line the test harness does not swallow.
+/// Whether the tests run under CI (`CI=true`), where every input they
+/// need is installed and a missing one is a failure.
+pub fn in_ci() -> bool {
+    std::env::var("CI").as_deref() == Ok("true")
+}
+
+/// Something test `test` needs is missing (`why`: what, and how to get it):
+/// outside CI a line the test harness does not swallow (`SKIPPED ...`, which
+/// `make test` counts) and the caller returns early; under `CI=true` the test
+/// fails with the same words.
 pub fn skipped(test: &str, why: &str) {
+    assert!(
+        !in_ci(),
+        "{test}: {why}; under CI=true a missing fixture, package or model fails the test"
+    );
     let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {why}");
 }
 
-/// The fixtures folder, or `None` (after a SKIPPED line) when it is absent.
+/// This machine cannot make test `test`'s check (a CPU without the
+/// feature it tests): a `SKIPPED` line in CI too, since nothing installs a CPU.
+pub fn unsupported(test: &str, why: &str) {
+    let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {why}");
+}
+
+/// The fixtures folder, or `None` (after [`skipped`]) when it is absent or
+/// holds no fixture set (a folder with its `SOURCE.txt`).
 pub fn fixtures(test: &str) -> Option<PathBuf> {
+    fixtures_with(test, &[])
+}
+
+/// The fixtures folder with each of the fixture sets `sets` in it (folders
+/// such as `zeggs-067`, each with its `SOURCE.txt`), or `None` (after
+/// [`skipped`], naming what is missing).
+pub fn fixtures_with(test: &str, sets: &[&str]) -> Option<PathBuf> {
     let dir = match std::env::var_os("GESTURE_FIXTURES") {
         Some(d) => PathBuf::from(d),
         None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures"),
     };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
+    let has_set = |name: &str| dir.join(name).join("SOURCE.txt").is_file();
+    let any_set = std::fs::read_dir(&dir).is_ok_and(|d| {
+        d.flatten()
+            .any(|e| has_set(&e.file_name().to_string_lossy()))
+    });
+    if !any_set {
         skipped(
             test,
             &format!(
-                "fixtures not found at {} (set GESTURE_FIXTURES)",
+                "no fixtures at {} (folders with a SOURCE.txt; set GESTURE_FIXTURES)",
                 dir.display()
             ),
         );
-        None
+        return None;
     }
+    let missing: Vec<&str> = sets.iter().copied().filter(|s| !has_set(s)).collect();
+    if !missing.is_empty() {
+        skipped(
+            test,
+            &format!(
+                "fixture sets {} not in {} (set GESTURE_FIXTURES)",
+                missing.join(", "),
+                dir.display()
+            ),
+        );
+        return None;
+    }
+    Some(dir)
 }
 
 /// One fixture file, or `None` (after a SKIPPED line) when it is absent.

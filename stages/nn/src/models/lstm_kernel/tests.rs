@@ -122,14 +122,17 @@ fn every_vector_width_gives_the_same_bytes() {
     let base = forward_body(c.s, &c.x, fw, true);
     let dy = vec![0.5; base.hidden.len()];
     let grads = backward_body(c.s, &c.x, fw, true, &base, &dy);
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+    let mut compared: Vec<&str> = Vec::new();
     #[cfg(target_arch = "x86_64")]
     for (name, wide) in [("avx512f", true), ("avx2", false)] {
         if !std::arch::is_x86_feature_detected!("avx512f") && wide
             || !std::arch::is_x86_feature_detected!("avx2")
         {
-            eprintln!("no {name} on this CPU: not compared");
+            // Reported below only when no width could be compared.
             continue;
         }
+        compared.push(name);
         // SAFETY: the CPU has the feature (checked above).
         let (t, g) = unsafe {
             if wide {
@@ -152,6 +155,14 @@ fn every_vector_width_gives_the_same_bytes() {
             (&grads.ih, &grads.bias, &grads.hh, &grads.x),
             "{name}"
         );
+    }
+    if compared.is_empty() {
+        gesture_test_support::unsupported(
+            "every_vector_width_gives_the_same_bytes",
+            "no AVX2 on this CPU: only the baseline kernel runs, nothing to compare it with",
+        );
+    } else {
+        println!("compared with the baseline: {}", compared.join(", "));
     }
 }
 
