@@ -264,24 +264,36 @@ fn gesture(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(BIN).args(args).output().unwrap()
 }
 
-/// Share of frames where the faster wrist moves above 1 cm/s.
-fn moving_share(b: &gesture_formats::bvh::Bvh) -> f64 {
+/// Each wrist's speed (cm/s, hip-centred) between consecutive frames:
+/// `[frame - 1][wrist]`.
+fn wrist_speeds(b: &gesture_formats::bvh::Bvh) -> Vec<[f64; 2]> {
     let joints = ["RightHand".to_string(), "LeftHand".to_string()];
     let p = gesture_eval::eval::positions::positions(b, &joints, b.fps()).unwrap();
     let w = p.width();
-    let frames = p.frames();
-    let fast = (1..frames)
-        .filter(|&f| {
-            (0..2).any(|j| {
+    (1..p.frames())
+        .map(|f| {
+            [0, 1].map(|j| {
                 let d: f64 = (0..3)
                     .map(|a| p.values[f * w + j * 3 + a] - p.values[(f - 1) * w + j * 3 + a])
                     .map(|x| x * x)
                     .sum();
-                d.sqrt() * p.fps > 1.0
+                d.sqrt() * p.fps
             })
         })
-        .count();
-    fast as f64 / (frames - 1) as f64
+        .collect()
+}
+
+/// Share of frames where the faster wrist moves above 1 cm/s.
+fn moving_share(b: &gesture_formats::bvh::Bvh) -> f64 {
+    let speeds = wrist_speeds(b);
+    let fast = speeds.iter().filter(|s| s[0].max(s[1]) > 1.0).count();
+    fast as f64 / speeds.len() as f64
+}
+
+/// Mean wrist speed over frames and both wrists, cm/s.
+fn mean_wrist_speed(b: &gesture_formats::bvh::Bvh) -> f64 {
+    let speeds = wrist_speeds(b);
+    speeds.iter().map(|s| s[0] + s[1]).sum::<f64>() / (2 * speeds.len()) as f64
 }
 
 /// One graph, one result: `gesture synthesize` on each corpus recording
@@ -354,6 +366,8 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
         ("none", &audio, vec![], "model model_audio_only"),
         ("stereo", &stereo, with_transcript(), "model model)"),
     ];
+    let natural = gesture_formats::bvh::parse(&fs::read_to_string(reference).unwrap()).unwrap();
+    let natural_speed = mean_wrist_speed(&natural);
     let mut outputs = Vec::new();
     for (name, audio, words, model) in &cases {
         let out = tmp.join(format!("unseen_{name}.bvh"));
@@ -383,6 +397,14 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
             share >= 0.2,
             "{name}: the wrists move in {share:.2} of the frames"
         );
+        // Gestures, not jitter: the wrists move on average at least a
+        // quarter as fast as in the natural demo motion.
+        let speed = mean_wrist_speed(&b);
+        assert!(
+            speed >= 0.25 * natural_speed,
+            "{name}: mean wrist speed {speed:.2} cm/s, natural {natural_speed:.2}"
+        );
+        eprintln!("{name}: mean wrist speed {speed:.2} cm/s (natural {natural_speed:.2})");
         let mut options = gif::DecodeOptions::new();
         options.set_color_output(gif::ColorOutput::Indexed);
         let mut d = options.read_info(fs::File::open(&gif).unwrap()).unwrap();
