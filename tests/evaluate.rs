@@ -265,7 +265,7 @@ fn perturbed(bvh: &str) -> String {
 #[test]
 fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
     let t = "the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn";
-    let Some(py) = support::python_with(t, &["numpy", "scipy", "sklearn", "pyarrow"]) else {
+    let Some(py) = support::python_with(t, &["numpy", "scipy", "sklearn", "pyarrow", "bvh"]) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -308,12 +308,11 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
     }
     // The default histogram and the 2020 script's own (--compat genea2020),
     // then the demo pair.
-    // Tolerances (relative): the README's figures for the ZEGGS take (9e-16
-    // for CCA, 2e-16 for AJ and AA, 1.2e-15 for the Hellinger distances)
-    // asserted at 1e-12; the demo pair's nearly collinear positions, where
-    // CCA's pseudo-inverse cut-off decides the last digits, at 1e-10 (the
-    // README: CCA within 2.4e-11, the Hellinger distance 1.4e-13).
-    let mut cases = vec![(&demo_natural, &demo_mismatched, [].as_slice(), "1e-10")];
+    // Tolerances (relative), from positions the script computes itself:
+    // the README's figures for the ZEGGS take asserted at 1e-12; the demo
+    // pair's nearly collinear positions, where CCA turns the positions'
+    // 1e-14 differences into 2e-9 (the README), at 1e-8.
+    let mut cases = vec![(&demo_natural, &demo_mismatched, [].as_slice(), "1e-8")];
     if mocap.is_some() {
         cases.push((&natural, &system, [].as_slice(), "1e-12"));
         cases.push((&natural, &system, &["--compat", "genea2020"], "1e-12"));
@@ -333,12 +332,16 @@ fn the_measures_match_the_2020_scripts_in_numpy_and_scikit_learn() {
         args.extend_from_slice(extra);
         let o = run(&args);
         assert!(o.status.success(), "{}", stderr(&o));
-        // RightHand and LeftHand in the GENEA 2020 joint order.
+        // RightHand and LeftHand in the GENEA 2020 joint order; the script
+        // reads the BVH folders itself (its own forward kinematics and
+        // resampling) and the report's metrics.
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/genea_metrics.py");
         let o = Command::new(&py)
             .arg(script)
             .arg(&out)
             .args(["20", "10,13", tolerance])
+            .arg(format!("natural={}", natural.display()))
+            .arg(&system)
             .output()
             .unwrap();
         let said = String::from_utf8_lossy(&o.stdout);
