@@ -82,9 +82,15 @@ def bvh_positions(path):
     return out_x
 
 
+loaded = {}
+
+
 def load(system):
-    return {os.path.basename(f)[:-4]: bvh_positions(f)
-            for f in sorted(glob.glob(os.path.join(folders[system], "*.bvh")))}
+    """Each BVH of SYSTEM's folder, by stem, as positions (computed once)."""
+    if system not in loaded:
+        loaded[system] = {os.path.basename(f)[:-4]: bvh_positions(f)
+                          for f in sorted(glob.glob(os.path.join(folders[system], "*.bvh")))}
+    return loaded[system]
 
 
 def mean_norm(x, n):

@@ -33,6 +33,16 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 }
 
 impl FileHashes {
+    /// An empty cache that is never saved: for in-memory runs, whose corpus
+    /// files are hashed from their bytes (`Ctx::corpus_hash`).
+    pub fn none() -> Self {
+        Self {
+            path: PathBuf::new(),
+            entries: Mutex::default(),
+            dirty: Mutex::new(false),
+        }
+    }
+
     pub fn open(build: &Path) -> Self {
         let path = build.join(".cache").join("file_hashes.json");
         // A missing or damaged cache only costs re-hashing.

@@ -192,7 +192,9 @@ pub fn run(
             todo.extend(s.upstream().iter().map(|u| u.name));
         }
     }
-    let hashes = FileHashes::open(build);
+    // Corpus files are hashed from their bytes; the build's hash cache
+    // (a file as large as the corpus is long) is not read.
+    let hashes = FileHashes::none();
     let mut ran = Ran::default();
     for stage in stages.iter().filter(|s| needed.contains(s.name())) {
         let started = Instant::now();
