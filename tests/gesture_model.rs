@@ -296,6 +296,95 @@ fn mean_wrist_speed(b: &gesture_formats::bvh::Bvh) -> f64 {
     speeds.iter().map(|s| s[0] + s[1]).sum::<f64>() / (2 * speeds.len()) as f64
 }
 
+/// One sentence of an unseen recording: its span in the recording (s) and
+/// its planted beats, s from the sentence's start.
+struct BeatSentence {
+    start_s: f64,
+    end_s: f64,
+    onsets: Vec<f64>,
+}
+
+/// A recording's sentences with their beats: a sentence runs from its first
+/// word's start to the end of the word that ends it with `.`, `?` or `!`
+/// (the transcript's times).
+fn beat_sentences(transcript: &Path, onsets: &[f64]) -> Vec<BeatSentence> {
+    let name = transcript.file_name().unwrap().to_str().unwrap();
+    let t = gesture_formats::transcript::parse(name, &fs::read(transcript).unwrap()).unwrap();
+    let mut out = Vec::new();
+    let mut start = None;
+    for w in t.words() {
+        start = start.or(w.start_s);
+        if w.word.ends_with(['.', '?', '!']) {
+            let (start_s, end_s) = (start.take().unwrap(), w.end_s.unwrap());
+            let inside = onsets.iter().filter(|&&o| o >= start_s && o <= end_s);
+            let onsets = inside.map(|o| o - start_s).collect();
+            out.push(BeatSentence {
+                start_s,
+                end_s,
+                onsets,
+            });
+        }
+    }
+    out
+}
+
+/// The evaluation's beat-timing score (`gesture_eval::eval::beats`: the share
+/// of shifted beat trains the true timing out-correlates on the summed wrist
+/// speed, mean over sentences) of `b`'s motion for `own` sentences, against
+/// their own beats and, as the mismatched control, against the beats of every
+/// other sentence in `all` laid on it from its start (mean over the pairs).
+fn beat_timing(
+    b: &gesture_formats::bvh::Bvh,
+    own: &[BeatSentence],
+    all: &[&BeatSentence],
+) -> (f64, f64) {
+    use gesture_eval::eval::beats::{BeatTally, WRISTS};
+    use gesture_eval::eval::positions::{Positions, positions};
+    let joints = WRISTS.map(str::to_string);
+    let pos = positions(b, &joints, b.fps()).unwrap();
+    let w = pos.width();
+    let (mut matched, mut mismatched) = (BeatTally::default(), BeatTally::default());
+    for s in own {
+        let first = (s.start_s * pos.fps).round() as usize;
+        let last = ((s.end_s * pos.fps).round() as usize).min(pos.frames());
+        let motion = Positions {
+            joints: pos.joints.clone(),
+            fps: pos.fps,
+            values: pos.values[first * w..last * w].to_vec(),
+        };
+        matched.add(&motion, 0.0, &s.onsets).unwrap();
+        for other in all.iter().filter(|o| !std::ptr::eq(**o, s)) {
+            mismatched.add(&motion, 0.0, &other.onsets).unwrap();
+        }
+    }
+    (matched.score().unwrap(), mismatched.score().unwrap())
+}
+
+/// The beats the demo corpus's generator plants on `unseen`'s recordings
+/// (one per stressed content word, from the exact alignments): `gesture
+/// demo-motion` on a copy, its `Beats/<recording>.csv` read back.
+fn planted_beats(unseen: &Path, tmp: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let copy = tmp.join("unseen_beats");
+    for dir in ["Audio", "Transcripts", "Alignments"] {
+        fs::create_dir_all(copy.join(dir)).unwrap();
+        for f in fs::read_dir(unseen.join(dir)).unwrap() {
+            let f = f.unwrap().path();
+            fs::copy(&f, copy.join(dir).join(f.file_name().unwrap())).unwrap();
+        }
+    }
+    let o = gesture(&["demo-motion".as_ref(), copy.as_os_str()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    names
+        .iter()
+        .map(|n| {
+            let rel = format!("Beats/{n}.csv");
+            let text = fs::read_to_string(copy.join(&rel)).unwrap();
+            let marks = gesture_eval::eval::beats::parse_beats(&text, &rel).unwrap();
+            marks.iter().map(|m| m.onset_s).collect()
+        })
+        .collect()
+}
+
 /// One graph, one result: `gesture synthesize` on each corpus recording
 /// with its corpus transcript, on the build that trained on that corpus,
 /// writes the very bytes of that build's `render/bvh/<recording>.bvh`
@@ -328,8 +417,12 @@ fn synthesis_equals_render(build: &Path, data: &Path, tmp: &Path, rendered: &[&P
 /// voice and other texts): with its transcript, with its words as plain text,
 /// and with no words (the audio-only model). Each BVH lasts the audio's
 /// duration within one frame, reads in Python's `bvh` on the reference
-/// skeleton, and moves; the preview GIF has one frame per 1/10 s; the
-/// mistakes a user makes get clear errors.
+/// skeleton, and moves with the speech: its mean wrist speed at least a
+/// quarter of the natural demo motion's, and its beat timing against the
+/// beats the demo corpus's rule plants on this speech at least 0.3 above the
+/// same motion's against the other unseen sentences' beats (measured 0.81-0.85
+/// against 0.43-0.45). The preview GIF has one frame per 1/10 s; the mistakes a
+/// user makes get clear errors.
 fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &Path) {
     let unseen = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/unseen");
     let audio = unseen.join("Audio/Unseen_001.wav");
@@ -368,6 +461,13 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
     ];
     let natural = gesture_formats::bvh::parse(&fs::read_to_string(reference).unwrap()).unwrap();
     let natural_speed = mean_wrist_speed(&natural);
+    // Tied to the speech: beat timing against the beats the demo's rule plants
+    // on this speech, above the mismatched control (the same motion against
+    // the beats of the unseen set's other sentences).
+    let beats = planted_beats(&unseen, tmp, &["Unseen_001", "Unseen_002"]);
+    let own = beat_sentences(&transcript, &beats[0]);
+    let others = beat_sentences(&unseen.join("Transcripts/Unseen_002.json"), &beats[1]);
+    let all: Vec<&BeatSentence> = own.iter().chain(&others).collect();
     let mut outputs = Vec::new();
     for (name, audio, words, model) in &cases {
         let out = tmp.join(format!("unseen_{name}.bvh"));
@@ -405,6 +505,12 @@ fn synthesizes_unseen_speech(test: &str, build: &Path, reference: &Path, tmp: &P
             "{name}: mean wrist speed {speed:.2} cm/s, natural {natural_speed:.2}"
         );
         eprintln!("{name}: mean wrist speed {speed:.2} cm/s (natural {natural_speed:.2})");
+        let (matched, mismatched) = beat_timing(&b, &own, &all);
+        eprintln!("{name}: beat timing {matched:.3}, mismatched {mismatched:.3}");
+        assert!(
+            matched >= mismatched + 0.3,
+            "{name}: beat timing {matched:.3} on its own beats, {mismatched:.3} on other sentences'"
+        );
         let mut options = gif::DecodeOptions::new();
         options.set_color_output(gif::ColorOutput::Indexed);
         let mut d = options.read_info(fs::File::open(&gif).unwrap()).unwrap();
