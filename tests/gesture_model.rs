@@ -162,6 +162,7 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     check_bvh(test, &reference, &files);
 
     synthesizes_unseen_speech(test, &build, &reference, dir.path());
+    synthesizes_a_beat2_take_in_sentences(test, &build, dir.path());
     // Two recordings, Recording_001 (dev) and Recording_007 (test): each
     // synthesis loads the build afresh (about 4 s), and the contract is per
     // recording, so one of each split the model did not train on checks it.
@@ -383,6 +384,48 @@ fn planted_beats(unseen: &Path, tmp: &Path, names: &[&str]) -> Vec<Vec<f64>> {
             marks.iter().map(|m| m.onset_s).collect()
         })
         .collect()
+}
+
+/// `gesture synthesize` on the real BEAT2 take with its MFA TextGrid (no
+/// punctuation, 64 s): the segment stage's pause rule cuts it into sentences
+/// of 3-9 s on average (the stage's own test; 10 sentences), not one, and the
+/// BVH lasts the audio.
+fn synthesizes_a_beat2_take_in_sentences(test: &str, build: &Path, tmp: &Path) {
+    let Some(fx) = support::fixtures_with(test, &["beat2-take"]) else {
+        return;
+    };
+    let take = fx.join("beat2-take");
+    let out = tmp.join("beat2.bvh");
+    let o = gesture(&[
+        "synthesize".as_ref(),
+        take.join("2_scott_0_1_1.wav").as_os_str(),
+        "--transcript".as_ref(),
+        take.join("2_scott_0_1_1.TextGrid").as_os_str(),
+        "--build".as_ref(),
+        build.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let sentences: usize = stdout
+        .split(" words aligned in ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no sentence count in {stdout}"));
+    // 62 s of speech in sentences of 3-9 s on average.
+    assert!((7..=20).contains(&sentences), "{stdout}");
+    let b = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+    let (samples, rate) =
+        gesture_formats::wav::read_mono(&fs::read(take.join("2_scott_0_1_1.wav")).unwrap())
+            .unwrap();
+    let want = samples.len() as f64 / f64::from(rate) * b.fps();
+    assert!(
+        (b.num_frames() as f64 - want).abs() <= 1.0,
+        "{} frames",
+        b.num_frames()
+    );
 }
 
 /// One graph, one result: `gesture synthesize` on each corpus recording

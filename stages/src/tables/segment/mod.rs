@@ -11,11 +11,19 @@
 //! 3. A segment's words after its last sentence end form one more sentence
 //!    (a segment without final punctuation is one sentence). Empty segments
 //!    give none.
-//! 4. A sentence holding a word whose times ingest flagged (negative,
+//! 4. A transcript with no sentence punctuation at all (an MFA TextGrid,
+//!    word timestamps; no word ends a sentence by rule 2) is cut by its
+//!    timing instead: a pause of at least `pause_s` between timed words ends
+//!    a sentence, and a sentence longer than `max_sentence_s` is cut at its
+//!    longest pause (to the millisecond; among equals the one nearest its
+//!    middle word) until none is. Untimed words give no pauses (an untimed
+//!    unpunctuated transcript stays one sentence per segment). Punctuated
+//!    transcripts keep rules 1-3 only, as the paper does.
+//! 5. A sentence holding a word whose times ingest flagged (negative,
 //!    reversed, overlapping or out of order, past the audio) is dropped and
 //!    reported with that word's file and field; its index is not reused, so
 //!    the other sentences keep their ids.
-//! 5. Times: first timed word's start to last timed word's end. Untimed
+//! 6. Times: first timed word's start to last timed word's end. Untimed
 //!    sentences have null times, except that an untimed transcript making a
 //!    single sentence spans the whole audio. Frames follow the shared grid
 //!    (`gesture_schemas::FrameGrid`).
@@ -38,6 +46,10 @@ use gesture_core::output::ShardOutput;
 
 pub use gesture_lexicon::sentences::{SentenceWords, sentence_words};
 
+mod pauses;
+pub use pauses::{DEFAULT_MAX_SENTENCE_S, DEFAULT_PAUSE_S};
+use pauses::{is_default_max_sentence, is_default_pause};
+
 /// Version of the segment code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
 
@@ -52,6 +64,16 @@ pub struct SegmentParams {
     pub abbreviations: Vec<String>,
     /// Whether transcript segments are sentence boundaries.
     pub split_at_segments: bool,
+    /// In a transcript without sentence punctuation, the pause between
+    /// timed words that ends a sentence, s (rule 4). Left out of the
+    /// stage's fingerprint at its default, as is `max_sentence_s`, so builds
+    /// made before the rule existed keep their keys.
+    #[serde(skip_serializing_if = "is_default_pause")]
+    pub pause_s: f64,
+    /// In a transcript without sentence punctuation, the longest sentence,
+    /// s: a longer one is cut at its longest pause (rule 4).
+    #[serde(skip_serializing_if = "is_default_max_sentence")]
+    pub max_sentence_s: f64,
 }
 
 impl Default for SegmentParams {
@@ -66,6 +88,8 @@ impl Default for SegmentParams {
             .map(String::from)
             .to_vec(),
             split_at_segments: true,
+            pause_s: DEFAULT_PAUSE_S,
+            max_sentence_s: DEFAULT_MAX_SENTENCE_S,
         }
     }
 }
@@ -120,6 +144,17 @@ pub fn segment(
             "segment.fps",
             format!("must be a positive frame rate, got {}", params.fps),
         ));
+    }
+    for (key, v) in [
+        ("segment.pause_s", params.pause_s),
+        ("segment.max_sentence_s", params.max_sentence_s),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(InputError::at(
+                key,
+                format!("must be a positive time in seconds, got {v}"),
+            ));
+        }
     }
     let grid = FrameGrid::new(params.fps);
     let ids = column::<StringArray>(recordings, "recordings", "recording_id")?;
@@ -275,7 +310,25 @@ fn split(ws: &[WordRef], params: &SegmentParams) -> Vec<Sentence> {
         }
     }
     flush(&mut current, &mut sentences);
-    sentences
+    if ws.iter().any(|w| params.ends_sentence(&w.word)) {
+        return sentences;
+    }
+    // Rule 4: no sentence punctuation anywhere; cut by the pauses.
+    let mut pieces = Vec::new();
+    for s in sentences {
+        for run in pauses::split_at_pauses(ws, s.words, params.pause_s) {
+            pauses::cap_length(ws, run, params.max_sentence_s, &mut pieces);
+        }
+    }
+    pieces
+        .into_iter()
+        .enumerate()
+        .map(|(i, words)| Sentence {
+            index: i as i32,
+            segment: ws[words[0]].segment,
+            words,
+        })
+        .collect()
 }
 
 fn read_words(list: &ArrayRef) -> Result<Vec<WordRef>, InputError> {

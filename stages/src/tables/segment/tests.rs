@@ -230,3 +230,153 @@ fn sentence_end_rule() {
         assert!(!p.ends_sentence(w), "{w}");
     }
 }
+
+/// Each sentence's (start_s, end_s).
+fn spans(b: &RecordBatch) -> Vec<(f64, f64)> {
+    let f = |n: &str| {
+        b.column_by_name(n)
+            .unwrap()
+            .as_any()
+            .downcast_ref::<Float64Array>()
+            .unwrap()
+            .clone()
+    };
+    let (a, z) = (f("start_s"), f("end_s"));
+    (0..b.num_rows())
+        .map(|r| (a.value(r), z.value(r)))
+        .collect()
+}
+
+#[test]
+fn an_unpunctuated_transcript_is_cut_at_its_pauses() {
+    // Pauses of 0.2, 0.4 and 0.3 s: the last two end sentences (pause_s 0.3).
+    let j = google(&[&[
+        ("so", 0.0, 0.3),
+        ("we", 0.5, 0.8),
+        ("went", 1.2, 1.5),
+        ("there", 1.5, 1.9),
+        ("and", 2.2, 2.4),
+        ("stayed", 2.4, 2.9),
+    ]]);
+    let out = segment(&recordings("t.json", &j, 3.0), &SegmentParams::default()).unwrap();
+    assert_eq!(texts(&out.batch), ["so we", "went there", "and stayed"]);
+    assert_eq!(spans(&out.batch)[1], (1.2, 1.9));
+    // One sentence mark anywhere and the paper's rules alone apply.
+    let j = google(&[&[
+        ("so", 0.0, 0.3),
+        ("we", 0.5, 0.8),
+        ("went.", 1.2, 1.5),
+        ("and", 2.2, 2.4),
+        ("stayed", 2.4, 2.9),
+    ]]);
+    let out = segment(&recordings("t.json", &j, 3.0), &SegmentParams::default()).unwrap();
+    assert_eq!(texts(&out.batch), ["so we went.", "and stayed"]);
+    // Untimed: no pauses, one sentence over the audio.
+    let out = segment(
+        &recordings("t.txt", "so we went there and stayed", 3.0),
+        &SegmentParams::default(),
+    )
+    .unwrap();
+    assert_eq!(spans(&out.batch), [(0.0, 3.0)]);
+}
+
+#[test]
+fn an_unpunctuated_sentence_over_the_longest_is_cut_at_its_longest_pause() {
+    // 24 words of 0.5 s, 0.1 s apart but 0.25 s before w8 and w18 and 0.2 s
+    // before w12: 14.7 s with no pause of 0.3 s.
+    let mut words = Vec::new();
+    let mut t = 0.0;
+    for i in 0..24 {
+        t += match i {
+            0 => 0.0,
+            8 | 18 => 0.25,
+            12 => 0.2,
+            _ => 0.1,
+        };
+        words.push((format!("w{i}"), t, t + 0.5));
+        t += 0.5;
+    }
+    let refs: Vec<(&str, f64, f64)> = words.iter().map(|(w, a, b)| (w.as_str(), *a, *b)).collect();
+    let j = google(&[&refs]);
+    let first_words = |max_sentence_s: f64| -> Vec<String> {
+        let p = SegmentParams {
+            max_sentence_s,
+            ..SegmentParams::default()
+        };
+        let out = segment(&recordings("t.json", &j, 16.0), &p).unwrap();
+        texts(&out.batch)
+            .iter()
+            .map(|s| s.split(' ').next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(first_words(20.0), ["w0"]);
+    // Over 10 s: cut once, at the 0.25 s pause nearer the middle word (w8,
+    // 4 words from it, against w18's 6), leaving 4.7 and 9.75 s.
+    assert_eq!(first_words(10.0), ["w0", "w8"]);
+    // 4 s: every piece is cut until none is over 4 s, always at a pause.
+    let p = SegmentParams {
+        max_sentence_s: 4.0,
+        ..SegmentParams::default()
+    };
+    let out = segment(&recordings("t.json", &j, 16.0), &p).unwrap();
+    for (a, b) in spans(&out.batch) {
+        assert!(b - a <= 4.0, "{a}-{b}");
+    }
+    let total: usize = texts(&out.batch).iter().map(|s| s.split(' ').count()).sum();
+    assert_eq!(total, 24);
+}
+
+#[test]
+fn the_pause_keys_at_their_defaults_leave_the_fingerprint_as_before() {
+    let json = serde_json::to_string(&SegmentParams::default()).unwrap();
+    assert!(
+        !json.contains("pause_s") && !json.contains("max_sentence_s"),
+        "{json}"
+    );
+    let p = SegmentParams {
+        pause_s: 0.5,
+        ..SegmentParams::default()
+    };
+    assert!(
+        serde_json::to_string(&p)
+            .unwrap()
+            .contains("\"pause_s\":0.5")
+    );
+    let back: SegmentParams = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, SegmentParams::default());
+    let bad = SegmentParams {
+        max_sentence_s: 0.0,
+        ..SegmentParams::default()
+    };
+    let e = segment(&recordings("t.txt", "a b", 1.0), &bad).unwrap_err();
+    assert!(e.to_string().contains("segment.max_sentence_s"), "{e}");
+}
+
+/// The real BEAT2 take's MFA TextGrid (199 words, no punctuation, 64 s):
+/// sentences of 3-9 s on average, none over 15 s (measured: 10 sentences,
+/// mean 5.71 s, 3.47-8.76 s; the paper's Trinity sentences average 5.79 s).
+#[test]
+fn the_beat2_take_is_cut_into_sentences_of_paper_length() {
+    let t = "the_beat2_take_is_cut_into_sentences_of_paper_length";
+    let Some(fx) = gesture_test_support::fixtures_with(t, &["beat2-take"]) else {
+        return;
+    };
+    let tg = std::fs::read_to_string(fx.join("beat2-take/2_scott_0_1_1.TextGrid")).unwrap();
+    let out = segment(
+        &recordings("2_scott_0_1_1.TextGrid", &tg, 64.1),
+        &SegmentParams::default(),
+    )
+    .unwrap();
+    let lengths: Vec<f64> = spans(&out.batch).iter().map(|(a, b)| b - a).collect();
+    let mean = lengths.iter().sum::<f64>() / lengths.len() as f64;
+    let longest = lengths.iter().copied().fold(0.0, f64::max);
+    println!(
+        "{} sentences, mean {mean:.2} s, {:.2}-{longest:.2} s",
+        lengths.len(),
+        lengths.iter().copied().fold(f64::MAX, f64::min)
+    );
+    assert!((3.0..=9.0).contains(&mean), "mean {mean:.2} s");
+    assert!(longest <= 15.0, "longest {longest:.2} s");
+    let words: usize = texts(&out.batch).iter().map(|s| s.split(' ').count()).sum();
+    assert_eq!(words, 199);
+}
