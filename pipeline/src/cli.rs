@@ -93,6 +93,22 @@ pub enum Command {
         #[arg(long, value_delimiter = ',')]
         joints: Option<Vec<String>>,
     },
+    /// SMPL-X / SMPL-H motion (.npz) to BVH on the body's own skeleton, or BVH back to .npz.
+    Convert {
+        /// Input: an SMPL-X / SMPL-H .npz (BEAT2, AMASS) or a BVH.
+        input: PathBuf,
+        /// Output: .bvh for an .npz input, .npz for a BVH input.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The body model (the smplx package's .npz: v_template, shapedirs, J_regressor,
+        /// kintree_table) whose rest joints an .npz -> .bvh conversion needs.
+        #[arg(long)]
+        body_model: Option<PathBuf>,
+        /// For .bvh -> .npz: a motion file of the same body whose keys, dtypes and
+        /// per-frame values (betas, expressions, ...) the output keeps.
+        #[arg(long)]
+        like: Option<PathBuf>,
+    },
     /// A motion table back to BVH on a reference skeleton.
     Features2bvh {
         /// Input Parquet motion table (from bvh2features, the motion stage or predictions).

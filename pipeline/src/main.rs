@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Parser;
 use gesture_eval::preview::PreviewParams;
 use gesture_pipeline::PipelineError;
-use gesture_pipeline::commands::{inspect, preview, synthesize, tools};
+use gesture_pipeline::commands::{convert, inspect, preview, synthesize, tools};
 use gesture_pipeline::engine::config::Config;
 use gesture_pipeline::engine::fsutil::absolute;
 use gesture_pipeline::engine::graph::Selection;
@@ -407,6 +407,16 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     json
                 )?
             );
+            Ok(0)
+        }
+        Command::Convert {
+            input,
+            output,
+            body_model,
+            like,
+        } => {
+            let report = convert::convert(&input, &output, body_model.as_deref(), like.as_deref())?;
+            eprintln!("{report}");
             Ok(0)
         }
         Command::DemoMotion { data } => {

@@ -2,6 +2,7 @@
 //! the engine and the stage adapters.
 
 pub mod align_tools;
+pub mod convert;
 pub mod dae_eval;
 pub mod embeddings;
 pub mod evaluate;

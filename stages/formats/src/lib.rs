@@ -5,9 +5,11 @@
 //! Must not touch tables (no Arrow), the file system (callers pass the bytes)
 //! or the meaning of the values: resampling, rotations and sentence rules are
 //! the business of `signal`, `geometry` and `tables`. Uses only
-//! [`gesture_core::error`].
+//! [`gesture_core::error`] (and, for `.npz`, the `zip` crate's container).
 
 pub mod bvh;
+pub mod npz;
+pub mod smpl;
 pub mod textgrid;
 pub mod transcript;
 pub mod wav;

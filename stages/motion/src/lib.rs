@@ -3,7 +3,8 @@
 //! Owns: [`geometry`] (rotations, exponential maps, forward kinematics over
 //! a BVH skeleton), [`motion`] (joint selection, BVH <-> exponential maps on
 //! the frame grid, the inverse path), [`demo_motion`] (the procedural motion
-//! of the demo corpus).
+//! of the demo corpus), [`smpl`] (SMPL-X / SMPL-H rest joints, forward
+//! kinematics, and SMPL motion <-> BVH).
 //!
 //! Builds on `gesture-core`, `gesture-formats` (BVH) and `gesture-signal`
 //! (Savitzky-Golay). May not touch: tables (Arrow), networks, files.
@@ -12,3 +13,4 @@
 pub mod demo_motion;
 pub mod geometry;
 pub mod motion;
+pub mod smpl;

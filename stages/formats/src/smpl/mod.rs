@@ -1,0 +1,321 @@
+//! SMPL-family files as numpy `.npz` ([`crate::npz`]): motion (BEAT2's
+//! SMPL-X takes, AMASS-style SMPL-H) and body models (the smplx package's
+//! `SMPLX_NEUTRAL_2020.npz`, `SMPLH_*.npz`). The keys, shapes and joint
+//! names only: the geometry (rest joints from the betas, forward
+//! kinematics) is `gesture_motion::smpl`'s.
+//!
+//! Motion keys read: `poses` (frames x 165 for SMPL-X, x 156 for SMPL-H:
+//! axis-angle per joint in the smplx package's joint order, rad), `trans`
+//! (frames x 3, m), `betas`, `expressions` (SMPL-X, frames x n, optional) and
+//! the frame rate, `mocap_frame_rate` (BEAT2) or `mocap_framerate` (AMASS).
+//! Every other key (`model`, `gender`, ...) is kept in [`SmplMotion::npz`] so
+//! that a file written back has the input's keys.
+
+use gesture_core::error::InputError;
+
+use crate::npz::{NpyArray, Npz};
+
+/// The smplx package's SMPL-X joints (`smplx/joint_names.py`, the first 55
+/// of `JOINT_NAMES`), in `poses` order.
+pub const SMPLX_JOINTS: [&str; 55] = [
+    "pelvis",
+    "left_hip",
+    "right_hip",
+    "spine1",
+    "left_knee",
+    "right_knee",
+    "spine2",
+    "left_ankle",
+    "right_ankle",
+    "spine3",
+    "left_foot",
+    "right_foot",
+    "neck",
+    "left_collar",
+    "right_collar",
+    "head",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "jaw",
+    "left_eye_smplhf",
+    "right_eye_smplhf",
+    "left_index1",
+    "left_index2",
+    "left_index3",
+    "left_middle1",
+    "left_middle2",
+    "left_middle3",
+    "left_pinky1",
+    "left_pinky2",
+    "left_pinky3",
+    "left_ring1",
+    "left_ring2",
+    "left_ring3",
+    "left_thumb1",
+    "left_thumb2",
+    "left_thumb3",
+    "right_index1",
+    "right_index2",
+    "right_index3",
+    "right_middle1",
+    "right_middle2",
+    "right_middle3",
+    "right_pinky1",
+    "right_pinky2",
+    "right_pinky3",
+    "right_ring1",
+    "right_ring2",
+    "right_ring3",
+    "right_thumb1",
+    "right_thumb2",
+    "right_thumb3",
+];
+
+/// The smplx package's SMPL-H joints (the first 52 of `SMPLH_JOINT_NAMES`):
+/// SMPL-X's without the jaw and the eyes.
+pub fn smplh_joints() -> Vec<&'static str> {
+    SMPLX_JOINTS
+        .iter()
+        .copied()
+        .filter(|j| !matches!(*j, "jaw" | "left_eye_smplhf" | "right_eye_smplhf"))
+        .collect()
+}
+
+/// The smplx package's kinematic tree for SMPL-X (`kintree_table[0]` of the
+/// body models), parent of each joint of [`SMPLX_JOINTS`]; the root's is None.
+pub fn smplx_parents() -> Vec<Option<usize>> {
+    const P: [i8; 55] = [
+        -1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 15, 15, 15, 20,
+        25, 26, 20, 28, 29, 20, 31, 32, 20, 34, 35, 20, 37, 38, 21, 40, 41, 21, 43, 44, 21, 46, 47,
+        21, 49, 50, 21, 52, 53,
+    ];
+    P.iter().map(|&p| usize::try_from(p).ok()).collect()
+}
+
+/// Which body a motion file poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Body {
+    SmplX,
+    SmplH,
+}
+
+impl Body {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SmplX => "smplx",
+            Self::SmplH => "smplh",
+        }
+    }
+
+    /// The joints of `poses`, in order.
+    pub fn joints(self) -> Vec<&'static str> {
+        match self {
+            Self::SmplX => SMPLX_JOINTS.to_vec(),
+            Self::SmplH => smplh_joints(),
+        }
+    }
+
+    /// Each joint's parent, in the order of [`Body::joints`].
+    pub fn parents(self) -> Vec<Option<usize>> {
+        let all = smplx_parents();
+        let names = self.joints();
+        let index = |n: &str| names.iter().position(|m| *m == n);
+        names
+            .iter()
+            .map(|n| {
+                let i = SMPLX_JOINTS
+                    .iter()
+                    .position(|m| m == n)
+                    .expect("an SMPL-X joint");
+                all[i].and_then(|p| index(SMPLX_JOINTS[p]))
+            })
+            .collect()
+    }
+}
+
+/// One SMPL-X or SMPL-H motion file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmplMotion {
+    pub body: Body,
+    /// Frames per second of the file.
+    pub fps: f64,
+    pub frames: usize,
+    /// Axis-angle of every joint (rad), `[frame][joint][axis]` flat.
+    pub poses: Vec<f64>,
+    /// Root translation per frame, m, `[frame][axis]` flat.
+    pub trans: Vec<f64>,
+    /// Shape coefficients (`betas`).
+    pub betas: Vec<f64>,
+    /// The archive as read, with every key, for writing back.
+    pub npz: Npz,
+}
+
+/// The motion of an `.npz` (keys above). Errors name the key and, for a bad
+/// value, the frame; the caller adds the file.
+pub fn parse_motion(npz: Npz) -> Result<SmplMotion, InputError> {
+    let poses = npz.require("poses")?;
+    let (frames, width) = match poses.shape[..] {
+        [f, w] => (f, w),
+        _ => {
+            return Err(InputError::at(
+                "poses",
+                format!("shape {:?}: expected (frames, joints x 3)", poses.shape),
+            ));
+        }
+    };
+    let body = match width {
+        165 => Body::SmplX,
+        156 => Body::SmplH,
+        w => {
+            return Err(InputError::at(
+                "poses",
+                format!(
+                    "{w} values per frame: expected 165 (SMPL-X, 55 joints) or 156 (SMPL-H, 52)"
+                ),
+            ));
+        }
+    };
+    let values = numbers(poses, "poses")?;
+    let trans = npz.require("trans")?;
+    if trans.shape != [frames, 3] {
+        return Err(InputError::at(
+            "trans",
+            format!(
+                "shape {:?}: expected ({frames}, 3), one row per pose",
+                trans.shape
+            ),
+        ));
+    }
+    let trans_values = numbers(trans, "trans")?;
+    let betas = match npz.get("betas") {
+        Some(b) => numbers(b, "betas")?,
+        None => Vec::new(),
+    };
+    let rate = ["mocap_frame_rate", "mocap_framerate"]
+        .iter()
+        .find_map(|k| npz.get(k).map(|a| (*k, a)));
+    let (key, rate) = rate.ok_or_else(|| {
+        InputError::at(
+            "mocap_frame_rate",
+            "missing frame rate (mocap_frame_rate or mocap_framerate)",
+        )
+    })?;
+    let fps = match numbers(rate, key)?[..] {
+        [f] if f > 0.0 => f,
+        _ => {
+            return Err(InputError::at(key, "expected one positive frame rate"));
+        }
+    };
+    Ok(SmplMotion {
+        body,
+        fps,
+        frames,
+        poses: values,
+        trans: trans_values,
+        betas,
+        npz,
+    })
+}
+
+/// The finite numbers of `a`, or an error naming `key` and the value's row.
+pub fn numbers(a: &NpyArray, key: &str) -> Result<Vec<f64>, InputError> {
+    let v = a
+        .to_f64()
+        .ok_or_else(|| InputError::at(key, format!("`{}` values are not numbers", a.descr())))?;
+    let row = a
+        .shape
+        .get(1..)
+        .map_or(1, |s| s.iter().product::<usize>().max(1));
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(InputError::at(
+            format!("{key}[{}]", i / row),
+            format!("value {} is not finite", v[i]),
+        ));
+    }
+    Ok(v)
+}
+
+/// A body model (the smplx package's npz form): what forward kinematics
+/// needs of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyModel {
+    pub vertices: usize,
+    pub joints: usize,
+    /// Rest-pose vertices, `[vertex][axis]`, m.
+    pub v_template: Vec<f64>,
+    /// Shape (and, in SMPL-X 2020, expression) directions,
+    /// `[vertex][axis][component]`.
+    pub shapedirs: Vec<f64>,
+    pub components: usize,
+    /// Joint regressor, `[joint][vertex]`.
+    pub j_regressor: Vec<f64>,
+    /// `kintree_table[0]`: each joint's parent, the root's None.
+    pub parents: Vec<Option<usize>>,
+}
+
+/// The body model of an `.npz` with `v_template` (V, 3), `shapedirs` (V, 3,
+/// K), `J_regressor` (J, V) and `kintree_table` (2, J).
+pub fn parse_body_model(npz: &Npz) -> Result<BodyModel, InputError> {
+    let v = npz.require("v_template")?;
+    let vertices = match v.shape[..] {
+        [n, 3] => n,
+        _ => return Err(shape_error("v_template", &v.shape, "(vertices, 3)")),
+    };
+    let s = npz.require("shapedirs")?;
+    let components = match s.shape[..] {
+        [n, 3, k] if n == vertices => k,
+        _ => {
+            return Err(shape_error(
+                "shapedirs",
+                &s.shape,
+                "(vertices, 3, components)",
+            ));
+        }
+    };
+    let j = npz.require("J_regressor")?;
+    let joints = match j.shape[..] {
+        [n, m] if m == vertices => n,
+        _ => return Err(shape_error("J_regressor", &j.shape, "(joints, vertices)")),
+    };
+    let k = npz.require("kintree_table")?;
+    if k.shape != [2, joints] {
+        return Err(shape_error("kintree_table", &k.shape, "(2, joints)"));
+    }
+    let tree = numbers(k, "kintree_table")?;
+    let parents: Vec<Option<usize>> = tree[..joints]
+        .iter()
+        .map(|&p| (p >= 0.0 && (p as usize) < joints).then_some(p as usize))
+        .collect();
+    if parents[0].is_some()
+        || parents
+            .iter()
+            .enumerate()
+            .skip(1)
+            .any(|(i, p)| p.is_none_or(|p| p >= i))
+    {
+        return Err(InputError::at(
+            "kintree_table",
+            "expected the root first and every other joint after its parent",
+        ));
+    }
+    Ok(BodyModel {
+        vertices,
+        joints,
+        v_template: numbers(v, "v_template")?,
+        shapedirs: numbers(s, "shapedirs")?,
+        components,
+        j_regressor: numbers(j, "J_regressor")?,
+        parents,
+    })
+}
+
+fn shape_error(key: &str, shape: &[usize], want: &str) -> InputError {
+    InputError::at(key, format!("shape {shape:?}: expected {want}"))
+}
+
+#[cfg(test)]
+mod tests;
