@@ -24,6 +24,19 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `gesture convert INPUT -o OUTPUT FLAG VALUE`, which must succeed.
+fn convert(input: &Path, output: &Path, flag: &str, value: &Path) {
+    let o = gesture(&[
+        "convert".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        output.as_os_str(),
+        flag.as_ref(),
+        value.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// An SMPL-X body model of the smplx npz form: one vertex per joint (the
 /// regressor the identity), rest joints 8 cm from their parents, 10 shape
 /// directions that stretch the template.
@@ -82,15 +95,7 @@ fn a_beat2_take_converts_to_bvh_and_back() {
     let model_path = dir.path().join("SMPLX_TEST.npz");
     fs::write(&model_path, npz::write(&body_model()).unwrap()).unwrap();
     let bvh_path = dir.path().join("take.bvh");
-    let o = gesture(&[
-        "convert".as_ref(),
-        source.as_os_str(),
-        "-o".as_ref(),
-        bvh_path.as_os_str(),
-        "--body-model".as_ref(),
-        model_path.as_os_str(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    convert(&source, &bvh_path, "--body-model", &model_path);
 
     // Every joint where SMPL's forward kinematics puts it.
     let motion = smpl::parse_motion(npz::read(&fs::read(&source).unwrap()).unwrap()).unwrap();
@@ -138,15 +143,7 @@ fn a_beat2_take_converts_to_bvh_and_back() {
 
     // And back, like the source: its keys, shapes and dtypes, its rotations.
     let back_path = dir.path().join("back.npz");
-    let o = gesture(&[
-        "convert".as_ref(),
-        bvh_path.as_os_str(),
-        "-o".as_ref(),
-        back_path.as_os_str(),
-        "--like".as_ref(),
-        source.as_os_str(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    convert(&bvh_path, &back_path, "--like", &source);
     let src = npz::read(&fs::read(&source).unwrap()).unwrap();
     let back = npz::read(&fs::read(&back_path).unwrap()).unwrap();
     let keys = |n: &Npz| -> Vec<(String, Vec<usize>, String)> {
@@ -267,4 +264,56 @@ fn convert_names_what_is_missing_or_wrong() {
         "'.npz' -> '.txt'",
     );
     assert!(!out.exists());
+}
+
+/// `--like` keeps the reference's 1-D keys whole even when their length is
+/// the take's frame count (300 betas, a 300-frame take), and cuts its
+/// per-frame keys to the BVH's length in their own dtype.
+#[test]
+fn like_keeps_betas_of_a_take_as_long_as_they_are() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = 300;
+    let f = |shape: &[usize], v: Vec<f64>| NpyArray {
+        shape: shape.to_vec(),
+        data: NpyData::F64(v),
+    };
+    let mut n = Npz::default();
+    n.set(
+        "betas",
+        f(&[300], (0..300).map(|i| 0.01 * i as f64).collect()),
+    );
+    n.set("poses", f(&[frames, 165], vec![0.05; frames * 165]));
+    n.set("trans", f(&[frames, 3], vec![0.0; frames * 3]));
+    n.set(
+        "expressions",
+        NpyArray {
+            shape: vec![frames, 2],
+            data: NpyData::F32((0..frames * 2).map(|i| i as f32).collect()),
+        },
+    );
+    n.set(
+        "mocap_frame_rate",
+        NpyArray {
+            shape: vec![],
+            data: NpyData::I32(vec![30]),
+        },
+    );
+    let source = dir.path().join("s.npz");
+    fs::write(&source, npz::write(&n).unwrap()).unwrap();
+    let model = dir.path().join("x.npz");
+    fs::write(&model, npz::write(&body_model()).unwrap()).unwrap();
+    let bvh_path = dir.path().join("s.bvh");
+    convert(&source, &bvh_path, "--body-model", &model);
+    // The BVH cut to 100 frames, then back like the source.
+    let mut b = gesture_formats::bvh::parse(&fs::read_to_string(&bvh_path).unwrap()).unwrap();
+    b.motion.truncate(100 * b.channels_per_frame());
+    fs::write(&bvh_path, gesture_formats::bvh::write(&b)).unwrap();
+    let back = dir.path().join("back.npz");
+    convert(&bvh_path, &back, "--like", &source);
+    let back = npz::read(&fs::read(&back).unwrap()).unwrap();
+    assert_eq!(back.get("betas"), n.get("betas"));
+    let e = back.get("expressions").unwrap();
+    assert_eq!(e.shape, [100, 2]);
+    assert!(matches!(&e.data, NpyData::F32(v) if v[..4] == [0.0, 1.0, 2.0, 3.0]));
+    assert_eq!(back.get("poses").unwrap().shape, [100, 165]);
 }

@@ -123,9 +123,9 @@ pub fn convert(
     }
 }
 
-/// The archive to write: `reference`'s keys and dtypes (its per-frame keys
-/// other than `poses` and `trans` cut or held at their last frame to
-/// `frames`), or the body's usual keys.
+/// The archive to write: `reference`'s keys and dtypes (its other per-frame
+/// keys cut or held at their last frame to `frames`), or the body's usual
+/// keys.
 fn to_npz(
     reference: Option<SmplMotion>,
     body: Body,
@@ -179,23 +179,56 @@ fn to_npz(
         like(old_poses.as_ref(), vec![frames, width], poses),
     );
     n.set("trans", like(old_trans.as_ref(), vec![frames, 3], trans));
-    for (key, a) in n.arrays.iter_mut() {
-        if key == "poses" || key == "trans" || a.shape.first() != Some(&r.frames) {
-            continue;
-        }
-        if let (Some(v), Some(row)) = (a.to_f64(), a.shape.get(1..)) {
-            let row: usize = row.iter().product::<usize>().max(1);
-            let mut shape = a.shape.clone();
-            shape[0] = frames;
-            let values = (0..frames)
-                .flat_map(|f| {
-                    let s = f.min(r.frames.saturating_sub(1)) * row;
-                    v[s..s + row].to_vec()
-                })
-                .collect();
-            let converted = like(Some(&*a), shape, values);
-            *a = converted;
+    // The reference's other per-frame keys (2-D or more, one row per frame:
+    // expressions, ...) cut, or held at their last row, to the BVH's length;
+    // 1-D keys such as betas are not per frame and stay as they are.
+    if r.frames > 0 {
+        let rows: Vec<usize> = (0..frames).map(|f| f.min(r.frames - 1)).collect();
+        for (key, a) in n.arrays.iter_mut() {
+            let per_frame = a.shape.len() >= 2 && a.shape[0] == r.frames;
+            if key == "poses" || key == "trans" || !per_frame {
+                continue;
+            }
+            if let Some(picked) = take_rows(a, &rows) {
+                *a = picked;
+            }
         }
     }
     n
+}
+
+/// The rows `rows` of `a` (its first axis), in its own dtype; None for a raw
+/// member, which is left as it is.
+fn take_rows(a: &NpyArray, rows: &[usize]) -> Option<NpyArray> {
+    let width: usize = a.shape[1..].iter().product();
+    fn pick<T: Clone>(v: &[T], width: usize, rows: &[usize]) -> Vec<T> {
+        rows.iter()
+            .flat_map(|&r| v[r * width..(r + 1) * width].iter().cloned())
+            .collect()
+    }
+    let data = match &a.data {
+        NpyData::F32(v) => NpyData::F32(pick(v, width, rows)),
+        NpyData::F64(v) => NpyData::F64(pick(v, width, rows)),
+        NpyData::I32(v) => NpyData::I32(pick(v, width, rows)),
+        NpyData::I64(v) => NpyData::I64(pick(v, width, rows)),
+        NpyData::U8(v) => NpyData::U8(pick(v, width, rows)),
+        NpyData::Bool(v) => NpyData::Bool(pick(v, width, rows)),
+        NpyData::Int { values, descr } => NpyData::Int {
+            values: pick(values, width, rows),
+            descr: descr.clone(),
+        },
+        NpyData::Str {
+            values,
+            width: w,
+            unicode,
+        } => NpyData::Str {
+            values: pick(values, width, rows),
+            width: *w,
+            unicode: *unicode,
+        },
+        NpyData::Raw { .. } => return None,
+    };
+    let mut shape = a.shape.clone();
+    shape[0] = rows.len();
+    Some(NpyArray { shape, data })
 }

@@ -6,10 +6,13 @@
 //! `\x93NUMPY`, a version, a header length, then a Python dict literal with
 //! `descr`, `fortran_order` and `shape`) is parsed here in [`npy`]: it is a
 //! few dozen lines, and the crates that read it bring an array library with
-//! them. Supported: C-order arrays of little-endian (or byte-order-free)
-//! `f4`, `f8`, `i4`, `i8`, `u1`, `b1` and the string types `U` (UTF-32) and
-//! `S` (bytes). Anything else is an error naming the member and the field,
-//! as is a truncated archive or member.
+//! them. Decoded: C-order arrays of little-endian (or byte-order-free)
+//! floats (`f4`, `f8`), integers (`i1`-`i8`, `u1`-`u8`), `b1` and the string
+//! types `U` (UTF-32) and `S` (bytes). Other members (pickled objects, as
+//! body-model files hold, complex, big-endian, Fortran order) are kept raw,
+//! byte for byte, and are an error only where a number is asked of them. A
+//! truncated archive or member, or a malformed header, is an error naming the
+//! member and the field.
 
 pub mod npy;
 
@@ -66,7 +69,8 @@ pub fn read(bytes: &[u8]) -> Result<Npz, InputError> {
             .map_err(|e| InputError::new(format!("zip member {i}: {e}")))?
             .to_string();
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        let mut data = Vec::with_capacity(member.size() as usize);
+        // The zip header's size, trusted no further than the archive's own.
+        let mut data = Vec::with_capacity((member.size() as usize).min(bytes.len()));
         member
             .read_to_end(&mut data)
             .map_err(|e| InputError::at(name.as_str(), format!("unreadable member: {e}")))?;

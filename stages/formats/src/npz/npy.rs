@@ -15,6 +15,19 @@ pub enum NpyData {
     I64(Vec<i64>),
     U8(Vec<u8>),
     Bool(Vec<bool>),
+    /// The other integer widths (`i1`, `i2`, `u2`, `u4`, `u8`), kept in
+    /// their `descr` for writing back.
+    Int {
+        values: Vec<i64>,
+        descr: String,
+    },
+    /// A member whose values are not decoded here (object arrays of pickles,
+    /// complex numbers, big-endian or Fortran-order arrays): kept byte for
+    /// byte so that an archive written back still holds it.
+    Raw {
+        descr: String,
+        member: Vec<u8>,
+    },
     /// `U<n>` (UTF-32, `n` characters wide) when `width` counts characters,
     /// `S<n>` (bytes) otherwise; trailing NULs are not part of the strings.
     Str {
@@ -50,7 +63,8 @@ impl NpyArray {
             NpyData::I64(v) => v.iter().map(|&x| x as f64).collect(),
             NpyData::U8(v) => v.iter().map(|&x| f64::from(x)).collect(),
             NpyData::Bool(v) => v.iter().map(|&x| f64::from(u8::from(x))).collect(),
-            NpyData::Str { .. } => return None,
+            NpyData::Int { values, .. } => values.iter().map(|&x| x as f64).collect(),
+            NpyData::Str { .. } | NpyData::Raw { .. } => return None,
         })
     }
 
@@ -71,6 +85,7 @@ impl NpyArray {
             NpyData::I64(_) => "<i8".into(),
             NpyData::U8(_) => "|u1".into(),
             NpyData::Bool(_) => "|b1".into(),
+            NpyData::Int { descr, .. } | NpyData::Raw { descr, .. } => descr.clone(),
             NpyData::Str {
                 width,
                 unicode: true,
@@ -94,7 +109,8 @@ pub fn parse(bytes: &[u8]) -> Result<NpyArray, InputError> {
     }
     let (header_len, start) = match bytes[6] {
         1 => (usize::from(u16::from_le_bytes([bytes[8], bytes[9]])), 10),
-        2 | 3 if bytes.len() >= 12 => (
+        2 | 3 if bytes.len() < 12 => return Err(InputError::at("header", "truncated")),
+        2 | 3 => (
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
         ),
@@ -113,20 +129,26 @@ pub fn parse(bytes: &[u8]) -> Result<NpyArray, InputError> {
         .trim();
     let descr = dict_value(header, "descr")?;
     let descr = descr.trim_matches(['\'', '"']);
-    if dict_value(header, "fortran_order")? != "False" {
-        return Err(InputError::at(
-            "fortran_order",
-            "Fortran-order arrays are not supported (save with C order)",
-        ));
-    }
     let shape = parse_shape(dict_value(header, "shape")?)?;
+    let raw = |shape: Vec<usize>| NpyArray {
+        shape,
+        data: NpyData::Raw {
+            descr: descr.to_string(),
+            member: bytes.to_vec(),
+        },
+    };
+    if dict_value(header, "fortran_order")? != "False" {
+        return Ok(raw(shape));
+    }
     let count = shape
         .iter()
         .try_fold(1usize, |n, &d| n.checked_mul(d))
         .ok_or_else(|| InputError::at("shape", format!("{shape:?} is too large")))?;
     let body = &bytes[start + header_len..];
-    let data = parse_data(descr, body, count)?;
-    Ok(NpyArray { shape, data })
+    match parse_data(descr, body, count)? {
+        Some(data) => Ok(NpyArray { shape, data }),
+        None => Ok(raw(shape)),
+    }
 }
 
 /// The text of `key`'s value in the header dict (up to the next top-level `,`).
@@ -164,27 +186,24 @@ fn parse_shape(text: &str) -> Result<Vec<usize>, InputError> {
         .collect()
 }
 
-fn parse_data(descr: &str, body: &[u8], count: usize) -> Result<NpyData, InputError> {
-    let (order, kind) = descr.split_at(1.min(descr.len()));
+/// The values of a member of dtype `descr`; None for a dtype not decoded
+/// here (the member is then kept raw).
+fn parse_data(descr: &str, body: &[u8], count: usize) -> Result<Option<NpyData>, InputError> {
+    let (Some(order), Some(kind)) = (descr.get(..1), descr.get(1..2)) else {
+        return Ok(None);
+    };
+    let Some(size) = descr.get(2..).and_then(|s| s.parse::<usize>().ok()) else {
+        return Ok(None);
+    };
     if !matches!(order, "<" | "|" | "=") {
-        return Err(InputError::at(
-            "descr",
-            format!("`{descr}`: only little-endian arrays are supported"),
-        ));
+        return Ok(None);
     }
-    let size: usize = kind
-        .get(1..)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| InputError::at("descr", format!("unsupported dtype `{descr}`")))?;
-    let item = match (&kind[..1], size) {
-        ("f", 4 | 8) | ("i", 4 | 8) | ("u" | "b", 1) | ("S", _) => size,
-        ("U", _) => 4 * size,
-        _ => {
-            return Err(InputError::at(
-                "descr",
-                format!("unsupported dtype `{descr}` (f4, f8, i4, i8, u1, b1, U, S are read)"),
-            ));
-        }
+    let item = match (kind, size) {
+        ("f", 4 | 8) | ("i", 1 | 2 | 4 | 8) | ("u", 1 | 2 | 4 | 8) | ("b", 1) | ("S", _) => size,
+        ("U", _) => size
+            .checked_mul(4)
+            .ok_or_else(|| InputError::at("descr", format!("`{descr}` is too wide")))?,
+        _ => return Ok(None),
     };
     let need = count
         .checked_mul(item)
@@ -199,7 +218,30 @@ fn parse_data(descr: &str, body: &[u8], count: usize) -> Result<NpyData, InputEr
         )
     })?;
     let chunks = body.chunks_exact(item.max(1));
-    Ok(match (&kind[..1], size) {
+    let int =
+        |chunks: std::slice::ChunksExact<'_, u8>, signed: bool| -> Result<NpyData, InputError> {
+            let values = chunks
+                .map(|c| {
+                    let mut b = [0u8; 8];
+                    b[..c.len()].copy_from_slice(c);
+                    if signed && c[c.len() - 1] & 0x80 != 0 {
+                        b[c.len()..].fill(0xff);
+                    }
+                    let v = u64::from_le_bytes(b);
+                    if signed {
+                        Ok(v as i64)
+                    } else {
+                        i64::try_from(v)
+                            .map_err(|_| InputError::at("data", format!("{v} is too large")))
+                    }
+                })
+                .collect::<Result<_, _>>()?;
+            Ok(NpyData::Int {
+                values,
+                descr: descr.to_string(),
+            })
+        };
+    Ok(Some(match (kind, size) {
         ("f", 4) => NpyData::F32(
             chunks
                 .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
@@ -221,6 +263,8 @@ fn parse_data(descr: &str, body: &[u8], count: usize) -> Result<NpyData, InputEr
                 .collect(),
         ),
         ("u", 1) => NpyData::U8(body.to_vec()),
+        ("i", _) => int(chunks, true)?,
+        ("u", _) => int(chunks, false)?,
         ("b", 1) => NpyData::Bool(body.iter().map(|&b| b != 0).collect()),
         ("U", _) => NpyData::Str {
             values: chunks
@@ -245,12 +289,15 @@ fn parse_data(descr: &str, body: &[u8], count: usize) -> Result<NpyData, InputEr
             width: size,
             unicode: false,
         },
-        _ => unreachable!("dtype checked above"),
-    })
+        _ => return Ok(None),
+    }))
 }
 
 /// The `.npy` bytes of `a` (version 1.0, C order).
 pub fn to_bytes(a: &NpyArray) -> Vec<u8> {
+    if let NpyData::Raw { member, .. } = &a.data {
+        return member.clone();
+    }
     let shape = match a.shape.len() {
         0 => "()".to_string(),
         1 => format!("({},)", a.shape[0]),
@@ -291,6 +338,17 @@ pub fn to_bytes(a: &NpyArray) -> Vec<u8> {
             .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
         NpyData::U8(v) => out.extend_from_slice(v),
         NpyData::Bool(v) => out.extend(v.iter().map(|&b| u8::from(b))),
+        NpyData::Int { values, descr } => {
+            let width = descr
+                .get(2..)
+                .and_then(|w| w.parse().ok())
+                .unwrap_or(8)
+                .min(8);
+            values
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes()[..width]));
+        }
+        NpyData::Raw { .. } => {}
         NpyData::Str {
             values,
             width,

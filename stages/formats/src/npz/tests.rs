@@ -89,21 +89,45 @@ fn bad_archives_and_members_name_what_is_wrong() {
         "poses.npy",
     );
     assert!(e.to_string().starts_with("poses.npy: header"), "{e}");
-    let edited = |from: &str, to: &str| {
+    // Members not decoded here are kept raw, byte for byte, and are no
+    // numbers: big-endian, Fortran order, complex, pickled objects.
+    for (from, to) in [
+        ("<f4", ">f4"),
+        ("False", "True "),
+        ("<f4", "<c8"),
+        ("<f4", "|O8"),
+    ] {
         let mut b = npy::to_bytes(&f32s(&[1], vec![1.0]));
         let at = b
             .windows(from.len())
             .position(|w| w == from.as_bytes())
             .unwrap();
         b.splice(at..at + from.len(), to.bytes());
-        npy::parse(&b).unwrap_err().to_string()
-    };
-    let e = edited("<f4", ">f4");
-    assert!(e.contains("little-endian"), "{e}");
-    let e = edited("False", "True ");
-    assert!(e.contains("Fortran"), "{e}");
-    let e = edited("<f4", "<c8");
-    assert!(e.contains("unsupported dtype `<c8`"), "{e}");
+        let a = npy::parse(&b).unwrap();
+        assert!(matches!(a.data, NpyData::Raw { .. }), "{to}");
+        assert_eq!((a.to_f64(), npy::to_bytes(&a)), (None, b), "{to}");
+    }
+    // Integers of every width, written back in their own.
+    for (descr, bytes, want) in [
+        ("<i2", vec![0xff, 0xff, 0x02, 0x00], vec![-1, 2]),
+        (
+            "<u4",
+            vec![0xff, 0xff, 0xff, 0xff, 1, 0, 0, 0],
+            vec![4294967295, 1],
+        ),
+        ("|i1", vec![0x80, 0x7f], vec![-128, 127]),
+    ] {
+        let a = NpyArray {
+            shape: vec![2],
+            data: NpyData::Int {
+                values: want.clone(),
+                descr: descr.into(),
+            },
+        };
+        let member = npy::to_bytes(&a);
+        assert!(member.ends_with(&bytes), "{descr}");
+        assert_eq!(npy::parse(&member).unwrap(), a, "{descr}");
+    }
     let e = sample().require("betas").unwrap_err().to_string();
     assert!(e.contains("betas") && e.contains("poses, trans"), "{e}");
 }

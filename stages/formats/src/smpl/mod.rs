@@ -223,9 +223,16 @@ pub fn parse_motion(npz: Npz) -> Result<SmplMotion, InputError> {
 
 /// The finite numbers of `a`, or an error naming `key` and the value's row.
 pub fn numbers(a: &NpyArray, key: &str) -> Result<Vec<f64>, InputError> {
-    let v = a
-        .to_f64()
-        .ok_or_else(|| InputError::at(key, format!("`{}` values are not numbers", a.descr())))?;
+    let v = a.to_f64().ok_or_else(|| {
+        InputError::at(
+            key,
+            format!(
+                "`{}` values are not read as numbers (little-endian floats and integers in C \
+                     order are)",
+                a.descr()
+            ),
+        )
+    })?;
     let row = a
         .shape
         .get(1..)
@@ -262,7 +269,7 @@ pub struct BodyModel {
 pub fn parse_body_model(npz: &Npz) -> Result<BodyModel, InputError> {
     let v = npz.require("v_template")?;
     let vertices = match v.shape[..] {
-        [n, 3] => n,
+        [n, 3] if n > 0 => n,
         _ => return Err(shape_error("v_template", &v.shape, "(vertices, 3)")),
     };
     let s = npz.require("shapedirs")?;
@@ -278,7 +285,7 @@ pub fn parse_body_model(npz: &Npz) -> Result<BodyModel, InputError> {
     };
     let j = npz.require("J_regressor")?;
     let joints = match j.shape[..] {
-        [n, m] if m == vertices => n,
+        [n, m] if m == vertices && n > 0 => n,
         _ => return Err(shape_error("J_regressor", &j.shape, "(joints, vertices)")),
     };
     let k = npz.require("kintree_table")?;

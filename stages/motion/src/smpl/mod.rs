@@ -21,7 +21,8 @@ const ROTATION: [Channel; 3] = [Channel::Zrotation, Channel::Xrotation, Channel:
 /// Rest-pose joint positions (m) of `model` shaped by `betas`: `J_regressor ·
 /// (v_template + shapedirs · betas)`. The betas fill the first components, up
 /// to the shape ones (300 in an SMPL-X 2020 model, whose next 100 are
-/// expressions, taken at zero: they move the face's vertices, not the body's).
+/// expressions, taken at zero here: in the smplx package they also shift the
+/// face's regressed joints, the jaw and the eyes, a little).
 pub fn rest_joints(model: &BodyModel, betas: &[f64]) -> Vec<[f64; 3]> {
     let k = model.components;
     let shape = if k > 300 { 300 } else { k };
@@ -45,7 +46,10 @@ pub fn rest_joints(model: &BodyModel, betas: &[f64]) -> Vec<[f64; 3]> {
 }
 
 /// Global joint positions (m) of one frame: `pose` the axis-angle of every
-/// joint (rad, 3 per joint), `trans` the root translation. Each joint sits at
+/// joint (rad, 3 per joint), `trans` the root translation. The poses are the
+/// joints' full local rotations, as AMASS and BEAT2 store them; the smplx
+/// package's default (`flat_hand_mean=False`) would add the body model's
+/// mean hand pose to the finger joints, which is not done here. Each joint sits at
 /// its parent's position plus its parent's global rotation applied to its
 /// rest offset from the parent; the root at its rest position plus `trans`.
 pub fn joint_positions(
@@ -159,7 +163,10 @@ pub fn to_bvh(motion: &SmplMotion, rest: &[[f64; 3]]) -> Bvh {
 /// (m) of a BVH for the joints `names` (a body's, in `poses` order): each
 /// joint found in the BVH by name gets its local rotation, the others the
 /// identity; `trans` is the root's position channels (its OFFSET holds the
-/// body's rest root, as [`to_bvh`] writes it). None when the BVH has no joint
+/// body's rest root, as [`to_bvh`] writes it). The local rotations are the
+/// SMPL ones only for a BVH whose rest pose is the body's, as `to_bvh`
+/// writes; a BVH of another skeleton with SMPL names converts, but its
+/// rotations keep that skeleton's rest frames. None when the BVH has no joint
 /// of those names at all.
 pub fn from_bvh(b: &Bvh, names: &[&str]) -> Option<(Vec<f64>, Vec<f64>)> {
     let found: Vec<Option<usize>> = names.iter().map(|n| b.joint_index(n)).collect();

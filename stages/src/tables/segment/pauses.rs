@@ -19,11 +19,11 @@ pub(super) fn is_default_max_sentence(v: &f64) -> bool {
     *v == DEFAULT_MAX_SENTENCE_S
 }
 
-/// The pause before word `i` of `words` (from the last timed word before it
-/// to its start), s; None when either side is untimed.
+/// The pause before word `i` of `words` (from the end of word `i - 1` to its
+/// start), s; None when either of the two is untimed.
 fn pause_before(ws: &[WordRef], words: &[usize], i: usize) -> Option<f64> {
     let start = ws[words[i]].start_s?;
-    let end = words[..i].iter().rev().find_map(|&j| ws[j].end_s)?;
+    let end = ws[*words.get(i.checked_sub(1)?)?].end_s?;
     Some(start - end)
 }
 
