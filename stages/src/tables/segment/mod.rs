@@ -300,17 +300,19 @@ fn split(ws: &[WordRef], params: &SegmentParams) -> Vec<Sentence> {
             });
         }
     };
+    let mut punctuated = false;
     for (i, w) in ws.iter().enumerate() {
         if params.split_at_segments && i > 0 && ws[i - 1].segment != w.segment {
             flush(&mut current, &mut sentences);
         }
         current.push(i);
         if params.ends_sentence(&w.word) {
+            punctuated = true;
             flush(&mut current, &mut sentences);
         }
     }
     flush(&mut current, &mut sentences);
-    if ws.iter().any(|w| params.ends_sentence(&w.word)) {
+    if punctuated {
         return sentences;
     }
     // Rule 4: no sentence punctuation anywhere; cut by the pauses.
