@@ -14,6 +14,9 @@ use gesture_motion::geometry::{fk, rotation};
 use gesture_motion::smpl as geometry;
 use gesture_test_support as support;
 
+mod smpl_support;
+use smpl_support::body_model;
+
 const BIN: &str = env!("CARGO_BIN_EXE_gesture");
 
 fn gesture(args: &[&std::ffi::OsStr]) -> Output {
@@ -35,53 +38,6 @@ fn convert(input: &Path, output: &Path, flag: &str, value: &Path) {
         value.as_os_str(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-}
-
-/// An SMPL-X body model of the smplx npz form: one vertex per joint (the
-/// regressor the identity), rest joints 8 cm from their parents, 10 shape
-/// directions that stretch the template.
-fn body_model() -> Npz {
-    let parents = Body::SmplX.parents();
-    let j = parents.len();
-    let mut rest: Vec<[f64; 3]> = Vec::new();
-    for (i, p) in parents.iter().enumerate() {
-        let a = i as f64 * 0.7;
-        let base = p.map_or([0.0, 0.95, 0.0], |p| rest[p]);
-        rest.push([
-            base[0] + 0.08 * a.cos(),
-            base[1] + 0.05,
-            base[2] + 0.08 * a.sin(),
-        ]);
-    }
-    let f64s = |shape: &[usize], v: Vec<f64>| NpyArray {
-        shape: shape.to_vec(),
-        data: NpyData::F64(v),
-    };
-    let mut n = Npz::default();
-    n.set(
-        "v_template",
-        f64s(&[j, 3], rest.iter().flatten().copied().collect()),
-    );
-    let dirs = (0..j * 3 * 10)
-        .map(|i| 0.001 * ((i % 7) as f64 - 3.0))
-        .collect();
-    n.set("shapedirs", f64s(&[j, 3, 10], dirs));
-    let mut reg = vec![0.0; j * j];
-    (0..j).for_each(|i| reg[i * j + i] = 1.0);
-    n.set("J_regressor", f64s(&[j, j], reg));
-    let tree: Vec<i64> = parents
-        .iter()
-        .map(|p| p.map_or(4294967295, |p| p as i64))
-        .chain(0..j as i64)
-        .collect();
-    n.set(
-        "kintree_table",
-        NpyArray {
-            shape: vec![2, j],
-            data: NpyData::I64(tree),
-        },
-    );
-    n
 }
 
 #[test]

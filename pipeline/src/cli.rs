@@ -79,9 +79,10 @@ pub enum Command {
         #[arg(long, value_name = "FILE", requires = "layout")]
         config: Option<PathBuf>,
     },
-    /// One BVH file to a motion table (exponential maps, one row per frame, with time).
+    /// One BVH or SMPL-X / SMPL-H .npz file to a motion table (exponential maps, one row per
+    /// frame, with time).
     Bvh2features {
-        /// Input BVH.
+        /// Input BVH or .npz.
         input: PathBuf,
         /// Output Parquet file.
         #[arg(short, long)]
@@ -89,7 +90,8 @@ pub enum Command {
         /// Frame rate of the features: a number, or `source` for the BVH's own rate.
         #[arg(long, default_value = "20")]
         fps: String,
-        /// Joints, comma-separated (default: the paper's 15 upper-body joints).
+        /// Joints, comma-separated (default: the paper's 15 upper-body joints; for an .npz
+        /// their 13 smplx equivalents).
         #[arg(long, value_delimiter = ',')]
         joints: Option<Vec<String>>,
     },
@@ -113,10 +115,11 @@ pub enum Command {
     Features2bvh {
         /// Input Parquet motion table (from bvh2features, the motion stage or predictions).
         input: PathBuf,
-        /// BVH whose hierarchy (and, unless --reference-pose, first frame) the output uses.
+        /// BVH whose hierarchy (and, unless --reference-pose, first frame) the output uses;
+        /// or an SMPL-X / SMPL-H .npz, whose keys, dtypes and rate an .npz output keeps.
         #[arg(long)]
         skeleton: PathBuf,
-        /// Output BVH.
+        /// Output BVH (.npz for an .npz skeleton).
         #[arg(short, long)]
         output: PathBuf,
         /// Output frame rate (default: the skeleton file's rate).
@@ -330,11 +333,14 @@ pub enum Command {
     /// Pictures of motion: stick figures (front and side views) of one or more BVH files
     /// side by side, over a timeline of the words and the audio's loudness.
     Preview {
-        /// BVH file to show (first, labelled by its file name).
+        /// BVH file to show (first, labelled by its file name), or an SMPL-X / SMPL-H .npz.
         input: PathBuf,
-        /// More BVH files beside it (predicted, ablations, ...).
+        /// More BVH (or .npz) files beside it (predicted, ablations, ...).
         #[arg(long, value_name = "BVH")]
         compare: Vec<PathBuf>,
+        /// The body model (the smplx package's .npz) that places an .npz's joints.
+        #[arg(long)]
+        body_model: Option<PathBuf>,
         /// The WAV file: its loudness on the timeline, and the sound of an MP4.
         #[arg(long, value_name = "WAV")]
         audio: Option<PathBuf>,

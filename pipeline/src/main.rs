@@ -150,12 +150,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                     anyhow::anyhow!("--fps must be a positive number or `source`, got '{n}'")
                 })?),
             };
-            let joints = joints.unwrap_or_else(|| {
-                gesture_motion::motion::PAPER_JOINTS
-                    .map(String::from)
-                    .to_vec()
-            });
-            eprintln!("{}", tools::bvh_to_features(&input, &output, fps, &joints)?);
+            eprintln!("{}", tools::bvh_to_features(&input, &output, fps, joints)?);
             Ok(0)
         }
         Command::Features2bvh {
@@ -453,6 +448,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
         Command::Preview {
             input,
             compare,
+            body_model,
             audio,
             words,
             output,
@@ -463,7 +459,10 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             frames,
         } => {
             let files: Vec<PathBuf> = std::iter::once(input).chain(compare).collect();
-            let motions = preview::read_labelled(&files, &labels)?;
+            let body = body_model
+                .map(|b| convert::load_body_model(&b))
+                .transpose()?;
+            let motions = preview::read_labelled(&files, &labels, body.as_ref())?;
             let request = preview::Request {
                 motions,
                 audio: audio

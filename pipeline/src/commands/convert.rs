@@ -13,9 +13,10 @@
 use std::path::Path;
 
 use gesture_formats::bvh;
-use gesture_formats::npz::{self, NpyArray, NpyData, Npz};
+use gesture_formats::npz::{self, Npz};
 use gesture_formats::smpl::{self, Body, BodyModel, SmplMotion};
 use gesture_motion::smpl as geometry;
+use gesture_motion::source::check_body_model;
 
 use crate::commands::tools::{input_error, read_bvh};
 use crate::engine::fsutil::write_atomic;
@@ -30,18 +31,14 @@ fn read_motion(path: &Path) -> Result<SmplMotion, PipelineError> {
     smpl::parse_motion(read_npz(path)?).map_err(|e| input_error(path, e))
 }
 
+/// A body model file (the smplx package's npz form).
+pub fn load_body_model(path: &Path) -> Result<BodyModel, PipelineError> {
+    smpl::parse_body_model(&read_npz(path)?).map_err(|e| input_error(path, e))
+}
+
 fn read_body_model(path: &Path, body: Body) -> Result<BodyModel, PipelineError> {
-    let model = smpl::parse_body_model(&read_npz(path)?).map_err(|e| input_error(path, e))?;
-    let want = body.joints().len();
-    if model.joints != want || model.parents != body.parents() {
-        return Err(PipelineError::Other(format!(
-            "{}: a body model of {} joints, not the {} model the motion needs ({want} joints in \
-             the smplx package's tree)",
-            path.display(),
-            model.joints,
-            body.name()
-        )));
-    }
+    let model = load_body_model(path)?;
+    check_body_model(&model, body).map_err(|e| input_error(path, e))?;
     Ok(model)
 }
 
@@ -102,7 +99,7 @@ pub fn convert(
                 ))
             })?;
             let frames = b.num_frames();
-            let out = to_npz(reference, body, frames, b.fps(), poses, trans);
+            let out = smpl::motion_npz(reference.as_ref(), body, frames, b.fps(), poses, trans);
             let bytes = npz::write(&out).map_err(|e| input_error(output, e))?;
             write_atomic(output, &bytes)?;
             let found = names.iter().filter(|n| b.joint_index(n).is_some()).count();
@@ -121,114 +118,4 @@ pub fn convert(
              '.{i}' -> '.{o}'"
         ))),
     }
-}
-
-/// The archive to write: `reference`'s keys and dtypes (its other per-frame
-/// keys cut or held at their last frame to `frames`), or the body's usual
-/// keys.
-fn to_npz(
-    reference: Option<SmplMotion>,
-    body: Body,
-    frames: usize,
-    fps: f64,
-    poses: Vec<f64>,
-    trans: Vec<f64>,
-) -> Npz {
-    let width = poses.len() / frames.max(1);
-    let like = |old: Option<&NpyArray>, shape: Vec<usize>, v: Vec<f64>| NpyArray {
-        shape,
-        data: match old.map(|a| &a.data) {
-            Some(NpyData::F32(_)) => NpyData::F32(v.iter().map(|&x| x as f32).collect()),
-            _ => NpyData::F64(v),
-        },
-    };
-    let Some(r) = reference else {
-        let mut n = Npz::default();
-        n.set("poses", like(None, vec![frames, width], poses));
-        n.set("trans", like(None, vec![frames, 3], trans));
-        match body {
-            Body::SmplX => n.set(
-                "mocap_frame_rate",
-                NpyArray {
-                    shape: vec![],
-                    data: NpyData::I32(vec![fps.round() as i32]),
-                },
-            ),
-            Body::SmplH => n.set("mocap_framerate", like(None, vec![], vec![fps])),
-        }
-        return n;
-    };
-    let mut n = r.npz;
-    // The BVH's frame rate, in the reference's key and dtype.
-    for key in ["mocap_frame_rate", "mocap_framerate"] {
-        if let Some(old) = n.get(key) {
-            let data = match old.data {
-                NpyData::I32(_) => NpyData::I32(vec![fps.round() as i32]),
-                NpyData::I64(_) => NpyData::I64(vec![fps.round() as i64]),
-                NpyData::F32(_) => NpyData::F32(vec![fps as f32]),
-                _ => NpyData::F64(vec![fps]),
-            };
-            let shape = old.shape.clone();
-            n.set(key, NpyArray { shape, data });
-        }
-    }
-    let old_poses = n.get("poses").cloned();
-    let old_trans = n.get("trans").cloned();
-    n.set(
-        "poses",
-        like(old_poses.as_ref(), vec![frames, width], poses),
-    );
-    n.set("trans", like(old_trans.as_ref(), vec![frames, 3], trans));
-    // The reference's other per-frame keys (2-D or more, one row per frame:
-    // expressions, ...) cut, or held at their last row, to the BVH's length;
-    // 1-D keys such as betas are not per frame and stay as they are.
-    if r.frames > 0 {
-        let rows: Vec<usize> = (0..frames).map(|f| f.min(r.frames - 1)).collect();
-        for (key, a) in n.arrays.iter_mut() {
-            let per_frame = a.shape.len() >= 2 && a.shape[0] == r.frames;
-            if key == "poses" || key == "trans" || !per_frame {
-                continue;
-            }
-            if let Some(picked) = take_rows(a, &rows) {
-                *a = picked;
-            }
-        }
-    }
-    n
-}
-
-/// The rows `rows` of `a` (its first axis), in its own dtype; None for a raw
-/// member, which is left as it is.
-fn take_rows(a: &NpyArray, rows: &[usize]) -> Option<NpyArray> {
-    let width: usize = a.shape[1..].iter().product();
-    fn pick<T: Clone>(v: &[T], width: usize, rows: &[usize]) -> Vec<T> {
-        rows.iter()
-            .flat_map(|&r| v[r * width..(r + 1) * width].iter().cloned())
-            .collect()
-    }
-    let data = match &a.data {
-        NpyData::F32(v) => NpyData::F32(pick(v, width, rows)),
-        NpyData::F64(v) => NpyData::F64(pick(v, width, rows)),
-        NpyData::I32(v) => NpyData::I32(pick(v, width, rows)),
-        NpyData::I64(v) => NpyData::I64(pick(v, width, rows)),
-        NpyData::U8(v) => NpyData::U8(pick(v, width, rows)),
-        NpyData::Bool(v) => NpyData::Bool(pick(v, width, rows)),
-        NpyData::Int { values, descr } => NpyData::Int {
-            values: pick(values, width, rows),
-            descr: descr.clone(),
-        },
-        NpyData::Str {
-            values,
-            width: w,
-            unicode,
-        } => NpyData::Str {
-            values: pick(values, width, rows),
-            width: *w,
-            unicode: *unicode,
-        },
-        NpyData::Raw { .. } => return None,
-    };
-    let mut shape = a.shape.clone();
-    shape[0] = rows.len();
-    Some(NpyArray { shape, data })
 }

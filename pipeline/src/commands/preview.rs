@@ -1,4 +1,5 @@
-//! `gesture preview` and the previews other commands write: BVH files to a
+//! `gesture preview` and the previews other commands write: BVH files (or
+//! SMPL-X / SMPL-H `.npz` with their body model) to a
 //! GIF, a PNG contact sheet, or (when ffmpeg is installed) an MP4 with the
 //! sound. The drawing is `gesture_eval::preview`'s; this module reads the
 //! files, picks the encoder by extension and writes atomically.
@@ -9,8 +10,10 @@ use std::process::{Command, Stdio};
 
 use gesture_align::SentenceAlignment;
 use gesture_eval::preview::{self, Loudness, Motion, PreviewParams, Scene, WordSpan};
-use gesture_formats::bvh::{self, Bvh};
+use gesture_formats::bvh::Bvh;
+use gesture_formats::smpl::BodyModel;
 use gesture_formats::{transcript, wav};
+use gesture_motion::source::SourceMotion;
 
 use crate::engine::fsutil::write_atomic;
 use crate::error::PipelineError;
@@ -32,11 +35,21 @@ fn other(m: impl Into<String>) -> PipelineError {
     PipelineError::Other(m.into())
 }
 
-/// A BVH file, labelled by its stem.
-pub fn read_bvh(path: &Path) -> Result<(String, Bvh), PipelineError> {
-    let text = std::fs::read_to_string(path).map_err(PipelineError::io(path))?;
-    let b =
-        bvh::parse(&text).map_err(|e| other(e.in_file(&path.display().to_string()).to_string()))?;
+/// A BVH file, or an SMPL-X / SMPL-H `.npz` on its body's skeleton from
+/// `body` (see `SourceMotion::skeleton`), labelled by its stem.
+pub fn read_bvh(path: &Path, body: Option<&BodyModel>) -> Result<(String, Bvh), PipelineError> {
+    let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
+    let name = path.display().to_string();
+    let m = SourceMotion::parse(&name, &bytes).map_err(|e| other(e.to_string()))?;
+    if matches!(m, SourceMotion::Smpl(_)) && body.is_none() {
+        return Err(other(format!(
+            "{name}: drawing SMPL-X / SMPL-H motion needs its body model: pass --body-model \
+             (the smplx package's .npz; licence-gated, not shipped)"
+        )));
+    }
+    let b = m
+        .skeleton(body)
+        .map_err(|e| other(e.in_file(&name).to_string()))?;
     let name = path
         .file_stem()
         .and_then(|s| s.to_str())
@@ -45,11 +58,13 @@ pub fn read_bvh(path: &Path) -> Result<(String, Bvh), PipelineError> {
     Ok((name, b))
 }
 
-/// BVH files labelled by `labels` (in order), else by their stems, with
-/// the parent folder's name in front when two stems are the same.
+/// Motion files ([`read_bvh`]) labelled by `labels` (in order), else by
+/// their stems, with the parent folder's name in front when two stems are
+/// the same.
 pub fn read_labelled(
     files: &[PathBuf],
     labels: &[String],
+    body: Option<&BodyModel>,
 ) -> Result<Vec<(String, Bvh)>, PipelineError> {
     if !labels.is_empty() && labels.len() != files.len() {
         return Err(other(format!(
@@ -60,7 +75,7 @@ pub fn read_labelled(
     }
     let mut out = files
         .iter()
-        .map(|f| read_bvh(f))
+        .map(|f| read_bvh(f, body))
         .collect::<Result<Vec<_>, _>>()?;
     let stems: Vec<String> = out.iter().map(|(n, _)| n.clone()).collect();
     for (i, (name, _)) in out.iter_mut().enumerate() {

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, Float64Array, StringArray};
 use gesture_formats::bvh::{self, Bvh};
+use gesture_motion::motion;
 use gesture_motion::motion::inverse::{self, InverseParams};
-use gesture_motion::motion::{self, forward};
+use gesture_motion::source::{SourceMotion, is_npz};
 use gesture_schemas::{
     FORMAT_VERSION, META_FORMAT_VERSION, META_SCHEMA_VERSION, META_TABLE, MOTION,
 };
@@ -28,18 +29,31 @@ pub(crate) fn input_error(path: &Path, e: gesture_core::InputError) -> PipelineE
     PipelineError::Other(e.in_file(&path.display().to_string()).to_string())
 }
 
-/// BVH -> motion table (one row per frame, all frames as one sentence named
-/// after the file). `fps`: None keeps the source rate.
+/// BVH or SMPL `.npz` -> motion table (one row per frame, all frames as one
+/// sentence named after the file). `fps`: None keeps the source rate.
+/// `joints`: None takes the paper's upper body (its 13 smplx equivalents
+/// for an `.npz`).
 pub fn bvh_to_features(
     input: &Path,
     output: &Path,
     fps: Option<f64>,
-    joints: &[String],
+    joints: Option<Vec<String>>,
 ) -> Result<String, PipelineError> {
-    let b = read_bvh(input)?;
-    let ids = motion::select_joints(&b, joints).map_err(|e| input_error(input, e))?;
+    let joints = joints.unwrap_or_else(|| {
+        let names: &[&str] = if is_npz(&input.display().to_string()) {
+            &gesture_motion::smpl::grid::UPPER_BODY
+        } else {
+            &motion::PAPER_JOINTS
+        };
+        names.iter().map(|n| n.to_string()).collect()
+    });
+    let joints = joints.as_slice();
+    let bytes = std::fs::read(input).map_err(PipelineError::io(input))?;
+    let b = SourceMotion::parse(&input.display().to_string(), &bytes)
+        .map_err(|e| PipelineError::Other(e.to_string()))?;
+    let ids = b.select_joints(joints).map_err(|e| input_error(input, e))?;
     let fps = fps.unwrap_or_else(|| b.fps());
-    let g = forward::sample_on_grid(&b, &ids, fps, forward::grid_frames(&b, fps));
+    let g = b.sample_on_grid(&ids, fps, b.grid_frames(fps));
     let stem = input
         .file_stem()
         .and_then(|s| s.to_str())
@@ -156,6 +170,9 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
             ));
         }
     };
+    if is_npz(&a.skeleton.display().to_string()) {
+        return features_to_npz(a, &joints, &expmap, fps_in, &chosen);
+    }
     let skeleton = read_bvh(a.skeleton)?;
     let reference = match &a.reference_pose {
         Some(p) => read_bvh(p)?,
@@ -184,6 +201,80 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
         a.output.display(),
         out.num_frames(),
         p.fps_out
+    ))
+}
+
+fn read_smpl(path: &Path) -> Result<gesture_formats::smpl::SmplMotion, PipelineError> {
+    let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
+    gesture_formats::npz::read(&bytes)
+        .and_then(gesture_formats::smpl::parse_motion)
+        .map_err(|e| input_error(path, e))
+}
+
+/// [`features_to_bvh`] on an SMPL `.npz` skeleton: an `.npz` of its keys,
+/// shapes and dtypes at the output rate (default the skeleton file's),
+/// the table's joints from their exp maps (canonical axis-angle), every
+/// other joint and `trans` from the reference pose (its first frame, or
+/// its mean with `--mean-pose`), its other per-frame keys cut or held.
+fn features_to_npz(
+    a: &Features2Bvh<'_>,
+    joints: &[String],
+    expmap: &[f64],
+    fps_in: f64,
+    chosen: &str,
+) -> Result<String, PipelineError> {
+    use gesture_motion::smpl::grid;
+    let other = |m: String| PipelineError::Other(format!("{}: {m}", a.output.display()));
+    if a.smooth.is_some() {
+        return Err(other("--smooth is for BVH output".into()));
+    }
+    let skeleton = read_smpl(a.skeleton)?;
+    let reference = match &a.reference_pose {
+        Some(p) => read_smpl(p)?,
+        None => skeleton.clone(),
+    };
+    if reference.body != skeleton.body || reference.frames == 0 {
+        return Err(other(format!(
+            "the reference pose must be a take of the skeleton's body ({}) with a frame",
+            skeleton.body.name()
+        )));
+    }
+    let width = reference.body.joints().len() * 3;
+    let (pose, trans) = if a.mean_pose {
+        let m = gesture_formats::smpl::mean_take(&reference, grid::mean_pose(&reference));
+        (m.poses, m.trans)
+    } else {
+        (
+            reference.poses[..width].to_vec(),
+            reference.trans[..3].to_vec(),
+        )
+    };
+    let ids = grid::select_joints(skeleton.body, joints).map_err(|e| input_error(a.skeleton, e))?;
+    let fps_out = a.fps.unwrap_or(skeleton.fps);
+    let n_in = expmap.len() / (joints.len() * 3).max(1);
+    let frames = if n_in == 0 {
+        0
+    } else {
+        (((n_in - 1) as f64 / fps_in) * fps_out + 1e-6).floor() as usize + 1
+    };
+    let poses = grid::poses_from_grid(&pose, &ids, expmap, fps_in, fps_out, frames)
+        .map_err(|e| input_error(a.input, e))?;
+    let trans: Vec<f64> = (0..frames).flat_map(|_| trans.iter().copied()).collect();
+    let npz = gesture_formats::smpl::motion_npz(
+        Some(&skeleton),
+        skeleton.body,
+        frames,
+        fps_out,
+        poses,
+        trans,
+    );
+    let bytes = gesture_formats::npz::write(&npz).map_err(|e| input_error(a.output, e))?;
+    write_atomic(a.output, &bytes)?;
+    Ok(format!(
+        "{} ({chosen}, {n_in} frames at {fps_in:.3} fps) -> {}: {} {frames} frames at {fps_out} fps",
+        a.input.display(),
+        a.output.display(),
+        skeleton.body.name()
     ))
 }
 

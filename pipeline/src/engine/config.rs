@@ -24,6 +24,30 @@ use crate::error::PipelineError;
 /// `gesture` works from any folder.
 pub const DEFAULT_CONFIG: &str = include_str!("../../../data/gesture.toml");
 
+/// The SMPL-X / SMPL-H layer, `data/smpl.toml`: the joint names under the
+/// smplx package's names, over the default for a corpus of `.npz` motion.
+pub const SMPL_CONFIG: &str = include_str!("../../../data/smpl.toml");
+
+/// Whether the corpus folder's motion is SMPL-family `.npz`: the BEAT2
+/// layout (`smplxflame_30/`), or `.npz` files at the top level or in a
+/// `Motion/` folder (of the GENEA layout or a release subset).
+pub fn corpus_is_smpl(data_dir: &Path) -> bool {
+    let has_npz = |dir: &Path| {
+        std::fs::read_dir(dir).is_ok_and(|entries| {
+            entries.flatten().any(|e| {
+                e.path()
+                    .extension()
+                    .is_some_and(|x| x.eq_ignore_ascii_case("npz"))
+            })
+        })
+    };
+    data_dir.join("smplxflame_30").is_dir()
+        || has_npz(data_dir)
+        || ["Motion", "Training_data/Motion", "Test_data/Motion"]
+            .iter()
+            .any(|m| has_npz(&data_dir.join(m)))
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Paths {
@@ -110,7 +134,9 @@ fn table(text: &str, origin: &str) -> Result<toml::Table, PipelineError> {
 }
 
 impl Config {
-    /// The configuration a run uses: the built-in default, then the corpus
+    /// The configuration a run uses: the built-in default, then (for a corpus
+    /// of SMPL-X / SMPL-H `.npz` motion, [`corpus_is_smpl`]) the built-in
+    /// [`SMPL_CONFIG`], then the corpus
     /// folder's `corpus.toml` (all but `[paths]`), then the user's file, each
     /// key of a later layer replacing the earlier one; `data` (from `--data`)
     /// overrides the corpus folder.
@@ -135,6 +161,9 @@ impl Config {
                     message: e.to_string(),
                 })?;
         let data_dir = data.map(Path::to_path_buf).unwrap_or(probe.paths.data);
+        if corpus_is_smpl(&data_dir) {
+            merge(&mut base, table(SMPL_CONFIG, "built-in data/smpl.toml")?);
+        }
         let corpus_file = data_dir.join(CORPUS_CONFIG);
         if corpus_file.is_file() {
             let text =
@@ -186,6 +215,38 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("corpus.toml") && e.contains("fsp"), "{e}");
+    }
+
+    #[test]
+    fn an_smpl_corpus_takes_the_smplx_joint_names_under_its_own_settings() {
+        let d = tempfile::tempdir().unwrap();
+        let c = Config::layered(None, Some(d.path())).unwrap();
+        assert_eq!(c.motion.joints, Config::default().motion.joints);
+        std::fs::create_dir(d.path().join("smplxflame_30")).unwrap();
+        assert!(corpus_is_smpl(d.path()));
+        let c = Config::layered(None, Some(d.path())).unwrap();
+        let upper: Vec<String> = gesture_motion::smpl::grid::UPPER_BODY
+            .map(String::from)
+            .to_vec();
+        assert_eq!(c.motion.joints, upper);
+        assert_eq!(c.evaluate.speed_joints, ["right_wrist", "left_wrist"]);
+        assert!(
+            c.evaluate
+                .joints
+                .iter()
+                .all(|j| j == "pelvis" || upper.contains(j))
+        );
+        std::fs::write(
+            d.path().join(CORPUS_CONFIG),
+            "[motion]\njoints = [\"neck\"]\n",
+        )
+        .unwrap();
+        let c = Config::layered(None, Some(d.path())).unwrap();
+        assert_eq!(c.motion.joints, ["neck"]);
+        let g = tempfile::tempdir().unwrap();
+        std::fs::create_dir(g.path().join("Motion")).unwrap();
+        std::fs::write(g.path().join("Motion/a.NPZ"), b"").unwrap();
+        assert!(corpus_is_smpl(g.path()));
     }
 
     #[test]

@@ -11,14 +11,17 @@ use gesture_core::InputError;
 use gesture_core::rng::seed_of;
 use gesture_eval::eval::beats::parse_beats;
 use gesture_eval::eval::positions::{Positions, expmap_positions};
-use gesture_formats::bvh::{self, Bvh};
+use gesture_formats::bvh::Bvh;
+use gesture_formats::npz;
+use gesture_formats::smpl::{BodyModel, parse_body_model};
 use gesture_motion::motion::inverse::{InverseParams, expmaps_to_bvh, mean_pose};
 use gesture_motion::motion::select_joints;
+use gesture_motion::source::{BODY_MODEL_KEY, SourceMotion};
 use gesture_nn::gesture::predict::{PredictedSentence, model_sentences, models_in};
 use gesture_stages::tables::motion_table;
 
 use super::plan::corpus_file;
-use super::{Ctx, Family, Inputs};
+use super::{CorpusIn, Ctx, Family, Inputs, corpus_fingerprint};
 
 /// The families an evaluation reads, one member per recording; the
 /// evaluate stage takes each split's ([`Family::split`]), the FGD fit the
@@ -28,6 +31,31 @@ pub const RECORDINGS_OF: Family = Family::named("recordings");
 pub const PREDICTIONS_OF: Family = Family::named("predictions");
 /// Corpus files: each recording's `Beats/<recording>.csv`.
 pub const BEATS_OF: Family = Family::named("beats");
+
+/// Input name of `[motion] body_model` (SMPL-X / SMPL-H builds).
+const BODY_MODEL: CorpusIn = CorpusIn("body_model");
+
+/// Add the body model file `path` (`[motion] body_model`; absolute, or
+/// relative to the corpus folder) as an input, when set.
+pub fn add_body_model(ctx: &Ctx<'_>, path: &str, inputs: &mut Inputs) {
+    if !path.is_empty() {
+        inputs.corpus(BODY_MODEL.0, path, corpus_fingerprint(ctx, path));
+    }
+}
+
+/// The body model of [`add_body_model`], read once for a fit; None when
+/// none is set.
+pub fn load_body_model(ctx: &Ctx<'_>, inputs: &Inputs) -> Result<Option<BodyModel>, InputError> {
+    let Some(path) = inputs.corpus_path(BODY_MODEL) else {
+        return Ok(None);
+    };
+    let named = |e: InputError| InputError::new(format!("{BODY_MODEL_KEY}: {e}")).in_file(path);
+    let bytes = ctx.read_corpus(path).map_err(named)?;
+    npz::read(&bytes)
+        .and_then(|n| parse_body_model(&n))
+        .map(Some)
+        .map_err(named)
+}
 
 /// One recording's motion, by sentence.
 pub struct RecordingMotion {
@@ -53,13 +81,16 @@ pub struct Render<'a> {
 }
 
 impl RecordingMotion {
-    /// Read member `id` of `motion` and the recording's BVH (via member `id` of `recordings`);
-    /// None for a recording without motion (speech only).
+    /// Read member `id` of `motion` and the recording's motion file (via
+    /// member `id` of `recordings`; an SMPL `.npz` on its body's skeleton
+    /// from `body`, see [`SourceMotion::skeleton`]); None for a recording
+    /// without motion (speech only).
     pub fn load(
         ctx: &Ctx<'_>,
         inputs: &Inputs,
         id: &str,
         (motion, recordings): (&Family, &Family),
+        body: Option<&BodyModel>,
     ) -> Result<Option<Self>, InputError> {
         let table = format!("motion/{id}.parquet");
         let motion = inputs.read_member(motion, id)?;
@@ -67,8 +98,9 @@ impl RecordingMotion {
         let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
             return Ok(None);
         };
-        let skeleton =
-            bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
+        let skeleton = SourceMotion::parse(&file, &bytes)?
+            .skeleton(body)
+            .map_err(|e| e.in_file(&file))?;
         let sentences = motion_table::sentences(&motion).map_err(|e| e.in_file(&table))?;
         let starts = sentence_starts(&motion).map_err(|e| e.in_file(&table))?;
         Ok(Some(Self {

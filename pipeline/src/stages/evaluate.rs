@@ -29,8 +29,8 @@ use serde::{Deserialize, Serialize};
 
 use super::dae_model::{DaeModelStage, f64_column};
 use super::eval_data::{
-    BEATS_OF, MOTION_OF, PREDICTIONS_OF, RECORDINGS_OF, RecordingMotion, Render, beats_of, ids,
-    mismatched, pool, predictions_of, to_f32,
+    BEATS_OF, MOTION_OF, PREDICTIONS_OF, RECORDINGS_OF, RecordingMotion, Render, add_body_model,
+    beats_of, ids, load_body_model, mismatched, pool, predictions_of, to_f32,
 };
 use super::evaluate_report::{
     PREVIEW_SENTENCES, SUMMARY_FILE, plots, preview_section, summary_text,
@@ -82,6 +82,9 @@ pub struct EvaluateStageParams {
     pub evaluate: EvaluateParams,
     pub motion_joints: Vec<String>,
     pub fps: f64,
+    /// `[motion] body_model` (SMPL builds); left out when empty.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub body_model: String,
 }
 
 /// Add artifact `upstream` as input `name` when it was built.
@@ -113,11 +116,13 @@ impl StageDef for Evaluate {
             evaluate: config.evaluate.clone(),
             motion_joints: config.motion.joints.clone(),
             fps: config.segment.fps,
+            body_model: config.motion.body_model.clone(),
         }
     }
 
     fn plan(&self, ctx: &Ctx<'_>, p: &EvaluateStageParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
+        add_body_model(ctx, &p.body_model, &mut inputs);
         add_corpus_shard(ctx, Self::NAME, STATS, STATS_IN, &mut inputs)?;
         let mut splits = vec!["train".to_string()];
         splits.extend(p.evaluate.splits.iter().filter(|s| *s != "train").cloned());
@@ -201,6 +206,7 @@ impl StageDef for Evaluate {
                 None
             }
         };
+        let body = load_body_model(ctx, inputs)?;
         let mut everything = Vec::new();
         for split in ["train".to_string()].iter().chain(&e.splits) {
             everything.extend(pool(inputs, &MOTION_OF.split(split))?);
@@ -224,8 +230,13 @@ impl StageDef for Evaluate {
             let mut models: BTreeMap<String, Sequences> = BTreeMap::new();
             let mut extras = Extras::default();
             for id in ids(inputs, &families.0) {
-                let Some(rec) =
-                    RecordingMotion::load(ctx, inputs, &id, (&families.0, &families.1))?
+                let Some(rec) = RecordingMotion::load(
+                    ctx,
+                    inputs,
+                    &id,
+                    (&families.0, &families.1),
+                    body.as_ref(),
+                )?
                 else {
                     continue;
                 };

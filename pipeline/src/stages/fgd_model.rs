@@ -13,7 +13,9 @@ use gesture_core::InputError;
 use gesture_eval::eval::fgd::{self, FgdModel, FgdParams};
 use serde::{Deserialize, Serialize};
 
-use super::eval_data::{MOTION_OF, RECORDINGS_OF, RecordingMotion, Render, ids};
+use super::eval_data::{
+    MOTION_OF, RECORDINGS_OF, RecordingMotion, Render, add_body_model, ids, load_body_model,
+};
 use super::ingest::Ingest;
 use super::motion::Motion;
 use super::plan::add_split;
@@ -49,6 +51,9 @@ pub struct FgdStageParams {
     pub motion_joints: Vec<String>,
     /// The frame grid's rate, Hz.
     pub fps: f64,
+    /// `[motion] body_model` (SMPL builds); left out when empty.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub body_model: String,
 }
 
 /// Where `gesture run` puts the FGD encoder of build folder `build`.
@@ -76,11 +81,13 @@ impl StageDef for FgdModelStage {
             joints: config.evaluate.joints.clone(),
             motion_joints: config.motion.joints.clone(),
             fps: config.segment.fps,
+            body_model: config.motion.body_model.clone(),
         }
     }
 
-    fn plan(&self, ctx: &Ctx<'_>, _: &FgdStageParams) -> Result<Plan, PipelineError> {
+    fn plan(&self, ctx: &Ctx<'_>, p: &FgdStageParams) -> Result<Plan, PipelineError> {
         let mut inputs = Inputs::default();
+        add_body_model(ctx, &p.body_model, &mut inputs);
         add_split(
             ctx,
             Self::NAME,
@@ -113,10 +120,16 @@ impl StageDef for FgdModelStage {
             joints: &params.joints,
             fps: params.fps,
         };
+        let body = load_body_model(ctx, &shard.inputs)?;
         let mut train = Vec::new();
         for id in ids(&shard.inputs, &MOTION_OF) {
-            let Some(rec) =
-                RecordingMotion::load(ctx, &shard.inputs, &id, (&MOTION_OF, &RECORDINGS_OF))?
+            let Some(rec) = RecordingMotion::load(
+                ctx,
+                &shard.inputs,
+                &id,
+                (&MOTION_OF, &RECORDINGS_OF),
+                body.as_ref(),
+            )?
             else {
                 continue;
             };

@@ -26,6 +26,9 @@ const AUDIO: CorpusIn = CorpusIn("audio");
 const MOTION: CorpusIn = CorpusIn("motion");
 const TRANSCRIPT: CorpusIn = CorpusIn("transcript");
 const FILES: [CorpusIn; 3] = [AUDIO, MOTION, TRANSCRIPT];
+/// The layout's split file (BEAT2's `train_test_split.csv`), an input of
+/// every shard: a change to it re-ingests, and so re-splits, the corpus.
+const SPLIT_LIST: CorpusIn = CorpusIn("split_list");
 
 impl StageDef for Ingest {
     type Params = IngestParams;
@@ -47,10 +50,15 @@ impl StageDef for Ingest {
         }
         let files = ctx.corpus_files(3)?;
         let found = ingest::discover(&files);
+        let split_list = found
+            .split_file
+            .as_ref()
+            .map(|f| (f.clone(), corpus_fingerprint(ctx, f)));
         if found.recordings.is_empty() {
             return Err(PipelineError::Other(format!(
-                "no recordings in {}: expected Audio/NAME.wav (GENEA 2020 layout), Training_data/ and \
-                 Test_data/ (release root), or NAME.wav files at the top level",
+                "no recordings in {}: expected wave16k/NAME.wav (BEAT2 layout), Audio/NAME.wav (GENEA 2020 \
+                 layout), Training_data/ and Test_data/ (release root), or NAME.wav files at the \
+                 top level",
                 ctx.data_dir.display()
             )));
         }
@@ -64,6 +72,9 @@ impl StageDef for Ingest {
                     if let Some(f) = f {
                         inputs.corpus(name.0, f, corpus_fingerprint(ctx, f));
                     }
+                }
+                if let Some((f, fingerprint)) = &split_list {
+                    inputs.corpus(SPLIT_LIST.0, f, fingerprint.clone());
                 }
                 PlannedShard { id: r.id, inputs }
             })
@@ -107,6 +118,15 @@ impl StageDef for Ingest {
             read(AUDIO)?.ok_or_else(|| InputError::new("internal: ingest shard without audio"))?;
         let motion = read(MOTION)?;
         let transcript = read(TRANSCRIPT)?;
+        let listed = match read(SPLIT_LIST)? {
+            Some(f) => {
+                let text = String::from_utf8_lossy(&f.bytes);
+                ingest::parse_split_csv(&f.path, &text)?
+                    .get(&shard.id)
+                    .copied()
+            }
+            None => None,
+        };
         fn src_of(f: &Read) -> SourceFile<'_> {
             SourceFile {
                 path: &f.path,
@@ -117,6 +137,7 @@ impl StageDef for Ingest {
         let src = RecordingSource {
             id: &shard.id,
             subset: ingest::subset_of(&audio.path),
+            listed_split: listed,
             audio: src_of(&audio),
             motion: motion.as_ref().map(src_of),
             transcript: transcript.as_ref().map(src_of),

@@ -1,12 +1,13 @@
-//! Stage `motion`: sentences + recordings + the BVH file -> table `motion`
+//! Stage `motion`: sentences + recordings + the motion file (BVH or SMPL
+//! `.npz`) -> table `motion`
 //! (one shard per recording).
 
 use std::collections::BTreeMap;
 
 use gesture_core::InputError;
 use gesture_core::ShardOutput;
-use gesture_formats::bvh;
 use gesture_motion::motion::MotionParams;
+use gesture_motion::source::SourceMotion;
 use gesture_schemas::MOTION;
 use gesture_stages::tables::motion_table;
 
@@ -28,7 +29,11 @@ impl StageDef for Motion {
     const UPSTREAM: &'static [StageRef] = &[StageRef::of::<Segment>(), StageRef::of::<Ingest>()];
 
     fn params(config: &Config) -> MotionParams {
-        config.motion.clone()
+        // The body model is for positions (evaluation, previews), not features.
+        MotionParams {
+            body_model: String::new(),
+            ..config.motion.clone()
+        }
     }
     fn plan(&self, ctx: &Ctx<'_>, _: &MotionParams) -> Result<Plan, PipelineError> {
         per_recording(ctx, Self::NAME, Self::UPSTREAM[0], Self::UPSTREAM[1])
@@ -44,8 +49,8 @@ impl StageDef for Motion {
         let Some((file, bytes)) = corpus_file(ctx, &recordings, "motion")? else {
             return motion_table::motion_table(&sentences, None, params);
         };
-        let b = bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| e.in_file(&file))?;
-        motion_table::motion_table(&sentences, Some(&b), params).map_err(|e| e.in_file(&file))
+        let m = SourceMotion::parse(&file, &bytes)?;
+        motion_table::motion_table(&sentences, Some(&m), params).map_err(|e| e.in_file(&file))
     }
     fn summary(&self, stats: &BTreeMap<String, f64>) -> String {
         motion_table::summary(stats)

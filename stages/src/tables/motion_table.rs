@@ -1,5 +1,5 @@
 //! Stages `motion` and `motion_stats`: table `sentences` + a recording's
-//! parsed BVH -> table `motion`; the training split's `motion` tables ->
+//! parsed motion (BVH or SMPL `.npz`) -> table `motion`; the training split's `motion` tables ->
 //! table `motion_stats`.
 //!
 //! Each sentence takes its frames `frame_start .. frame_start + frame_count`
@@ -10,7 +10,8 @@
 //!
 //! Owns: the `motion` and `motion_stats` tables' rows and metadata. Must not
 //! touch the motion math (joint selection, resampling, exponential maps:
-//! [`gesture_motion::motion`]) nor read files: the caller parses the BVH.
+//! [`gesture_motion::motion`], [`gesture_motion::source`]) nor read files:
+//! the caller parses the motion file.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -27,9 +28,9 @@ use crate::tables::segment::sentence_frames;
 use gesture_core::columns::{MeanStd, float_list, float_list_column};
 use gesture_core::error::{InputError, Issue};
 use gesture_core::output::ShardOutput;
-use gesture_formats::bvh::Bvh;
-use gesture_motion::motion::forward::{GridMotion, grid_frames, sample_on_grid};
-use gesture_motion::motion::{MotionParams, select_joints};
+use gesture_motion::motion::MotionParams;
+use gesture_motion::motion::forward::GridMotion;
+use gesture_motion::source::SourceMotion;
 
 /// Version of the motion code (these two stages and [`gesture_motion::motion`]); bump
 /// when the output of either stage changes for the same input.
@@ -38,10 +39,10 @@ pub const VERSION: u32 = 1;
 pub use gesture_motion::motion::JOINTS_KEY;
 
 /// Stage `motion`: the frames of every sentence of one recording, from its
-/// parsed BVH (None: the recording has no motion, and gets no rows).
+/// parsed motion file (None: the recording has no motion, and gets no rows).
 pub fn motion_table(
     sentences: &RecordBatch,
-    bvh: Option<&Bvh>,
+    motion: Option<&SourceMotion>,
     params: &MotionParams,
 ) -> Result<ShardOutput, InputError> {
     let sentences = sentence_frames(sentences)?;
@@ -50,7 +51,7 @@ pub fn motion_table(
     let mut stats = BTreeMap::new();
     let mut metadata = BTreeMap::new();
     metadata.insert(JOINTS_KEY.to_string(), params.joints.join(","));
-    let Some(b) = bvh else {
+    let Some(b) = motion else {
         return Ok(ShardOutput {
             batch: out.finish(0)?,
             issues,
@@ -58,7 +59,7 @@ pub fn motion_table(
             metadata,
         });
     };
-    let joints = select_joints(b, &params.joints)?;
+    let joints = b.select_joints(&params.joints)?;
     let dims = joints.len() * 3;
     let mut grids: BTreeMap<u64, GridMotion> = BTreeMap::new();
     for s in &sentences {
@@ -73,7 +74,7 @@ pub fn motion_table(
         let f = s.fps;
         let grid = grids
             .entry(f.to_bits())
-            .or_insert_with(|| sample_on_grid(b, &joints, f, grid_frames(b, f)));
+            .or_insert_with(|| b.sample_on_grid(&joints, f, b.grid_frames(f)));
         let count = i64::from(count);
         let end_frame = first + count;
         let overshoot_s = (end_frame - grid.frames as i64) as f64 / f;

@@ -41,14 +41,33 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     let s = last.expect("repeat >= 1");
     runs.sort_by(f64::total_cmp);
     let median = runs[runs.len() / 2];
-    write_atomic(&r.output, s.bvh_text.as_bytes())?;
+    let wanted = r
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if wanted != s.extension {
+        return Err(PipelineError::Other(format!(
+            "{}: this build renders .{} motion (its training takes' form); name the output .{}{}",
+            r.output.display(),
+            s.extension,
+            s.extension,
+            if s.extension == "npz" {
+                " (gesture convert makes a BVH of it)"
+            } else {
+                ""
+            }
+        )));
+    }
+    write_atomic(&r.output, &s.bytes)?;
     let mut out = format!(
         "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
         r.audio.display(),
         s.duration_s,
         r.output.display(),
-        s.bvh.num_frames(),
-        s.bvh.fps(),
+        s.frames,
+        s.fps,
         s.model,
         if s.without_words {
             ": no words given, the audio-only model predicts"
@@ -73,8 +92,14 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
         out += &format!("  alignment -> {}\n", p.display());
     }
     if let Some(p) = &r.preview {
+        let bvh = s.bvh.clone().ok_or_else(|| {
+            PipelineError::Other(format!(
+                "--preview draws BVH motion; for this build's .npz, gesture convert {} to a                  BVH with its body model and preview that",
+                r.output.display()
+            ))
+        })?;
         let view = crate::commands::preview::Request {
-            motions: vec![(s.model.to_string(), s.bvh.clone())],
+            motions: vec![(s.model.to_string(), bvh)],
             audio: Some(bytes.clone()),
             audio_path: Some(r.audio.clone()),
             words: crate::commands::preview::spans_of(&s.alignments),

@@ -21,14 +21,14 @@ use crate::stages::ingest::Ingest;
 use crate::stages::lexicon::LexiconStage;
 use crate::stages::models::{RENDERED, models};
 use crate::stages::registry::pipeline;
-use crate::stages::render::{Render, SKELETON_FILE};
+use crate::stages::render::{REFERENCE_NPZ, Render, SKELETON_FILE};
 use crate::stages::segment::Segment;
 use crate::stages::{Stage, StageDef, StageRef};
 
 use super::build::{
     artifact, built_params, built_params_json, in_build, missing, other, output_dir,
 };
-use super::{SKELETON_IN_MEMORY, Synthesizer};
+use super::{Synthesizer, in_memory};
 
 impl Synthesizer {
     /// Load the stages, params and fitted models of `build`.
@@ -53,9 +53,17 @@ impl Synthesizer {
             .map_err(|e| in_build(build, e))?;
         artifact(build, RENDERED.stage)?;
         let render_dir = artifact(build, StageRef::of::<Render>())?;
+        // A BVH build's skeleton, else an SMPL build's one-frame reference take.
         let skeleton_path = render_dir.join(SKELETON_FILE);
-        let skeleton = std::fs::read(&skeleton_path)
-            .map_err(|_| missing(build, Render::NAME, "render skeleton", &skeleton_path))?;
+        let npz_path = render_dir.join(REFERENCE_NPZ);
+        let (name, path) = if skeleton_path.is_file() || !npz_path.is_file() {
+            (SKELETON_FILE, skeleton_path)
+        } else {
+            (REFERENCE_NPZ, npz_path)
+        };
+        let bytes = std::fs::read(&path)
+            .map_err(|_| missing(build, Render::NAME, "render skeleton", &path))?;
+        let skeleton = (in_memory(name), bytes);
 
         // The registry's subgraph, each stage bound to the build's params;
         // render draws on the skeleton the build's render wrote.
@@ -64,7 +72,7 @@ impl Synthesizer {
         for stage in memory::subgraph(&graph, Render::NAME, &BTreeSet::new())? {
             let mut params = built_params_json(build, stage.as_ref())?;
             if stage.name() == Render::NAME {
-                params["render"]["reference"] = SKELETON_IN_MEMORY.into();
+                params["render"]["reference"] = skeleton.0.clone().into();
             }
             stages.push(rebind(build, stage, &params)?);
         }

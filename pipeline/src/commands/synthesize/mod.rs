@@ -27,6 +27,7 @@ use gesture_core::{InputError, Severity, ShardOutput};
 use gesture_formats::bvh::{self, Bvh};
 use gesture_formats::transcript::{self, Transcript};
 use gesture_formats::wav;
+use gesture_formats::{npz, smpl};
 use gesture_lexicon::Lexicon;
 use gesture_signal::audio::AudioParams;
 use gesture_stages::tables::ingest::{IngestParams, RecordingSource, SourceFile, ingest_parsed};
@@ -50,10 +51,12 @@ mod load;
 use build::other;
 pub use command::{Request, command};
 
-/// Where the build's render skeleton lies in the in-memory corpus (render's
-/// `[render] reference` in synthesis; outside the top level, so ingest
-/// does not take it for a recording's motion).
-const SKELETON_IN_MEMORY: &str = "render/_skeleton.bvh";
+/// Where the build's render skeleton `name` lies in the in-memory corpus
+/// (render's `[render] reference` in synthesis; outside the top level, so
+/// ingest does not take it for a recording's motion).
+fn in_memory(name: &str) -> String {
+    format!("render/{name}")
+}
 
 /// The words that go with the audio.
 pub enum Words {
@@ -74,8 +77,9 @@ pub struct Synthesizer {
     align: AlignParams,
     lexicon: Lexicon,
     acoustic: AcousticModel,
-    /// The build's `render/bvh/_skeleton.bvh`.
-    skeleton: Vec<u8>,
+    /// The build's `render/bvh/_skeleton.bvh` (an SMPL build's
+    /// `_reference.npz`): its in-memory path and bytes.
+    skeleton: (String, Vec<u8>),
     /// The registry's stages from the corpus files to render, in graph
     /// order, bound to the build's params (they hold the models once loaded).
     stages: Vec<Box<dyn Stage>>,
@@ -85,9 +89,15 @@ pub struct Synthesizer {
 
 /// One synthesis: the motion and what was done to make it.
 pub struct Synthesis {
-    pub bvh: Bvh,
-    /// The BVH file's bytes, as render made them.
-    pub bvh_text: String,
+    /// The motion as a BVH (a BVH build's; None for an SMPL build's npz).
+    pub bvh: Option<Bvh>,
+    /// The motion file's bytes, as render made them: a BVH, or for an SMPL
+    /// build an `.npz` in the training takes' form.
+    pub bytes: Vec<u8>,
+    /// `bvh` or `npz`.
+    pub extension: &'static str,
+    pub frames: usize,
+    pub fps: f64,
     /// The model that predicted (`model`, or without words `model_audio_only`).
     pub model: &'static str,
     /// No words were given: a model of the audio alone predicted.
@@ -126,7 +136,7 @@ impl Synthesizer {
         let audio_file = format!("{id}.wav");
         let mut corpus = BTreeMap::from([
             (audio_file.clone(), audio_bytes.to_vec()),
-            (SKELETON_IN_MEMORY.to_string(), self.skeleton.clone()),
+            self.skeleton.clone(),
         ]);
         let (transcript_name, transcript) = match words {
             Words::Transcript(p) => {
@@ -185,6 +195,7 @@ impl Synthesizer {
                 let src = RecordingSource {
                     id: &id,
                     subset: None,
+                    listed_split: None,
                     audio: SourceFile {
                         path: &audio_file,
                         bytes: audio_bytes,
@@ -220,15 +231,31 @@ impl Synthesizer {
                 warnings.join("; ")
             )));
         }
-        let bvh_text = memory
-            .artifact(Render::NAME)
-            .and_then(|a| a.files.get(&format!("{id}.bvh")))
-            .map(|b| String::from_utf8_lossy(b).into_owned())
-            .ok_or_else(|| other(format!("internal: render made no {id}.bvh")))?;
-        let bvh = bvh::parse(&bvh_text).map_err(|e| other(e.to_string()))?;
+        let files = memory.artifact(Render::NAME).map(|a| &a.files);
+        let found = ["bvh", "npz"].into_iter().find_map(|ext| {
+            files
+                .and_then(|f| f.get(&format!("{id}.{ext}")))
+                .map(|b| (ext, b.clone()))
+        });
+        let (extension, bytes) =
+            found.ok_or_else(|| other(format!("internal: render made no {id}.bvh or .npz")))?;
+        let (bvh, frames, fps) = if extension == "bvh" {
+            let b =
+                bvh::parse(&String::from_utf8_lossy(&bytes)).map_err(|e| other(e.to_string()))?;
+            let (n, f) = (b.num_frames(), b.fps());
+            (Some(b), n, f)
+        } else {
+            let m = npz::read(&bytes)
+                .and_then(smpl::parse_motion)
+                .map_err(|e| other(e.to_string()))?;
+            (None, m.frames, m.fps)
+        };
         Ok(Synthesis {
             bvh,
-            bvh_text,
+            bytes,
+            extension,
+            frames,
+            fps,
             model,
             without_words: transcript.is_none(),
             alignments,

@@ -30,8 +30,10 @@ pub fn lags() -> Vec<f64> {
 }
 /// The corpus folder of beats files, `<recording>.csv`.
 pub const BEATS_DIR: &str = "Beats";
-/// The wrists whose speeds are summed.
+/// The wrists whose speeds are summed (the Trinity skeleton's names).
 pub const WRISTS: [&str; 2] = ["RightHand", "LeftHand"];
+/// The same under the smplx names (SMPL-X / SMPL-H builds).
+pub const SMPL_WRISTS: [&str; 2] = ["right_wrist", "left_wrist"];
 
 /// One planted beat.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,16 +124,20 @@ impl BeatTally {
     /// Count one sentence: `pos` starting at `start_s` (recording time),
     /// `onsets` in recording time (a sentence without one inside is skipped).
     pub fn add(&mut self, pos: &Positions, start_s: f64, onsets: &[f64]) -> Result<(), InputError> {
-        let wrists: Vec<usize> = WRISTS
+        let wrists: Vec<usize> = [WRISTS, SMPL_WRISTS]
             .iter()
-            .map(|w| {
-                pos.joint(w).ok_or_else(|| {
-                    InputError::new(format!(
-                        "beat timing needs joint {w} among the evaluated joints"
-                    ))
-                })
+            .find_map(|pair| {
+                pair.iter()
+                    .map(|w| pos.joint(w))
+                    .collect::<Option<Vec<_>>>()
             })
-            .collect::<Result<_, _>>()?;
+            .ok_or_else(|| {
+                InputError::new(format!(
+                    "beat timing needs the wrists among the evaluated joints: {} or {}",
+                    WRISTS.join(" and "),
+                    SMPL_WRISTS.join(" and ")
+                ))
+            })?;
         let n = pos.frames();
         if n < 3 {
             return Ok(());

@@ -8,7 +8,15 @@ use gesture_motion::geometry::fk::{chain_mask, global_transforms};
 use gesture_motion::geometry::rotation::rotate;
 
 /// Joints the figure ends in, when the skeleton has them.
-const ENDS: [&str; 3] = ["Head", "LeftHand", "RightHand"];
+/// The chains' ends: the Trinity skeleton's names, then the smplx ones.
+const ENDS: [&str; 6] = [
+    "Head",
+    "LeftHand",
+    "RightHand",
+    "head",
+    "left_wrist",
+    "right_wrist",
+];
 
 /// One motion's figure: points per preview frame, and bones as point pairs.
 pub struct Figure {
@@ -69,7 +77,7 @@ impl Figure {
             .enumerate()
             .filter_map(|(i, &j)| Some((point_of(b.joints[j].parent?)?, i)))
             .collect();
-        let head_joint = b.joint_index("Head");
+        let head_joint = b.joint_index("Head").or_else(|| b.joint_index("head"));
         let head_end = head_joint.and_then(|h| b.joints[h].end_site.map(|o| (h, o)));
         let head = match (head_end, head_joint) {
             (Some((_, o)), _) => Some((

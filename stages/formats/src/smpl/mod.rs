@@ -11,6 +11,10 @@
 //! Every other key (`model`, `gender`, ...) is kept in [`SmplMotion::npz`] so
 //! that a file written back has the input's keys.
 
+mod write;
+
+pub use write::{mean_take, motion_npz};
+
 use gesture_core::error::InputError;
 
 use crate::npz::{NpyArray, Npz};
@@ -154,9 +158,77 @@ pub struct SmplMotion {
     pub npz: Npz,
 }
 
-/// The motion of an `.npz` (keys above). Errors name the key and, for a bad
-/// value, the frame; the caller adds the file.
+/// Seamless Interaction's SMPL-H (the GENEA 2026 challenge's data, as
+/// `facebookresearch/seamless_interaction` loads a take into one npz): the
+/// pose in parts, each `(frames, values)`, in `poses` order.
+pub const SEAMLESS_POSE: [(&str, usize); 4] = [
+    ("smplh:global_orient", 3),
+    ("smplh:body_pose", 63),
+    ("smplh:left_hand_pose", 45),
+    ("smplh:right_hand_pose", 45),
+];
+/// Its root translation key, m.
+pub const SEAMLESS_TRANSLATION: &str = "smplh:translation";
+/// Its frame rate: the dataset's README gives SMPL-H at 30 Hz; the files
+/// carry no rate key.
+pub const SEAMLESS_FPS: f64 = 30.0;
+
+/// Whether `npz` holds Seamless Interaction's SMPL-H parts rather than `poses`.
+pub fn is_seamless(npz: &Npz) -> bool {
+    npz.get("poses").is_none() && npz.get(SEAMLESS_POSE[1].0).is_some()
+}
+
+/// Whether `a` holds one row per frame of a take of `frames` frames: 2-D or
+/// more with `frames` rows (BEAT2's `expressions`; its 1-D `betas` is not,
+/// even with 300 values in a 300-frame take), or in the Seamless form any
+/// key of `frames` rows (its 1-D `smplh:is_valid`).
+pub fn per_frame(seamless: bool, a: &NpyArray, frames: usize) -> bool {
+    a.shape.first() == Some(&frames) && (a.shape.len() >= 2 || seamless)
+}
+
+/// The Seamless form's `poses` (`frames x 156`) and `trans`, from its parts.
+fn seamless_parts(npz: &Npz) -> Result<(usize, Vec<f64>, Vec<f64>), InputError> {
+    let frames = npz.require(SEAMLESS_POSE[1].0)?.shape[0];
+    let mut parts = Vec::new();
+    for (key, width) in SEAMLESS_POSE
+        .iter()
+        .copied()
+        .chain([(SEAMLESS_TRANSLATION, 3)])
+    {
+        let a = npz.require(key)?;
+        if a.shape != [frames, width] {
+            return Err(InputError::at(
+                key,
+                format!("shape {:?}: expected ({frames}, {width})", a.shape),
+            ));
+        }
+        parts.push(numbers(a, key)?);
+    }
+    let trans = parts.pop().expect("translation");
+    let mut poses = Vec::with_capacity(frames * 156);
+    for f in 0..frames {
+        for (p, (_, width)) in parts.iter().zip(SEAMLESS_POSE) {
+            poses.extend_from_slice(&p[f * width..(f + 1) * width]);
+        }
+    }
+    Ok((frames, poses, trans))
+}
+
+/// The motion of an `.npz` (keys above, or the Seamless form's). Errors
+/// name the key and, for a bad value, the frame; the caller adds the file.
 pub fn parse_motion(npz: Npz) -> Result<SmplMotion, InputError> {
+    if is_seamless(&npz) {
+        let (frames, poses, trans) = seamless_parts(&npz)?;
+        return Ok(SmplMotion {
+            body: Body::SmplH,
+            fps: SEAMLESS_FPS,
+            frames,
+            poses,
+            trans,
+            betas: Vec::new(),
+            npz,
+        });
+    }
     let poses = npz.require("poses")?;
     let (frames, width) = match poses.shape[..] {
         [f, w] => (f, w),

@@ -102,3 +102,78 @@ fn a_body_model_reads_its_tree_and_refuses_a_bad_one() {
     let e = parse_body_model(&n).unwrap_err().to_string();
     assert!(e.starts_with("J_regressor: shape [3, 5]"), "{e}");
 }
+
+/// A take in Seamless Interaction's SMPL-H form: the pose in f32 parts,
+/// `smplh:is_valid` one flag per frame, no frame-rate key.
+fn seamless(frames: usize) -> Npz {
+    let mut n = Npz::default();
+    for (k, (key, width)) in SEAMLESS_POSE.iter().enumerate() {
+        let v = (0..frames * width)
+            .map(|i| (k * 1000 + i) as f32 * 1e-3)
+            .collect();
+        n.set(
+            key,
+            NpyArray {
+                shape: vec![frames, *width],
+                data: NpyData::F32(v),
+            },
+        );
+    }
+    n.set(
+        SEAMLESS_TRANSLATION,
+        NpyArray {
+            shape: vec![frames, 3],
+            data: NpyData::F32(vec![0.5; frames * 3]),
+        },
+    );
+    n.set(
+        "smplh:is_valid",
+        NpyArray {
+            shape: vec![frames],
+            data: NpyData::Bool(vec![true; frames]),
+        },
+    );
+    n
+}
+
+#[test]
+fn seamless_smplh_parts_read_as_poses_and_write_back_in_parts() {
+    let m = parse_motion(seamless(3)).unwrap();
+    assert_eq!((m.body, m.frames, m.fps), (Body::SmplH, 3, SEAMLESS_FPS));
+    assert_eq!(m.poses.len(), 3 * 156);
+    // Frame 1: global_orient's values 3..6, then body_pose's from 1063.
+    assert!((m.poses[156] - 0.003).abs() < 1e-7);
+    assert!((m.poses[156 + 3] - 1.063).abs() < 1e-6);
+    assert!((m.trans[4] - 0.5).abs() < 1e-7);
+    // Written back at 5 frames: the parts in f32, is_valid held, no `poses`.
+    let out = motion_npz(
+        Some(&m),
+        m.body,
+        5,
+        30.0,
+        vec![0.25; 5 * 156],
+        vec![1.0; 15],
+    );
+    assert!(out.get("poses").is_none() && out.get("trans").is_none());
+    let body = out.get("smplh:body_pose").unwrap();
+    assert_eq!(body.shape, [5, 63]);
+    assert!(matches!(&body.data, NpyData::F32(v) if v.iter().all(|&x| x == 0.25)));
+    assert_eq!(out.get("smplh:is_valid").unwrap().shape, [5]);
+    let back = parse_motion(out).unwrap();
+    assert_eq!(back.frames, 5);
+    assert!(back.trans.iter().all(|&t| t == 1.0));
+    // The mean take keeps the form, one frame.
+    let one = mean_take(&m, vec![0.0; 156]);
+    assert_eq!(one.npz.get("smplh:is_valid").unwrap().shape, [1]);
+    assert_eq!(one.npz.get("smplh:left_hand_pose").unwrap().shape, [1, 45]);
+    let mut short = seamless(3);
+    short.set(
+        "smplh:left_hand_pose",
+        NpyArray {
+            shape: vec![2, 45],
+            data: NpyData::F32(vec![0.0; 90]),
+        },
+    );
+    let e = parse_motion(short).unwrap_err().to_string();
+    assert!(e.starts_with("smplh:left_hand_pose: shape [2, 45]"), "{e}");
+}

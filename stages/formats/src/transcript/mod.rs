@@ -7,6 +7,7 @@
 //! | Gentle JSON | `.json`: `{"transcript", "words": [{"word","start","end","case"}]}` | per aligned word |
 //! | TSV | `.tsv`: `start<TAB>end<TAB>word` lines (GENEA 2023 style) | per word |
 //! | Praat TextGrid | `.TextGrid`: the `words` tier (or the first interval tier) | per word |
+//! | Seamless Interaction JSONL (GENEA 2026) | `.jsonl`: `{"words": [{"word","start","end"}], ...}` per line | per word |
 //! | plain text | `.txt` | none |
 //!
 //! Every parser returns the same [`Transcript`]: segments of words, in order,
@@ -14,6 +15,7 @@
 
 mod gentle;
 mod google;
+mod seamless;
 mod sphinx;
 mod text;
 
@@ -43,6 +45,7 @@ pub enum TranscriptFormat {
     Tsv,
     TextGrid,
     Text,
+    SeamlessJsonl,
 }
 
 impl TranscriptFormat {
@@ -54,6 +57,7 @@ impl TranscriptFormat {
             Self::Tsv => "tsv",
             Self::TextGrid => "textgrid",
             Self::Text => "text",
+            Self::SeamlessJsonl => "seamless_jsonl",
         }
     }
 }
@@ -72,7 +76,7 @@ impl Transcript {
 
 /// File extensions that hold transcripts, in the order a generic-layout
 /// corpus prefers them when a recording has several.
-pub const TRANSCRIPT_EXTENSIONS: &[&str] = &["json", "tsv", "textgrid", "txt"];
+pub const TRANSCRIPT_EXTENSIONS: &[&str] = &["json", "jsonl", "tsv", "textgrid", "txt"];
 
 /// Parse a transcript; the form follows from the extension and, for JSON,
 /// from the content.
@@ -86,8 +90,9 @@ pub fn parse(file_name: &str, bytes: &[u8]) -> Result<Transcript, InputError> {
         "tsv" => text::parse_tsv(&utf8(bytes)?),
         "textgrid" => text::parse_textgrid(bytes),
         "txt" => Ok(text::parse_plain(&utf8(bytes)?)),
+        "jsonl" => seamless::parse(&utf8(bytes)?),
         _ => Err(InputError::new(format!(
-            "not a transcript: expected .json, .tsv, .TextGrid or .txt, got '.{ext}'"
+            "not a transcript: expected .json, .jsonl, .tsv, .TextGrid or .txt, got '.{ext}'"
         ))),
     };
     result.map_err(|e| e.in_file(file_name))
@@ -193,7 +198,7 @@ mod tests {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1000))]
         #[test]
         fn never_panics_on_arbitrary_bytes_in_any_form(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..300)) {
-            for name in ["a.json", "a.tsv", "a.TextGrid", "a.txt"] {
+            for name in ["a.json", "a.jsonl", "a.tsv", "a.TextGrid", "a.txt"] {
                 let _ = parse(name, &bytes);
             }
         }

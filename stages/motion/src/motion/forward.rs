@@ -12,7 +12,7 @@
 
 use super::source_position;
 use crate::geometry::fk::{local_rotation, local_translation};
-use crate::geometry::rotation;
+use crate::geometry::rotation::{self, Quat};
 use gesture_formats::bvh::Bvh;
 
 /// The selected joints' motion on the frame grid, for a whole recording.
@@ -38,35 +38,61 @@ pub fn grid_frames(b: &Bvh, fps: f64) -> usize {
 
 /// Sample the selected joints (and the root) on the grid `k / fps`, k < `frames`.
 pub fn sample_on_grid(b: &Bvh, joints: &[usize], fps: f64, frames: usize) -> GridMotion {
-    let src_fps = b.fps();
-    let n = b.num_frames();
-    let mut expmap = Vec::with_capacity(frames * joints.len() * 3);
+    let source = Source {
+        fps: b.fps(),
+        frames: b.num_frames(),
+        rotation: |slot: usize, f: usize| {
+            let j = joints.get(slot).copied().unwrap_or(0);
+            local_rotation(&b.joints[j], b.frame(f))
+        },
+        root_position: |f: usize| local_translation(&b.joints[0], b.frame(f)),
+    };
+    sample(&source, joints.len(), fps, frames)
+}
+
+/// A recording's motion as the sampler reads it, whatever its file: the
+/// local rotation of feature slot `slot` (`slot == joints`: the root) at
+/// source frame `f`, and the root's position there.
+pub struct Source<R, P> {
+    pub fps: f64,
+    pub frames: usize,
+    pub rotation: R,
+    pub root_position: P,
+}
+
+/// [`GridMotion`] of `joints` feature slots (and the root) from `source`:
+/// slerp between the two source frames around each grid instant, then the
+/// exponential map nearest the previous frame's.
+pub fn sample<R, P>(source: &Source<R, P>, joints: usize, fps: f64, frames: usize) -> GridMotion
+where
+    R: Fn(usize, usize) -> Quat,
+    P: Fn(usize) -> [f64; 3],
+{
+    let n = source.frames;
+    let mut expmap = Vec::with_capacity(frames * joints * 3);
     let mut root_position = Vec::with_capacity(frames);
     let mut root_rotation = Vec::with_capacity(frames);
-    let mut prev = vec![[0.0; 3]; joints.len() + 1];
+    let mut prev = vec![[0.0; 3]; joints + 1];
     for k in 0..frames {
-        let (i, u) = source_position(k as f64 / fps, src_fps, n);
-        let (fa, fb) = (b.frame(i), b.frame((i + 1).min(n - 1)));
-        let q_at = |j: usize| {
-            let qa = local_rotation(&b.joints[j], fa);
+        let (i, u) = source_position(k as f64 / fps, source.fps, n);
+        let (fa, fb) = (i, (i + 1).min(n - 1));
+        let q_at = |slot: usize| {
+            let qa = (source.rotation)(slot, fa);
             if u == 0.0 {
                 qa
             } else {
-                rotation::slerp(qa, local_rotation(&b.joints[j], fb), u)
+                rotation::slerp(qa, (source.rotation)(slot, fb), u)
             }
         };
-        for (slot, &j) in joints.iter().enumerate() {
-            let r = rotation::quat_to_expmap_near(q_at(j), prev[slot]);
-            prev[slot] = r;
+        for (slot, last) in prev.iter_mut().enumerate().take(joints) {
+            let r = rotation::quat_to_expmap_near(q_at(slot), *last);
+            *last = r;
             expmap.extend_from_slice(&r);
         }
-        let r = rotation::quat_to_expmap_near(q_at(0), prev[joints.len()]);
-        prev[joints.len()] = r;
+        let r = rotation::quat_to_expmap_near(q_at(joints), prev[joints]);
+        prev[joints] = r;
         root_rotation.push(r);
-        let (pa, pb) = (
-            local_translation(&b.joints[0], fa),
-            local_translation(&b.joints[0], fb),
-        );
+        let (pa, pb) = ((source.root_position)(fa), (source.root_position)(fb));
         root_position.push([0, 1, 2].map(|c| pa[c] + u * (pb[c] - pa[c])));
     }
     GridMotion {

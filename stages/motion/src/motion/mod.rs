@@ -54,6 +54,14 @@ pub struct MotionParams {
     /// How far a sentence may run past the end of the motion before it is
     /// dropped rather than padded with the last frame, s.
     pub end_tolerance_s: f64,
+    /// SMPL-X / SMPL-H corpora: the body model file (the smplx package's
+    /// `.npz`; licence-gated, never shipped) whose rest joints, shaped by
+    /// each take's betas, give the joint positions of the evaluation and
+    /// the previews. Empty: no positions for SMPL motion (those stages say
+    /// so). Not read by the `motion` stage, and left out of the params
+    /// when empty so that builds keep their keys.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub body_model: String,
 }
 
 impl Default for MotionParams {
@@ -61,6 +69,7 @@ impl Default for MotionParams {
         Self {
             joints: PAPER_JOINTS.map(String::from).to_vec(),
             end_tolerance_s: 0.1,
+            body_model: String::new(),
         }
     }
 }
@@ -88,7 +97,7 @@ pub fn select_joints(b: &Bvh, names: &[String]) -> Result<Vec<usize>, InputError
 }
 
 /// Where grid frame time `t` falls between source frames: (index, weight of the next).
-fn source_position(t: f64, src_fps: f64, src_frames: usize) -> (usize, f64) {
+pub(crate) fn source_position(t: f64, src_fps: f64, src_frames: usize) -> (usize, f64) {
     let pos = t * src_fps;
     // Snap times that are on a source frame up to float noise (20 fps from 60).
     let pos = if (pos - pos.round()).abs() < 1e-6 {

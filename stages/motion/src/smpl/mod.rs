@@ -6,6 +6,8 @@
 //! Units: the body model and `trans` are in metres, the BVH in centimetres
 //! (as the GENEA BVH files and our evaluation use them).
 
+pub mod grid;
+
 use gesture_formats::bvh::{Bvh, Channel, Joint};
 use gesture_formats::smpl::{BodyModel, SmplMotion};
 

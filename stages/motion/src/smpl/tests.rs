@@ -226,3 +226,61 @@ print(" ".join(repr(float(x)) for x in out))
     println!("against numpy: worst {worst:e} m");
     assert!(worst < 1e-12, "worst {worst:e} m");
 }
+
+#[test]
+fn grid_exp_maps_come_from_the_axis_angles_and_go_back_to_them() {
+    use crate::geometry::rotation::{angle_between, expmap_to_quat};
+    use grid::{UPPER_BODY, mean_pose, poses_from_grid, sample_on_grid, select_joints};
+    let m = random_motion(40);
+    let names: Vec<String> = UPPER_BODY.map(String::from).to_vec();
+    let joints = select_joints(m.body, &names).unwrap();
+    assert_eq!(joints[0], 3, "spine1 is poses joint 3");
+    let e = select_joints(m.body, &["Spine".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("joint 'Spine' is not an smplh joint"), "{e}");
+    // At the source rate every grid frame is a source frame: the same rotations.
+    let g = sample_on_grid(&m, &joints, m.fps, grid::grid_frames(&m, m.fps));
+    assert_eq!(g.frames, 40);
+    let w = 52 * 3;
+    let at = |v: &[f64], i: usize| expmap_to_quat([v[i], v[i + 1], v[i + 2]]);
+    for f in 0..40 {
+        for (s, &j) in joints.iter().enumerate() {
+            let d = angle_between(
+                at(&m.poses, f * w + j * 3),
+                at(&g.expmap, (f * joints.len() + s) * 3),
+            );
+            assert!(d < 1e-12, "frame {f} joint {j}: {d}");
+        }
+        assert!((g.root_position[f][1] - m.trans[f * 3 + 1] * CM_PER_M).abs() < 1e-12);
+    }
+    // And back: canonical axis-angles equal to the source's (angles below pi).
+    let rest = mean_pose(&m);
+    assert_eq!(rest.len(), w);
+    let back = poses_from_grid(&rest, &joints, &g.expmap, m.fps, m.fps, 40).unwrap();
+    for f in 0..40 {
+        for j in 0..52 {
+            let want = if joints.contains(&j) {
+                &m.poses[f * w + j * 3..][..3]
+            } else {
+                &rest[j * 3..][..3]
+            };
+            for x in 0..3 {
+                assert!(
+                    (back[f * w + j * 3 + x] - want[x]).abs() < 1e-12,
+                    "frame {f} joint {j}"
+                );
+            }
+        }
+    }
+    // Half-way between two grid frames: the slerp midpoint.
+    let half = poses_from_grid(&rest, &joints, &g.expmap, m.fps, 2.0 * m.fps, 3).unwrap();
+    let j = joints[0];
+    let (a, b, mid) = (
+        at(&m.poses, j * 3),
+        at(&m.poses, w + j * 3),
+        at(&half, w + j * 3),
+    );
+    assert!((angle_between(a, mid) - angle_between(mid, b)).abs() < 1e-9);
+    assert!(poses_from_grid(&rest, &joints, &g.expmap[..5], m.fps, m.fps, 1).is_err());
+}

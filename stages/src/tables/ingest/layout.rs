@@ -1,19 +1,25 @@
 //! Which files of a corpus folder belong to which recording.
 //!
-//! Three layouts are recognised, from a listing of the folder's files
+//! Four layouts are recognised, from a listing of the folder's files
 //! (relative paths with `/` separators):
 //!
+//! - **BEAT2** (BEAT-X, as PantoMatrix's loaders read it):
+//!   `wave16k/NAME.wav`, `smplxflame_30/NAME.npz` (SMPL-X),
+//!   `textgrid/NAME.TextGrid`, and the split in `train_test_split.csv`
+//!   (columns `id`, `type`; [`super::split::parse_split_csv`]).
 //! - **GENEA 2020 release root**: `Training_data/` and/or `Test_data/`, each in
 //!   the GENEA layout below; `subset` is the folder name.
-//! - **GENEA 2020 / Trinity**: `Audio/NAME.wav`, `Motion/NAME.bvh`,
+//! - **GENEA 2020 / Trinity**: `Audio/NAME.wav`, `Motion/NAME.{bvh,npz}`,
 //!   `Transcripts/NAME.{json,tsv,TextGrid,txt}`.
-//! - **generic**: `NAME.wav` with optional `NAME.bvh` and a transcript
-//!   `NAME.{json,tsv,TextGrid,txt}` side by side at the top level.
+//! - **generic**: `NAME.wav` with optional motion `NAME.bvh` or `NAME.npz`
+//!   (SMPL-X / SMPL-H) and a transcript `NAME.{json,tsv,TextGrid,txt}` side
+//!   by side at the top level.
 //!
 //! Audio is what makes a recording; motion and transcript are optional. A
 //! motion or transcript file without audio is reported, not dropped
 //! silently. When a recording has several transcripts the first of
-//! json, tsv, TextGrid, txt is used. Extensions match in any case.
+//! json, tsv, TextGrid, txt is used; of two motion files the BVH, the other
+//! reported. Extensions match in any case.
 
 use std::collections::BTreeMap;
 
@@ -22,6 +28,7 @@ use gesture_formats::transcript::TRANSCRIPT_EXTENSIONS;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {
+    Beat2,
     GeneaRelease,
     Genea,
     Generic,
@@ -30,9 +37,10 @@ pub enum Layout {
 impl Layout {
     pub fn as_str(self) -> &'static str {
         match self {
+            Layout::Beat2 => "BEAT2 (wave16k/, smplxflame_30/, textgrid/, train_test_split.csv)",
             Layout::GeneaRelease => "GENEA 2020 release (Training_data/, Test_data/)",
             Layout::Genea => "GENEA 2020 (Audio/, Motion/, Transcripts/)",
-            Layout::Generic => "generic (NAME.wav + NAME.bvh + transcript)",
+            Layout::Generic => "generic (NAME.wav + NAME.bvh or NAME.npz + transcript)",
         }
     }
 }
@@ -54,9 +62,18 @@ pub struct Discovery {
     pub recordings: Vec<RecordingFiles>,
     /// Files that belong to no recording, by the id they would have had.
     pub orphans: Vec<(String, InputError)>,
+    /// The layout's split file (BEAT2's `train_test_split.csv`), if present.
+    pub split_file: Option<String>,
 }
 
 const SUBSETS: &[&str] = &["Training_data", "Test_data"];
+/// Motion file extensions, the preferred first.
+const MOTION_EXTENSIONS: &[&str] = &["bvh", "npz"];
+/// BEAT2's folders and split file.
+const BEAT2_AUDIO: &str = "wave16k";
+const BEAT2_MOTION: &str = "smplxflame_30";
+const BEAT2_TRANSCRIPTS: &str = "textgrid";
+pub const BEAT2_SPLIT: &str = "train_test_split.csv";
 
 /// The release subset a recording's file lies in (`Test_data/Audio/x.wav`
 /// -> `Test_data`), as [`discover`] assigns it: only the release layout has
@@ -83,8 +100,24 @@ pub fn discover(files: &[String]) -> Discovery {
         layout: Layout::Generic,
         recordings: Vec::new(),
         orphans: Vec::new(),
+        split_file: None,
     };
-    if SUBSETS.iter().any(|s| in_dir(s)) {
+    if in_dir(BEAT2_AUDIO) || in_dir(BEAT2_MOTION) {
+        d.layout = Layout::Beat2;
+        d.split_file = files
+            .iter()
+            .find(|f| f.eq_ignore_ascii_case(BEAT2_SPLIT))
+            .cloned();
+        let part = group(
+            under(files, BEAT2_AUDIO, &["wav"]),
+            under(files, BEAT2_MOTION, &["npz"]),
+            under(files, BEAT2_TRANSCRIPTS, TRANSCRIPT_EXTENSIONS),
+            "",
+            None,
+            true,
+        );
+        merge(&mut d, part);
+    } else if SUBSETS.iter().any(|s| in_dir(s)) {
         d.layout = Layout::GeneaRelease;
         for subset in SUBSETS {
             let Some(prefix) = files
@@ -114,7 +147,9 @@ pub fn discover(files: &[String]) -> Discovery {
             .collect();
         let part = group(
             top.iter().copied().filter(|f| has_ext(f, &["wav"])),
-            top.iter().copied().filter(|f| has_ext(f, &["bvh"])),
+            top.iter()
+                .copied()
+                .filter(|f| has_ext(f, MOTION_EXTENSIONS)),
             top.iter()
                 .copied()
                 .filter(|f| has_ext(f, TRANSCRIPT_EXTENSIONS)),
@@ -144,22 +179,28 @@ fn merge(d: &mut Discovery, part: (Vec<RecordingFiles>, Vec<(String, InputError)
     d.orphans.extend(part.1);
 }
 
+/// The files directly in folder `dir` (any case) with one of `exts`.
+fn under<'a>(
+    files: &'a [String],
+    dir: &'a str,
+    exts: &'a [&'a str],
+) -> impl Iterator<Item = &'a str> {
+    files.iter().filter_map(move |f| {
+        let (d, name) = f.split_once('/')?;
+        (d.eq_ignore_ascii_case(dir) && !name.contains('/') && has_ext(name, exts))
+            .then_some(f.as_str())
+    })
+}
+
 fn genea(
     files: &[String],
     prefix: &str,
     subset: Option<&str>,
 ) -> (Vec<RecordingFiles>, Vec<(String, InputError)>) {
-    let under = |dir: &'static str, exts: &'static [&'static str]| {
-        files.iter().filter_map(move |f| {
-            let (d, name) = f.split_once('/')?;
-            (d.eq_ignore_ascii_case(dir) && !name.contains('/') && has_ext(name, exts))
-                .then_some(f.as_str())
-        })
-    };
     group(
-        under("Audio", &["wav"]),
-        under("Motion", &["bvh"]),
-        under("Transcripts", TRANSCRIPT_EXTENSIONS),
+        under(files, "Audio", &["wav"]),
+        under(files, "Motion", MOTION_EXTENSIONS),
+        under(files, "Transcripts", TRANSCRIPT_EXTENSIONS),
         prefix,
         subset,
         true,
@@ -186,10 +227,22 @@ fn group<'a>(
             transcript: None,
         });
     }
-    for m in motion {
+    let mut ms: Vec<&str> = motion.collect();
+    ms.sort_by_key(|m| MOTION_EXTENSIONS.iter().position(|e| has_ext(m, &[e])));
+    for m in ms {
+        let path = format!("{prefix}{m}");
         match recs.get_mut(stem(m)) {
-            Some(r) => r.motion = Some(format!("{prefix}{m}")),
-            None => orphans.push(orphan(stem(m), &format!("{prefix}{m}"), "motion")),
+            Some(r) if r.motion.is_none() => r.motion = Some(path),
+            Some(r) => orphans.push((
+                r.id.clone(),
+                InputError::new(format!(
+                    "a second motion file for '{}'; {} is used",
+                    r.id,
+                    r.motion.as_deref().unwrap_or_default()
+                ))
+                .in_file(&path),
+            )),
+            None => orphans.push(orphan(stem(m), &path, "motion")),
         }
     }
     let mut ts: Vec<&str> = transcripts.collect();
@@ -291,6 +344,42 @@ mod tests {
         for r in &d.recordings {
             assert_eq!(subset_of(&r.audio), r.subset.as_deref(), "{}", r.audio);
         }
+    }
+
+    #[test]
+    fn beat2_layout_has_its_folders_and_split_file() {
+        let d = discover(&list(&[
+            "wave16k/2_scott_0_1_1.wav",
+            "wave16k/2_scott_0_2_2.wav",
+            "smplxflame_30/2_scott_0_1_1.npz",
+            "smplxflame_30/2_scott_0_9_9.npz",
+            "textgrid/2_scott_0_1_1.TextGrid",
+            "train_test_split.csv",
+            "weights/vq.bin",
+        ]));
+        assert_eq!(d.layout, Layout::Beat2);
+        assert_eq!(d.split_file.as_deref(), Some("train_test_split.csv"));
+        assert_eq!(d.recordings.len(), 2);
+        let r = &d.recordings[0];
+        assert_eq!(r.motion.as_deref(), Some("smplxflame_30/2_scott_0_1_1.npz"));
+        assert_eq!(
+            r.transcript.as_deref(),
+            Some("textgrid/2_scott_0_1_1.TextGrid")
+        );
+        assert_eq!(d.recordings[1].motion, None);
+        assert_eq!(d.orphans.len(), 1, "{:?}", d.orphans);
+        assert!(d.orphans[0].1.to_string().contains("2_scott_0_9_9.npz"));
+    }
+
+    #[test]
+    fn npz_motion_sits_beside_the_audio_and_a_bvh_wins() {
+        let d = discover(&list(&["a.wav", "a.npz", "b.wav", "b.npz", "b.bvh"]));
+        assert_eq!(d.layout, Layout::Generic);
+        assert_eq!(d.recordings[0].motion.as_deref(), Some("a.npz"));
+        assert_eq!(d.recordings[1].motion.as_deref(), Some("b.bvh"));
+        assert_eq!(d.orphans.len(), 1);
+        let e = d.orphans[0].1.to_string();
+        assert!(e.contains("b.npz") && e.contains("b.bvh is used"), "{e}");
     }
 
     #[test]

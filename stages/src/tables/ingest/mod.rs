@@ -1,7 +1,8 @@
 //! Stage `ingest`: corpus files -> table `recordings`.
 //!
 //! For one recording it checks the audio (header and every sample), parses
-//! the BVH (hierarchy and every frame) and the transcript, compares audio and
+//! the motion (a BVH's hierarchy and every frame, or an SMPL `.npz`'s
+//! arrays) and the transcript, compares audio and
 //! motion durations, assigns the split, and validates the transcript's word
 //! times against each other and the audio. Bad times do not fail the
 //! recording: the word carries a `time_error` and the segment stage drops the
@@ -22,13 +23,14 @@ use arrow_schema::{DataType, Fields};
 use gesture_schemas::RECORDINGS;
 use serde::{Deserialize, Serialize};
 
-pub use layout::{Discovery, Layout, RecordingFiles, discover, subset_of};
-pub use split::SplitRules;
+pub use layout::{BEAT2_SPLIT, Discovery, Layout, RecordingFiles, discover, subset_of};
+pub use split::{SplitRules, parse_split_csv};
 
 use gesture_core::error::{InputError, Issue};
 use gesture_core::output::ShardOutput;
 use gesture_formats::transcript::{self, Transcript};
-use gesture_formats::{bvh, wav};
+use gesture_formats::wav;
+use gesture_motion::source::SourceMotion;
 
 /// Version of the ingest code; bump when its output changes for the same input.
 pub const VERSION: u32 = 1;
@@ -67,6 +69,9 @@ pub struct SourceFile<'a> {
 pub struct RecordingSource<'a> {
     pub id: &'a str,
     pub subset: Option<&'a str>,
+    /// The split a layout's split file lists for the recording (BEAT2's
+    /// `train_test_split.csv`); None: the [`SplitRules`] decide.
+    pub listed_split: Option<&'a str>,
     pub audio: SourceFile<'a>,
     pub motion: Option<SourceFile<'a>>,
     pub transcript: Option<SourceFile<'a>>,
@@ -103,12 +108,12 @@ pub fn ingest_parsed(
     let motion = src
         .motion
         .map(|m| {
-            let b = bvh::parse(&String::from_utf8_lossy(m.bytes)).map_err(|e| e.in_file(m.path))?;
+            let b = SourceMotion::parse(m.path, m.bytes)?;
             Ok::<_, InputError>(MotionInfo {
                 fps: b.fps(),
-                frames: b.num_frames(),
-                joints: b.joints.len(),
-                channels: b.channels_per_frame(),
+                frames: b.frames(),
+                joints: b.joints(),
+                channels: b.values_per_frame(),
             })
         })
         .transpose()?;
@@ -134,7 +139,9 @@ pub fn ingest_parsed(
         .map(|t| word_time_errors(t, audio_s, params.word_time_tolerance_s))
         .unwrap_or_default();
 
-    let split = params.split.assign(src.id, src.subset);
+    let split = src
+        .listed_split
+        .unwrap_or_else(|| params.split.assign(src.id, src.subset));
     let batch = recording_batch(
         src,
         &audio,
@@ -345,6 +352,7 @@ mod tests {
         let src = RecordingSource {
             id: "Recording_002",
             subset: None,
+            listed_split: None,
             audio: SourceFile {
                 path: "Audio/Recording_002.wav",
                 bytes: audio,

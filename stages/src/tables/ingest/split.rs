@@ -1,5 +1,6 @@
 //! Which split (train | dev | test) a recording belongs to.
 
+use gesture_core::error::InputError;
 use serde::{Deserialize, Serialize};
 
 /// Rules, applied in order: a recording from one of `test_subsets` (the
@@ -64,9 +65,99 @@ pub fn glob_match(pattern: &str, text: &str) -> bool {
     p[pi..].iter().all(|&c| c == '*')
 }
 
+/// The splits listed in BEAT2's `train_test_split.csv` (`path` names it in
+/// errors): a header naming the columns `id` and `type`, then one recording
+/// per line. `type` `train` is train, `val` dev, `test` test, and
+/// `additional` (BEAT2's extra takes, which PantoMatrix's loaders leave out
+/// unless asked) train. A listed split wins over the [`SplitRules`]; a
+/// recording the file does not list takes the rules'.
+pub fn parse_split_csv(
+    path: &str,
+    text: &str,
+) -> Result<std::collections::BTreeMap<String, &'static str>, InputError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| InputError::new("empty: expected a header line `id,type`").in_file(path))?;
+    let names: Vec<String> = header
+        .split(',')
+        .map(|c| c.trim().trim_matches('"').to_ascii_lowercase())
+        .collect();
+    let column = |n: &str| {
+        names.iter().position(|c| c == n).ok_or_else(|| {
+            InputError::new(format!(
+                "line 1: no column '{n}' in the header (has: {})",
+                names.join(", ")
+            ))
+            .in_file(path)
+        })
+    };
+    let (id_col, type_col) = (column("id")?, column("type")?);
+    let mut out = std::collections::BTreeMap::new();
+    for (i, line) in lines {
+        let cells: Vec<&str> = line
+            .split(',')
+            .map(|c| c.trim().trim_matches('"'))
+            .collect();
+        let at = |c: usize| {
+            cells.get(c).copied().ok_or_else(|| {
+                InputError::new(format!(
+                    "line {}: {} values, the header names {}",
+                    i + 1,
+                    cells.len(),
+                    names.len()
+                ))
+                .in_file(path)
+            })
+        };
+        let split = match at(type_col)? {
+            "train" | "additional" => "train",
+            "val" => "dev",
+            "test" => "test",
+            other => {
+                return Err(InputError::new(format!(
+                    "line {}: type '{other}': expected train, val, test or additional",
+                    i + 1
+                ))
+                .in_file(path));
+            }
+        };
+        out.insert(at(id_col)?.to_string(), split);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn beat2_split_file_maps_its_types() {
+        let text = "id,type\n2_scott_0_1_1,train\n2_scott_0_2_2,val\n\n2_scott_0_3_3,test\n2_scott_0_4_4,additional\n";
+        let m = parse_split_csv("train_test_split.csv", text).unwrap();
+        assert_eq!(m["2_scott_0_1_1"], "train");
+        assert_eq!(m["2_scott_0_2_2"], "dev");
+        assert_eq!(m["2_scott_0_3_3"], "test");
+        assert_eq!(m["2_scott_0_4_4"], "train");
+        let e = parse_split_csv("s.csv", "id,type\na,train\nb,holdout\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.csv") && e.contains("line 3") && e.contains("holdout"),
+            "{e}"
+        );
+        let e = parse_split_csv("s.csv", "name,type\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no column 'id'"), "{e}");
+        let e = parse_split_csv("s.csv", "type,id\ntrain\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2: 1 values"), "{e}");
+    }
 
     #[test]
     fn default_rules_follow_the_baseline() {

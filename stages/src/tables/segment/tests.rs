@@ -21,6 +21,7 @@ fn recordings(transcript_path: &str, transcript: &str, seconds: f64) -> RecordBa
     let src = RecordingSource {
         id: "Rec",
         subset: None,
+        listed_split: None,
         audio: SourceFile {
             path: "Rec.wav",
             bytes: &audio,
