@@ -10,7 +10,7 @@ use std::process::{Command, Output};
 
 use gesture_formats::npz::{self, NpyData};
 use gesture_formats::smpl::{self, SmplMotion};
-use gesture_motion::smpl::grid::{UPPER_BODY, select_joints};
+use gesture_motion::smpl::grid::{UPPER_BODY, mean_pose, select_joints};
 use gesture_test_support as support;
 
 mod smpl_support;
@@ -154,6 +154,27 @@ fn a_beat2_corpus_runs_every_stage_and_renders_npz_of_its_form() {
                 .collect()
         };
         assert_eq!(keys(&out), keys(&source), "{name}");
+        // Shapes: per-frame keys with the render's rows, the rest as they are.
+        for (k, a) in &source.npz.arrays {
+            let mut want = a.shape.clone();
+            if a.shape.len() >= 2 && a.shape[0] == source.frames {
+                want[0] = out.frames;
+            }
+            assert_eq!(out.npz.get(k).unwrap().shape, want, "{name}: {k}");
+        }
+        // The joints the model does not drive hold the reference take's
+        // (the first training recording's) mean rotation.
+        let reference = read_motion(&data.join(format!("smplxflame_30/{}.npz", pieces[0].0)));
+        let mean = mean_pose(&reference);
+        let w = 55 * 3;
+        for f in [0, out.frames / 2, out.frames - 1] {
+            for j in [0, 1, 4, 22, 30] {
+                for x in 0..3 {
+                    let d = out.poses[f * w + j * 3 + x] - mean[j * 3 + x];
+                    assert!(d.abs() < 1e-6, "{name} frame {f} joint {j}: {d}");
+                }
+            }
+        }
         assert_eq!(out.betas, source.betas);
         let expressions = out.npz.get("expressions").unwrap();
         assert_eq!(expressions.shape, [out.frames, 100]);

@@ -99,7 +99,8 @@ pub fn convert(
                 ))
             })?;
             let frames = b.num_frames();
-            let out = smpl::motion_npz(reference.as_ref(), body, frames, b.fps(), poses, trans);
+            let out = smpl::motion_npz(reference.as_ref(), body, frames, b.fps(), poses, trans)
+                .map_err(|e| input_error(output, e))?;
             let bytes = npz::write(&out).map_err(|e| input_error(output, e))?;
             write_atomic(output, &bytes)?;
             let found = names.iter().filter(|n| b.joint_index(n).is_some()).count();

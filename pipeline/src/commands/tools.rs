@@ -170,7 +170,19 @@ pub fn features_to_bvh(a: &Features2Bvh<'_>) -> Result<String, PipelineError> {
             ));
         }
     };
-    if is_npz(&a.skeleton.display().to_string()) {
+    let npz_skeleton = is_npz(&a.skeleton.display().to_string());
+    if npz_skeleton != is_npz(&a.output.display().to_string()) {
+        let (skeleton, writes) = if npz_skeleton {
+            ("an .npz", ".npz")
+        } else {
+            ("a BVH", "a BVH")
+        };
+        return Err(other(format!(
+            "{skeleton} skeleton writes {writes}: -o {} names the other form",
+            a.output.display()
+        )));
+    }
+    if npz_skeleton {
         return features_to_npz(a, &joints, &expmap, fps_in, &chosen);
     }
     let skeleton = read_bvh(a.skeleton)?;
@@ -241,7 +253,8 @@ fn features_to_npz(
     }
     let width = reference.body.joints().len() * 3;
     let (pose, trans) = if a.mean_pose {
-        let m = gesture_formats::smpl::mean_take(&reference, grid::mean_pose(&reference));
+        let m = gesture_formats::smpl::mean_take(&reference, grid::mean_pose(&reference))
+            .map_err(|e| input_error(a.skeleton, e))?;
         (m.poses, m.trans)
     } else {
         (
@@ -267,7 +280,8 @@ fn features_to_npz(
         fps_out,
         poses,
         trans,
-    );
+    )
+    .map_err(|e| input_error(a.output, e))?;
     let bytes = gesture_formats::npz::write(&npz).map_err(|e| input_error(a.output, e))?;
     write_atomic(a.output, &bytes)?;
     Ok(format!(

@@ -28,24 +28,19 @@ pub const DEFAULT_CONFIG: &str = include_str!("../../../data/gesture.toml");
 /// smplx package's names, over the default for a corpus of `.npz` motion.
 pub const SMPL_CONFIG: &str = include_str!("../../../data/smpl.toml");
 
-/// Whether the corpus folder's motion is SMPL-family `.npz`: the BEAT2
-/// layout (`smplxflame_30/`), or `.npz` files at the top level or in a
-/// `Motion/` folder (of the GENEA layout or a release subset).
+/// Whether the corpus folder's motion is SMPL-family `.npz`: the motion
+/// files that ingest's discovery picks (the same layouts and case rules;
+/// of a BVH and an npz of one name the BVH) are npz, for at least one
+/// recording. A folder that cannot be listed is not.
 pub fn corpus_is_smpl(data_dir: &Path) -> bool {
-    let has_npz = |dir: &Path| {
-        std::fs::read_dir(dir).is_ok_and(|entries| {
-            entries.flatten().any(|e| {
-                e.path()
-                    .extension()
-                    .is_some_and(|x| x.eq_ignore_ascii_case("npz"))
-            })
-        })
+    let Ok(files) = crate::engine::fsutil::list_files(data_dir, 3) else {
+        return false;
     };
-    data_dir.join("smplxflame_30").is_dir()
-        || has_npz(data_dir)
-        || ["Motion", "Training_data/Motion", "Test_data/Motion"]
-            .iter()
-            .any(|m| has_npz(&data_dir.join(m)))
+    gesture_stages::tables::ingest::discover(&files)
+        .recordings
+        .iter()
+        .filter_map(|r| r.motion.as_deref())
+        .any(gesture_motion::source::is_npz)
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -223,6 +218,10 @@ mod tests {
         let c = Config::layered(None, Some(d.path())).unwrap();
         assert_eq!(c.motion.joints, Config::default().motion.joints);
         std::fs::create_dir(d.path().join("smplxflame_30")).unwrap();
+        std::fs::create_dir(d.path().join("wave16k")).unwrap();
+        std::fs::write(d.path().join("wave16k/a.wav"), b"").unwrap();
+        assert!(!corpus_is_smpl(d.path()), "audio without motion");
+        std::fs::write(d.path().join("smplxflame_30/a.npz"), b"").unwrap();
         assert!(corpus_is_smpl(d.path()));
         let c = Config::layered(None, Some(d.path())).unwrap();
         let upper: Vec<String> = gesture_motion::smpl::grid::UPPER_BODY
@@ -243,9 +242,17 @@ mod tests {
         .unwrap();
         let c = Config::layered(None, Some(d.path())).unwrap();
         assert_eq!(c.motion.joints, ["neck"]);
+        // A BVH corpus with a stray npz stays a BVH corpus; an npz of its own is not.
         let g = tempfile::tempdir().unwrap();
-        std::fs::create_dir(g.path().join("Motion")).unwrap();
+        for dir in ["Audio", "Motion"] {
+            std::fs::create_dir(g.path().join(dir)).unwrap();
+        }
+        std::fs::write(g.path().join("Audio/a.wav"), b"").unwrap();
+        std::fs::write(g.path().join("Motion/a.bvh"), b"").unwrap();
         std::fs::write(g.path().join("Motion/a.NPZ"), b"").unwrap();
+        assert!(!corpus_is_smpl(g.path()));
+        std::fs::write(g.path().join("Audio/b.wav"), b"").unwrap();
+        std::fs::write(g.path().join("Motion/b.NPZ"), b"").unwrap();
         assert!(corpus_is_smpl(g.path()));
     }
 

@@ -54,6 +54,25 @@ impl StageDef for Ingest {
             .split_file
             .as_ref()
             .map(|f| (f.clone(), corpus_fingerprint(ctx, f)));
+        let mut warnings: Vec<IssueRecord> = Vec::new();
+        match &found.split_file {
+            // A malformed split file is one error here, not one per shard.
+            Some(f) => {
+                let text = ctx
+                    .read_corpus_text(f)
+                    .map_err(|e| PipelineError::Other(e.to_string()))?;
+                ingest::parse_split_csv(f, &text)
+                    .map_err(|e| PipelineError::Other(e.to_string()))?;
+            }
+            None if found.layout == ingest::Layout::Beat2 => {
+                let e = gesture_core::InputError::new(format!(
+                    "no {}: every recording's split comes from [ingest.split]'s rules",
+                    ingest::BEAT2_SPLIT
+                ));
+                warnings.push(IssueRecord::new("corpus", Severity::Warning, None, &e));
+            }
+            None => {}
+        }
         if found.recordings.is_empty() {
             return Err(PipelineError::Other(format!(
                 "no recordings in {}: expected wave16k/NAME.wav (BEAT2 layout), Audio/NAME.wav (GENEA 2020 \
@@ -79,11 +98,12 @@ impl StageDef for Ingest {
                 PlannedShard { id: r.id, inputs }
             })
             .collect();
-        let warnings = found
-            .orphans
-            .iter()
-            .map(|(id, e)| IssueRecord::new(id, Severity::Warning, None, e))
-            .collect();
+        warnings.extend(
+            found
+                .orphans
+                .iter()
+                .map(|(id, e)| IssueRecord::new(id, Severity::Warning, None, e)),
+        );
         Ok(Plan { shards, warnings })
     }
 

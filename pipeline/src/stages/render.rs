@@ -205,9 +205,9 @@ fn reference(
     p: &RenderParams,
 ) -> Result<(String, SourceMotion), InputError> {
     let (file, bytes) = if !p.reference.is_empty() {
-        let bytes = ctx
-            .read_corpus(&p.reference)
-            .map_err(|e| InputError::new(format!("the reference BVH ([render] reference): {e}")))?;
+        let bytes = ctx.read_corpus(&p.reference).map_err(|e| {
+            InputError::new(format!("the reference motion ([render] reference): {e}"))
+        })?;
         (p.reference.clone(), bytes)
     } else {
         // Every recordings shard is an input (they name and hash the BVH files).
@@ -314,7 +314,7 @@ impl PosedSmpl {
         check_mean(&mean, indices.len())?;
         let pose = smpl_mean_pose(reference);
         Ok(Self {
-            reference: smpl::mean_take(reference, pose),
+            reference: smpl::mean_take(reference, pose)?,
             joints: indices,
             mean,
         })
@@ -343,7 +343,7 @@ pub fn render_smpl(
         fps_out,
         poses.clone(),
         trans.clone(),
-    );
+    )?;
     Ok(SmplMotion {
         body: r.body,
         fps: fps_out,

@@ -78,6 +78,20 @@ impl SourceMotion {
         }
     }
 
+    /// Whether every source frame from `t0` to `t1` s is valid (the Seamless
+    /// form's `smplh:is_valid`; a BVH's frames always are).
+    pub fn valid_between(&self, t0: f64, t1: f64) -> bool {
+        let Self::Smpl(m) = self else {
+            return true;
+        };
+        let Some(valid) = smpl::valid_frames(m) else {
+            return true;
+        };
+        let first = (t0 * m.fps).floor().max(0.0) as usize;
+        let last = ((t1 * m.fps).ceil().max(0.0) as usize).min(m.frames.saturating_sub(1));
+        (first..=last).all(|f| valid.get(f).copied().unwrap_or(true))
+    }
+
     /// Indices of `names` (BVH joints, or the body's joints in `poses` order).
     pub fn select_joints(&self, names: &[String]) -> Result<Vec<usize>, InputError> {
         match self {
@@ -146,4 +160,44 @@ pub fn check_body_model(model: &BodyModel, body: smpl::Body) -> Result<(), Input
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gesture_formats::npz::{NpyArray, NpyData, Npz};
+
+    #[test]
+    fn invalid_frames_are_found_between_two_times() {
+        // A Seamless-form take of 30 frames at 30 Hz, frames 10-12 invalid.
+        let mut n = Npz::default();
+        for (key, width) in smpl::SEAMLESS_POSE
+            .iter()
+            .chain(&[(smpl::SEAMLESS_TRANSLATION, 3)])
+        {
+            n.set(
+                key,
+                NpyArray {
+                    shape: vec![30, *width],
+                    data: NpyData::F32(vec![0.0; 30 * width]),
+                },
+            );
+        }
+        n.set(
+            smpl::SEAMLESS_VALID,
+            NpyArray {
+                shape: vec![30],
+                data: NpyData::Bool((0..30).map(|f| !(10..=12).contains(&f)).collect()),
+            },
+        );
+        let m = SourceMotion::Smpl(smpl::parse_motion(n).unwrap());
+        assert!(m.valid_between(0.0, 0.3));
+        assert!(!m.valid_between(0.3, 0.34));
+        assert!(
+            !m.valid_between(0.41, 0.5),
+            "frame 12 (0.40 s) is the one at 0.41 s"
+        );
+        assert!(m.valid_between(0.45, 0.9));
+        assert!(m.valid_between(0.45, 5.0), "past the end: the last frame");
+    }
 }

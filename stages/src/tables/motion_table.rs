@@ -78,7 +78,16 @@ pub fn motion_table(
         let count = i64::from(count);
         let end_frame = first + count;
         let overshoot_s = (end_frame - grid.frames as i64) as f64 / f;
-        if first < 0 || overshoot_s > params.end_tolerance_s {
+        if !b.valid_between(first as f64 / f, (end_frame - 1) as f64 / f) {
+            issues.push(Issue::dropped(
+                id,
+                InputError::new(
+                    "the motion marks frames of this sentence invalid (smplh:is_valid); sentence dropped",
+                ),
+            ));
+            continue;
+        }
+        if grid.frames == 0 || first < 0 || overshoot_s > params.end_tolerance_s {
             let g = FrameGrid::new(f);
             issues.push(Issue::dropped(
                 id,

@@ -29,6 +29,32 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     let loading = Instant::now();
     let synthesizer = Synthesizer::load(&r.build)?;
     let load_s = loading.elapsed().as_secs_f64();
+    // An SMPL build writes .npz; a BVH build anything but .npz.
+    let form = synthesizer.output_extension();
+    let npz_named = r
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+    if npz_named != (form == "npz") {
+        return Err(PipelineError::Other(format!(
+            "{}: this build renders .{form} motion (its training takes' form); name the output \
+             .{form}{}",
+            r.output.display(),
+            if form == "npz" {
+                " (gesture convert makes a BVH of it)"
+            } else {
+                ""
+            }
+        )));
+    }
+    if let (Some(p), "npz") = (&r.preview, form) {
+        return Err(PipelineError::Other(format!(
+            "--preview draws a BVH build's motion; for this build's .npz, write it and run \
+             gesture preview {} --body-model MODEL.npz -o {}",
+            r.output.display(),
+            p.display()
+        )));
+    }
     let bytes = std::fs::read(&r.audio).map_err(PipelineError::io(&r.audio))?;
     let name = r.audio.display().to_string();
     let mut runs = Vec::new();
@@ -41,25 +67,6 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     let s = last.expect("repeat >= 1");
     runs.sort_by(f64::total_cmp);
     let median = runs[runs.len() / 2];
-    let wanted = r
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    if wanted != s.extension {
-        return Err(PipelineError::Other(format!(
-            "{}: this build renders .{} motion (its training takes' form); name the output .{}{}",
-            r.output.display(),
-            s.extension,
-            s.extension,
-            if s.extension == "npz" {
-                " (gesture convert makes a BVH of it)"
-            } else {
-                ""
-            }
-        )));
-    }
     write_atomic(&r.output, &s.bytes)?;
     let mut out = format!(
         "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",

@@ -114,6 +114,16 @@ pub struct Synthesis {
 }
 
 impl Synthesizer {
+    /// The extension of the motion this build renders: `npz` for an SMPL
+    /// build (its render reference is an npz), else `bvh`.
+    pub fn output_extension(&self) -> &'static str {
+        if gesture_motion::source::is_npz(&self.skeleton.0) {
+            "npz"
+        } else {
+            "bvh"
+        }
+    }
+
     /// Motion for `audio` (WAV bytes; file name `audio_name`) and its `words`.
     pub fn synthesize(
         &self,

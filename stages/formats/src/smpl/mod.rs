@@ -17,7 +17,7 @@ pub use write::{mean_take, motion_npz};
 
 use gesture_core::error::InputError;
 
-use crate::npz::{NpyArray, Npz};
+use crate::npz::{NpyArray, NpyData, Npz};
 
 /// The smplx package's SMPL-X joints (`smplx/joint_names.py`, the first 55
 /// of `JOINT_NAMES`), in `poses` order.
@@ -178,17 +178,68 @@ pub fn is_seamless(npz: &Npz) -> bool {
     npz.get("poses").is_none() && npz.get(SEAMLESS_POSE[1].0).is_some()
 }
 
-/// Whether `a` holds one row per frame of a take of `frames` frames: 2-D or
-/// more with `frames` rows (BEAT2's `expressions`; its 1-D `betas` is not,
-/// even with 300 values in a 300-frame take), or in the Seamless form any
-/// key of `frames` rows (its 1-D `smplh:is_valid`).
-pub fn per_frame(seamless: bool, a: &NpyArray, frames: usize) -> bool {
-    a.shape.first() == Some(&frames) && (a.shape.len() >= 2 || seamless)
+/// Keys that never hold one row per frame, whatever their shape (a fitter's
+/// `betas` of shape (1, 10) in a one-frame take, AMASS's scalars).
+pub const NOT_PER_FRAME: [&str; 8] = [
+    "betas",
+    "gender",
+    "model",
+    "mocap_frame_rate",
+    "mocap_framerate",
+    "mocap_time_length",
+    "surface_model_type",
+    "num_betas",
+];
+
+/// Whether `key`'s array `a` holds one row per frame of a take of `frames`
+/// frames: not one of [`NOT_PER_FRAME`], and 2-D or more with `frames` rows
+/// (BEAT2's `expressions`; its 1-D `betas` is not, even with 300 values in a
+/// 300-frame take), or in the Seamless form any key of `frames` rows (its
+/// 1-D `smplh:is_valid`).
+pub fn per_frame(seamless: bool, key: &str, a: &NpyArray, frames: usize) -> bool {
+    !NOT_PER_FRAME.contains(&key)
+        && a.shape.first() == Some(&frames)
+        && (a.shape.len() >= 2 || seamless)
 }
 
-/// The Seamless form's `poses` (`frames x 156`) and `trans`, from its parts.
+/// The Seamless form's per-frame validity flags.
+pub const SEAMLESS_VALID: &str = "smplh:is_valid";
+
+/// Which frames of `m` are valid: the Seamless form's [`SEAMLESS_VALID`]
+/// (nonzero: valid); None when the take has no such key (every frame is).
+pub fn valid_frames(m: &SmplMotion) -> Option<Vec<bool>> {
+    let a = m.npz.get(SEAMLESS_VALID)?;
+    if a.shape != [m.frames] {
+        return None;
+    }
+    match &a.data {
+        NpyData::Bool(v) => Some(v.clone()),
+        _ => a.to_f64().map(|v| v.iter().map(|&x| x != 0.0).collect()),
+    }
+}
+
+/// The frames a take's means are taken over: the valid ones
+/// ([`valid_frames`]), every frame when none is marked or none is valid.
+pub fn averaged_frames(m: &SmplMotion) -> Vec<usize> {
+    let valid = valid_frames(m).unwrap_or_default();
+    let used: Vec<usize> = (0..m.frames)
+        .filter(|&f| valid.get(f).copied().unwrap_or(true))
+        .collect();
+    if used.is_empty() {
+        (0..m.frames).collect()
+    } else {
+        used
+    }
+}
+
+/// The Seamless form's `poses` (`frames x 156`) and `trans`, from its parts,
+/// each `(frames, values)` or `(frames, joints, 3)`.
 fn seamless_parts(npz: &Npz) -> Result<(usize, Vec<f64>, Vec<f64>), InputError> {
-    let frames = npz.require(SEAMLESS_POSE[1].0)?.shape[0];
+    let key = SEAMLESS_POSE[1].0;
+    let frames = match npz.require(key)?.shape[..] {
+        [f, ..] => f,
+        [] => return Err(InputError::at(key, "a scalar: expected one row per frame")),
+    };
     let mut parts = Vec::new();
     for (key, width) in SEAMLESS_POSE
         .iter()
@@ -196,13 +247,29 @@ fn seamless_parts(npz: &Npz) -> Result<(usize, Vec<f64>, Vec<f64>), InputError> 
         .chain([(SEAMLESS_TRANSLATION, 3)])
     {
         let a = npz.require(key)?;
-        if a.shape != [frames, width] {
+        let fits = a.shape == [frames, width] || a.shape == [frames, width / 3, 3];
+        if !fits {
             return Err(InputError::at(
                 key,
-                format!("shape {:?}: expected ({frames}, {width})", a.shape),
+                format!(
+                    "shape {:?}: expected ({frames}, {width}) or ({frames}, {}, 3)",
+                    a.shape,
+                    width / 3
+                ),
             ));
         }
         parts.push(numbers(a, key)?);
+    }
+    if let Some(v) = npz.get(SEAMLESS_VALID)
+        && v.shape != [frames]
+    {
+        return Err(InputError::at(
+            SEAMLESS_VALID,
+            format!(
+                "shape {:?}: expected ({frames},), one flag per frame",
+                v.shape
+            ),
+        ));
     }
     let trans = parts.pop().expect("translation");
     let mut poses = Vec::with_capacity(frames * 156);
@@ -219,6 +286,9 @@ fn seamless_parts(npz: &Npz) -> Result<(usize, Vec<f64>, Vec<f64>), InputError> 
 pub fn parse_motion(npz: Npz) -> Result<SmplMotion, InputError> {
     if is_seamless(&npz) {
         let (frames, poses, trans) = seamless_parts(&npz)?;
+        if frames == 0 {
+            return Err(InputError::at(SEAMLESS_POSE[1].0, "no frames"));
+        }
         return Ok(SmplMotion {
             body: Body::SmplH,
             fps: SEAMLESS_FPS,
@@ -231,6 +301,7 @@ pub fn parse_motion(npz: Npz) -> Result<SmplMotion, InputError> {
     }
     let poses = npz.require("poses")?;
     let (frames, width) = match poses.shape[..] {
+        [0, _] => return Err(InputError::at("poses", "no frames")),
         [f, w] => (f, w),
         _ => {
             return Err(InputError::at(

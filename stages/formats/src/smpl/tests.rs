@@ -103,18 +103,24 @@ fn a_body_model_reads_its_tree_and_refuses_a_bad_one() {
     assert!(e.starts_with("J_regressor: shape [3, 5]"), "{e}");
 }
 
-/// A take in Seamless Interaction's SMPL-H form: the pose in f32 parts,
-/// `smplh:is_valid` one flag per frame, no frame-rate key.
+/// A take in Seamless Interaction's SMPL-H form: the pose in f32 parts (the
+/// body and hands as (frames, joints, 3), as its loaders find them),
+/// `smplh:is_valid` one flag per frame (frame 0 invalid), no frame-rate key.
 fn seamless(frames: usize) -> Npz {
     let mut n = Npz::default();
     for (k, (key, width)) in SEAMLESS_POSE.iter().enumerate() {
         let v = (0..frames * width)
             .map(|i| (k * 1000 + i) as f32 * 1e-3)
             .collect();
+        let shape = if k == 0 {
+            vec![frames, *width]
+        } else {
+            vec![frames, width / 3, 3]
+        };
         n.set(
             key,
             NpyArray {
-                shape: vec![frames, *width],
+                shape,
                 data: NpyData::F32(v),
             },
         );
@@ -123,14 +129,14 @@ fn seamless(frames: usize) -> Npz {
         SEAMLESS_TRANSLATION,
         NpyArray {
             shape: vec![frames, 3],
-            data: NpyData::F32(vec![0.5; frames * 3]),
+            data: NpyData::F32((0..frames * 3).map(|i| (i / 3) as f32).collect()),
         },
     );
     n.set(
-        "smplh:is_valid",
+        SEAMLESS_VALID,
         NpyArray {
             shape: vec![frames],
-            data: NpyData::Bool(vec![true; frames]),
+            data: NpyData::Bool((0..frames).map(|f| f > 0).collect()),
         },
     );
     n
@@ -144,8 +150,10 @@ fn seamless_smplh_parts_read_as_poses_and_write_back_in_parts() {
     // Frame 1: global_orient's values 3..6, then body_pose's from 1063.
     assert!((m.poses[156] - 0.003).abs() < 1e-7);
     assert!((m.poses[156 + 3] - 1.063).abs() < 1e-6);
-    assert!((m.trans[4] - 0.5).abs() < 1e-7);
-    // Written back at 5 frames: the parts in f32, is_valid held, no `poses`.
+    assert_eq!(m.trans[4], 1.0);
+    assert_eq!(valid_frames(&m), Some(vec![false, true, true]));
+    // Written back at 5 frames: the parts in f32 and their own shapes, every
+    // frame valid, no `poses`.
     let out = motion_npz(
         Some(&m),
         m.body,
@@ -153,19 +161,31 @@ fn seamless_smplh_parts_read_as_poses_and_write_back_in_parts() {
         30.0,
         vec![0.25; 5 * 156],
         vec![1.0; 15],
-    );
+    )
+    .unwrap();
     assert!(out.get("poses").is_none() && out.get("trans").is_none());
     let body = out.get("smplh:body_pose").unwrap();
-    assert_eq!(body.shape, [5, 63]);
+    assert_eq!(body.shape, [5, 21, 3]);
     assert!(matches!(&body.data, NpyData::F32(v) if v.iter().all(|&x| x == 0.25)));
-    assert_eq!(out.get("smplh:is_valid").unwrap().shape, [5]);
+    assert_eq!(out.get("smplh:global_orient").unwrap().shape, [5, 3]);
+    let valid = out.get(SEAMLESS_VALID).unwrap();
+    assert!(matches!(&valid.data, NpyData::Bool(v) if v.len() == 5 && v.iter().all(|&x| x)));
     let back = parse_motion(out).unwrap();
     assert_eq!(back.frames, 5);
     assert!(back.trans.iter().all(|&t| t == 1.0));
-    // The mean take keeps the form, one frame.
-    let one = mean_take(&m, vec![0.0; 156]);
-    assert_eq!(one.npz.get("smplh:is_valid").unwrap().shape, [1]);
-    assert_eq!(one.npz.get("smplh:left_hand_pose").unwrap().shape, [1, 45]);
+    // It has no rate key: any rate but 30 Hz is refused.
+    let e = motion_npz(Some(&m), m.body, 5, 20.0, vec![0.0; 5 * 156], vec![0.0; 15])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no frame rate"), "{e}");
+    // The mean take keeps the form, one frame, averaged over the valid frames.
+    let one = mean_take(&m, vec![0.0; 156]).unwrap();
+    assert_eq!(one.npz.get(SEAMLESS_VALID).unwrap().shape, [1]);
+    assert_eq!(
+        one.npz.get("smplh:left_hand_pose").unwrap().shape,
+        [1, 15, 3]
+    );
+    assert_eq!(one.trans, [1.5, 1.5, 1.5]);
     let mut short = seamless(3);
     short.set(
         "smplh:left_hand_pose",
@@ -176,4 +196,41 @@ fn seamless_smplh_parts_read_as_poses_and_write_back_in_parts() {
     );
     let e = parse_motion(short).unwrap_err().to_string();
     assert!(e.starts_with("smplh:left_hand_pose: shape [2, 45]"), "{e}");
+    let mut scalar = seamless(3);
+    scalar.set("smplh:body_pose", array(&[], vec![1.0]));
+    let e = parse_motion(scalar).unwrap_err().to_string();
+    assert!(e.contains("a scalar"), "{e}");
+    let e = parse_motion(seamless(0)).unwrap_err().to_string();
+    assert!(e.contains("no frames"), "{e}");
+}
+
+#[test]
+fn amass_aliases_follow_poses_and_betas_are_never_per_frame() {
+    // An AMASS SMPL-X (stage II) take of one frame: `pose_body` repeats part
+    // of `poses`, `betas` is (1, 10), `mocap_time_length` a scalar.
+    let mut n = Npz::default();
+    n.set("poses", array(&[1, 165], vec![0.0; 165]));
+    n.set("trans", array(&[1, 3], vec![0.0; 3]));
+    n.set("betas", array(&[1, 10], vec![0.5; 10]));
+    n.set("pose_body", array(&[1, 63], vec![0.0; 63]));
+    n.set("pose_jaw", array(&[1, 3], vec![0.0; 3]));
+    n.set("mocap_frame_rate", array(&[], vec![120.0]));
+    n.set("mocap_time_length", array(&[], vec![1.0 / 120.0]));
+    let m = parse_motion(n).unwrap();
+    let poses: Vec<f64> = (0..4 * 165).map(|i| (i % 165) as f64 * 1e-3).collect();
+    let out = motion_npz(Some(&m), m.body, 4, 30.0, poses, vec![0.0; 12]).unwrap();
+    let body = out.get("pose_body").unwrap();
+    assert_eq!(body.shape, [4, 63]);
+    let v = body.to_f64().unwrap();
+    assert!(
+        (v[0] - 0.003).abs() < 1e-12 && (v[63] - 0.003).abs() < 1e-12,
+        "joint 1 starts at value 3"
+    );
+    let jaw = out.get("pose_jaw").unwrap().to_f64().unwrap();
+    assert!((jaw[0] - 0.066).abs() < 1e-12, "the jaw is joint 22");
+    assert_eq!(out.get("betas").unwrap().shape, [1, 10]);
+    assert_eq!(
+        out.get("mocap_time_length").unwrap().to_f64().unwrap(),
+        [4.0 / 30.0]
+    );
 }

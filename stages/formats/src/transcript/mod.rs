@@ -7,7 +7,7 @@
 //! | Gentle JSON | `.json`: `{"transcript", "words": [{"word","start","end","case"}]}` | per aligned word |
 //! | TSV | `.tsv`: `start<TAB>end<TAB>word` lines (GENEA 2023 style) | per word |
 //! | Praat TextGrid | `.TextGrid`: the `words` tier (or the first interval tier) | per word |
-//! | Seamless Interaction JSONL (GENEA 2026) | `.jsonl`: `{"words": [{"word","start","end"}], ...}` per line | per word |
+//! | Seamless Interaction (GENEA 2026) | `.jsonl`: `{"words": [{"word","start","end"}], ...}` per line; a take's `.json`: the same under `metadata:transcript` | per word |
 //! | plain text | `.txt` | none |
 //!
 //! Every parser returns the same [`Transcript`]: segments of words, in order,
@@ -76,7 +76,7 @@ impl Transcript {
 
 /// File extensions that hold transcripts, in the order a generic-layout
 /// corpus prefers them when a recording has several.
-pub const TRANSCRIPT_EXTENSIONS: &[&str] = &["json", "jsonl", "tsv", "textgrid", "txt"];
+pub const TRANSCRIPT_EXTENSIONS: &[&str] = &["json", "tsv", "textgrid", "txt", "jsonl"];
 
 /// Parse a transcript; the form follows from the extension and, for JSON,
 /// from the content.
@@ -120,11 +120,14 @@ fn parse_json(text: &str) -> Result<Transcript, InputError> {
         sphinx::parse_values(&[(None, value)])
     } else if gentle::is_gentle(&value) {
         gentle::parse(&value)
+    } else if seamless::is_take(&value) {
+        seamless::parse_take(&value)
     } else {
         Err(InputError::new(
             "unknown JSON transcript form: expected Google Speech-to-Text results \
              (a list of {\"alternatives\": [...]} or {\"results\": [...]}), pocketsphinx \
-             ({\"t\", \"w\": [...]}) or Gentle ({\"words\": [...]})",
+             ({\"t\", \"w\": [...]}), Gentle ({\"words\": [...]}) or a Seamless Interaction \
+             take ({\"metadata:transcript\": [...]})",
         ))
     }
 }

@@ -19,61 +19,90 @@ pub(super) fn parse(text: &str) -> Result<Transcript, InputError> {
         if line.trim().is_empty() {
             continue;
         }
-        let at = |field: &str| format!("line {line_no}: {field}");
         let v: Value = serde_json::from_str(line).map_err(|e| {
             InputError::at(format!("line {line_no}"), format!("malformed JSON: {e}"))
         })?;
-        let mut words = Vec::new();
-        match v.get("words") {
-            Some(Value::Array(list)) => {
-                for (k, w) in list.iter().enumerate() {
-                    let path = format!("words[{k}]");
-                    let word = w.get("word").and_then(Value::as_str).ok_or_else(|| {
-                        InputError::at(at(&format!("{path}.word")), "missing or not a string")
-                    })?;
-                    let time = |key: &str| -> Result<Option<f64>, InputError> {
-                        match w.get(key) {
-                            None | Some(Value::Null) => Ok(None),
-                            Some(t) => {
-                                t.as_f64()
-                                    .filter(|x| x.is_finite())
-                                    .map(Some)
-                                    .ok_or_else(|| {
-                                        InputError::at(at(&format!("{path}.{key}")), "not a number")
-                                    })
-                            }
-                        }
-                    };
-                    words.push(Word {
-                        word: word.to_string(),
-                        start_s: time("start")?,
-                        end_s: time("end")?,
-                        location: at(&path),
-                    });
-                }
-            }
-            Some(_) => return Err(InputError::at(at("words"), "not a list")),
-            None => {
-                let text = v.get("transcript").and_then(Value::as_str).ok_or_else(|| {
-                    InputError::at(
-                        format!("line {line_no}"),
-                        "neither \"words\" nor \"transcript\": not a Seamless Interaction transcript line",
-                    )
-                })?;
-                words.extend(text.split_whitespace().map(|w| Word {
-                    word: w.to_string(),
-                    start_s: None,
-                    end_s: None,
-                    location: at("transcript"),
-                }));
-            }
-        }
-        segments.push(Segment { words });
+        segments.push(utterance(&v, &format!("line {line_no}"))?);
     }
     Ok(Transcript {
         format: TranscriptFormat::SeamlessJsonl,
         segments,
     })
+}
+
+/// The key under which a take's `.json` (the dataset's downloads put
+/// `NAME.json` beside `NAME.wav` and `NAME.npz`) holds the same utterances.
+const TAKE_KEY: &str = "metadata:transcript";
+
+/// Whether `v` is a take's `.json` with its transcript.
+pub(super) fn is_take(v: &Value) -> bool {
+    v.get(TAKE_KEY).is_some_and(Value::is_array)
+}
+
+/// A take's `.json`: `{"id", "metadata:transcript": [utterance, ...], ...}`.
+pub(super) fn parse_take(v: &Value) -> Result<Transcript, InputError> {
+    let segments = v[TAKE_KEY]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .enumerate()
+        .map(|(k, u)| utterance(u, &format!("{TAKE_KEY}[{k}]")))
+        .collect::<Result<_, _>>()?;
+    Ok(Transcript {
+        format: TranscriptFormat::SeamlessJsonl,
+        segments,
+    })
+}
+
+/// One utterance object at `place` (a line or a field path, for errors).
+fn utterance(v: &Value, place: &str) -> Result<Segment, InputError> {
+    let at = |field: &str| format!("{place}: {field}");
+    let mut words = Vec::new();
+    match v.get("words") {
+        Some(Value::Array(list)) => {
+            for (k, w) in list.iter().enumerate() {
+                let path = format!("words[{k}]");
+                let word = w.get("word").and_then(Value::as_str).ok_or_else(|| {
+                    InputError::at(at(&format!("{path}.word")), "missing or not a string")
+                })?;
+                let time = |key: &str| -> Result<Option<f64>, InputError> {
+                    match w.get(key) {
+                        None | Some(Value::Null) => Ok(None),
+                        Some(t) => {
+                            t.as_f64()
+                                .filter(|x| x.is_finite())
+                                .map(Some)
+                                .ok_or_else(|| {
+                                    InputError::at(at(&format!("{path}.{key}")), "not a number")
+                                })
+                        }
+                    }
+                };
+                words.push(Word {
+                    word: word.to_string(),
+                    start_s: time("start")?,
+                    end_s: time("end")?,
+                    location: at(&path),
+                });
+            }
+        }
+        Some(_) => return Err(InputError::at(at("words"), "not a list")),
+        None => {
+            let text = v.get("transcript").and_then(Value::as_str).ok_or_else(|| {
+                InputError::at(
+                    place,
+                    "neither \"words\" nor \"transcript\": not a Seamless Interaction utterance",
+                )
+            })?;
+            words.extend(text.split_whitespace().map(|w| Word {
+                word: w.to_string(),
+                start_s: None,
+                end_s: None,
+                location: at("transcript"),
+            }));
+        }
+    }
+    Ok(Segment { words })
 }
 
 #[cfg(test)]
@@ -108,5 +137,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 1") && e.contains("neither"), "{e}");
+        // A take's .json holds the same utterances under metadata:transcript.
+        let take = br#"{"id": "V00_S0038_I00000125_P0060", "metadata:transcript": [{"words": [{"word": "Nice.", "start": 24.355, "end": 24.635, "score": 0.514}], "start": 24.355, "end": 24.635, "transcript": "Nice."}], "metadata:vad": [{"start": 24.21, "end": 24.75}]}"#;
+        let t = parse("V00_S0038_I00000125_P0060.json", take).unwrap();
+        assert_eq!(t.format, TranscriptFormat::SeamlessJsonl);
+        assert_eq!(t.segments[0].words[0].start_s, Some(24.355));
+        let e = parse("t.json", br#"{"metadata:transcript": [{"words": 3}]}"#).unwrap_err();
+        assert!(
+            e.to_string().contains("metadata:transcript[0]: words"),
+            "{e}"
+        );
     }
 }

@@ -9,7 +9,7 @@
 //! [`poses_from_grid`]. Must not touch tables or files.
 
 use gesture_core::error::InputError;
-use gesture_formats::smpl::{Body, SmplMotion};
+use gesture_formats::smpl::{Body, SmplMotion, averaged_frames};
 
 use super::CM_PER_M;
 use crate::geometry::rotation::{self, Quat};
@@ -84,21 +84,22 @@ pub fn sample_on_grid(m: &SmplMotion, joints: &[usize], fps: f64, frames: usize)
     sample(&source, joints.len(), fps, frames)
 }
 
-/// Each joint's mean rotation over the frames (the normalised sum of its
-/// quaternions, signs aligned to the first frame's), as canonical
-/// axis-angle: `[joint][axis]`, rad. The pose of the joints a model does not
-/// drive.
+/// Each joint's mean rotation over the valid frames (all when none is
+/// marked; the normalised sum of its quaternions, signs aligned to the
+/// first's), as canonical axis-angle: `[joint][axis]`, rad. The pose of
+/// the joints a model does not drive.
 pub fn mean_pose(m: &SmplMotion) -> Vec<f64> {
     let joints = m.body.joints().len();
+    let used = averaged_frames(m);
     let mut out = Vec::with_capacity(joints * 3);
     for j in 0..joints {
-        if m.frames == 0 {
+        let Some(&first) = used.first() else {
             out.extend([0.0; 3]);
             continue;
-        }
-        let first = quat_of(m, j, 0);
+        };
+        let first = quat_of(m, j, first);
         let mut sum = [0.0; 4];
-        for f in 0..m.frames {
+        for &f in &used {
             let q = quat_of(m, j, f);
             let dot: f64 = q.iter().zip(first).map(|(a, b)| a * b).sum();
             let sign = if dot < 0.0 { -1.0 } else { 1.0 };

@@ -1,7 +1,8 @@
 //! Which files of a corpus folder belong to which recording.
 //!
 //! Four layouts are recognised, from a listing of the folder's files
-//! (relative paths with `/` separators):
+//! (relative paths with `/` separators), tried in the order of
+//! [`discover`]: the release root, GENEA, BEAT2, generic:
 //!
 //! - **BEAT2** (BEAT-X, as PantoMatrix's loaders read it):
 //!   `wave16k/NAME.wav`, `smplxflame_30/NAME.npz` (SMPL-X),
@@ -102,22 +103,7 @@ pub fn discover(files: &[String]) -> Discovery {
         orphans: Vec::new(),
         split_file: None,
     };
-    if in_dir(BEAT2_AUDIO) || in_dir(BEAT2_MOTION) {
-        d.layout = Layout::Beat2;
-        d.split_file = files
-            .iter()
-            .find(|f| f.eq_ignore_ascii_case(BEAT2_SPLIT))
-            .cloned();
-        let part = group(
-            under(files, BEAT2_AUDIO, &["wav"]),
-            under(files, BEAT2_MOTION, &["npz"]),
-            under(files, BEAT2_TRANSCRIPTS, TRANSCRIPT_EXTENSIONS),
-            "",
-            None,
-            true,
-        );
-        merge(&mut d, part);
-    } else if SUBSETS.iter().any(|s| in_dir(s)) {
+    if SUBSETS.iter().any(|s| in_dir(s)) {
         d.layout = Layout::GeneaRelease;
         for subset in SUBSETS {
             let Some(prefix) = files
@@ -138,6 +124,21 @@ pub fn discover(files: &[String]) -> Discovery {
     } else if in_dir("Audio") {
         d.layout = Layout::Genea;
         let part = genea(files, "", None);
+        merge(&mut d, part);
+    } else if in_dir(BEAT2_AUDIO) || in_dir(BEAT2_MOTION) {
+        d.layout = Layout::Beat2;
+        d.split_file = files
+            .iter()
+            .find(|f| f.eq_ignore_ascii_case(BEAT2_SPLIT))
+            .cloned();
+        let part = group(
+            under(files, BEAT2_AUDIO, &["wav"]),
+            under(files, BEAT2_MOTION, &["npz"]),
+            under(files, BEAT2_TRANSCRIPTS, TRANSCRIPT_EXTENSIONS),
+            "",
+            None,
+            true,
+        );
         merge(&mut d, part);
     } else {
         let top: Vec<&str> = files
