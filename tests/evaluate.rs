@@ -541,3 +541,169 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         stderr(&o)
     );
 }
+
+mod smpl_support;
+
+/// Rows of a `gesture evaluate` metrics.parquet over every sequence: (system, metric) -> value.
+fn overall_metrics(file: &Path) -> std::collections::BTreeMap<(String, String), f64> {
+    split_metrics(file)
+        .into_iter()
+        .filter(|((_, _, sequence, _), _)| sequence == "*")
+        .map(|((_, system, _, metric), v)| ((system, metric), v))
+        .collect()
+}
+
+#[test]
+fn leaderboard_measures_match_numpy_on_real_beat2_motion() {
+    let t = "leaderboard_measures_match_numpy_on_real_beat2_motion";
+    let Some(fx) = support::fixtures_with(t, &["beat2-take"]) else {
+        return;
+    };
+    let Some(py) = support::python_with(t, &["numpy", "scipy"]) else {
+        return;
+    };
+    use gesture_formats::npz::{self, NpyData};
+    let dir = tempfile::tempdir().unwrap();
+    let natural = dir.path().join("natural");
+    let pieces = smpl_support::beat2_corpus(&fx.join("beat2-take"), &natural, 4, &["train"]);
+    let natural = natural.join("smplxflame_30");
+    // Two systems made from the real motion: a wobble added to every
+    // axis-angle, and every second frame dropped (the same motion twice as
+    // fast). (Permuting frames or pieces would pool the same frames, where
+    // FD_g is round-off on both sides.)
+    let (reversed, mismatched) = (dir.path().join("wobbly"), dir.path().join("fast"));
+    for d in [&reversed, &mismatched] {
+        fs::create_dir_all(d).unwrap();
+    }
+    for (name, _) in &pieces {
+        let bytes = fs::read(natural.join(format!("{name}.npz"))).unwrap();
+        let n = npz::read(&bytes).unwrap();
+        let frames = n.get("poses").unwrap().shape[0];
+        let edit = |keep: &dyn Fn(usize) -> bool, wobble: f64| {
+            let mut out = n.clone();
+            let rows: Vec<usize> = (0..frames).filter(|&f| keep(f)).collect();
+            for key in ["poses", "trans", "expressions"] {
+                let a = n.get(key).unwrap().clone();
+                let w = a.shape[1];
+                let pick = |v: &[f64]| -> Vec<f64> {
+                    rows.iter()
+                        .flat_map(|&f| (0..w).map(move |d| (f, d)))
+                        .map(|(f, d)| {
+                            let x = v[f * w + d];
+                            if key == "poses" {
+                                x + wobble * (0.3 * f as f64 + 0.7 * d as f64).sin()
+                            } else {
+                                x
+                            }
+                        })
+                        .collect()
+                };
+                let data = match &a.data {
+                    NpyData::F32(v) => {
+                        let v: Vec<f64> = v.iter().map(|&x| f64::from(x)).collect();
+                        NpyData::F32(pick(&v).iter().map(|&x| x as f32).collect())
+                    }
+                    NpyData::F64(v) => NpyData::F64(pick(v)),
+                    other => panic!("{other:?}"),
+                };
+                out.set(
+                    key,
+                    npz::NpyArray {
+                        shape: vec![rows.len(), w],
+                        data,
+                    },
+                );
+            }
+            npz::write(&out).unwrap()
+        };
+        fs::write(reversed.join(format!("{name}.npz")), edit(&|_| true, 0.05)).unwrap();
+        fs::write(
+            mismatched.join(format!("{name}.npz")),
+            edit(&|f| f % 2 == 0, 0.0),
+        )
+        .unwrap();
+    }
+    let model = dir.path().join("body.npz");
+    fs::write(&model, npz::write(&smpl_support::body_model()).unwrap()).unwrap();
+    let out = dir.path().join("eval");
+    let system = |n: &str, d: &Path| format!("{n}={}", d.display());
+    let o = Command::new(BIN)
+        .arg("evaluate")
+        .arg("--reference")
+        .arg(&natural)
+        .args(["--system", &system("wobbly", &reversed)])
+        .args(["--system", &system("fast", &mismatched)])
+        .arg("--body-model")
+        .arg(&model)
+        .args(["--save-positions", "--no-plots", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("GENEA Leaderboard measures"), "{report}");
+    let ours = overall_metrics(&out.join("metrics.parquet"));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/leaderboard.py");
+    let o = Command::new(&py)
+        .arg(script)
+        .arg(&natural)
+        .arg(system("wobbly", &reversed))
+        .arg(system("fast", &mismatched))
+        .arg("--positions")
+        .arg(out.join("positions"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let theirs: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut worst: f64 = 0.0;
+    for sys in ["natural", "wobbly", "fast"] {
+        for m in ["fd_g", "fd_k", "var_k", "l1_div"] {
+            let a = ours[&(sys.to_string(), m.to_string())];
+            let b = theirs[sys][m].as_f64().unwrap();
+            eprintln!("{sys} {m}: ours {a:.12e}, numpy {b:.12e}");
+            if sys == "natural" && m.starts_with("fd") {
+                // Natural against itself: 0 here by definition, round-off there.
+                assert!(a == 0.0 && b.abs() < 1e-9, "{a} {b}");
+                continue;
+            }
+            let rel = (a - b).abs() / b.abs();
+            if m.starts_with("fd") && b < 1e-3 {
+                // A distance that is a cancellation of traces of about 6 rad^2
+                // (the same motion at half the frame rate): BEAT2's constant
+                // dimensions make the covariances singular, and scipy's sqrtm
+                // adds the square root of round-off for each null direction,
+                // which ours leaves out (below n eps of the largest
+                // eigenvalue); they differ by about 3e-7 here.
+                eprintln!("  (a cancellation: absolute {:.1e})", (a - b).abs());
+                assert!((a - b).abs() < 1e-6, "{sys} {m}: ours {a}, numpy {b}");
+                continue;
+            }
+            worst = worst.max(rel);
+            assert!(
+                rel < 1e-9,
+                "{sys} {m}: ours {a}, numpy {b}, relative {rel:.1e}"
+            );
+        }
+    }
+    eprintln!("worst relative difference {worst:.1e}");
+    // Without a body model an npz folder still gets the rotation measures.
+    let bare = dir.path().join("bare");
+    let o = Command::new(BIN)
+        .arg("evaluate")
+        .arg("--reference")
+        .arg(&natural)
+        .args(["--system", &system("wobbly", &reversed), "--no-plots", "-o"])
+        .arg(&bare)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = overall_metrics(&bare.join("metrics.parquet"));
+    let key = |s: &str, m: &str| (s.to_string(), m.to_string());
+    assert_eq!(rows[&key("wobbly", "fd_g")], ours[&key("wobbly", "fd_g")]);
+    assert!(!rows.contains_key(&key("wobbly", "l1_div")));
+    assert!(
+        fs::read_to_string(bare.join("report.md"))
+            .unwrap()
+            .contains("without --body-model")
+    );
+}

@@ -143,8 +143,9 @@ pub enum Command {
         dae: Option<PathBuf>,
     },
     /// The GENEA objective measures (average jerk and acceleration, speed-histogram
-    /// Hellinger distance, CCA, and with an encoder the FGD) of systems' BVH against
-    /// natural motion, by file stem.
+    /// Hellinger distance, CCA, and with an encoder the FGD) and the GENEA Leaderboard's
+    /// FD_g, FD_k, var_k and L1-div of systems' BVH or .npz against natural motion, by
+    /// file stem.
     Evaluate {
         /// Folder of natural-motion BVH files (the reference).
         #[arg(long)]
@@ -158,12 +159,14 @@ pub enum Command {
         /// Frame rate the positions are resampled to (the 2020 scripts: 20).
         #[arg(long, default_value_t = 20.0)]
         fps: f64,
-        /// Joints, comma-separated (default: the GENEA 2020 set of 14).
+        /// Joints, comma-separated (default: the GENEA 2020 set of 14; for .npz its 12
+        /// smplx equivalents, data/smpl.toml's).
         #[arg(long, value_delimiter = ',')]
         joints: Option<Vec<String>>,
-        /// Joints whose speeds make the histogram.
-        #[arg(long, value_delimiter = ',', default_value = "RightHand,LeftHand")]
-        speed_joints: Vec<String>,
+        /// Joints whose speeds make the histogram
+        /// (default: RightHand,LeftHand; right_wrist,left_wrist for .npz).
+        #[arg(long, value_delimiter = ',')]
+        speed_joints: Option<Vec<String>>,
         /// Upper end of the speed histogram, cm/s (1 cm/s bins).
         #[arg(long, default_value_t = 59.0)]
         max_speed: f64,
@@ -174,6 +177,10 @@ pub enum Command {
         /// Also write the positions as OUTPUT/positions/SYSTEM/STEM.npy (the 2020 scripts' input).
         #[arg(long)]
         save_positions: bool,
+        /// The body model (the smplx package's .npz) that places the joints of .npz folders;
+        /// without it an npz evaluation has the rotation measures only.
+        #[arg(long)]
+        body_model: Option<PathBuf>,
         /// An FGD encoder artifact folder (a build's fgd_model/fgd, trained by `gesture run`):
         /// adds the Frechet Gesture Distance. Its joints and frame rate must be the evaluation's.
         #[arg(long, value_name = "MODEL_DIR")]

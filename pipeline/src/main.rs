@@ -233,6 +233,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             max_speed,
             compat,
             save_positions,
+            body_model,
             fgd_encoder,
             fgd_stride,
             no_plots,
@@ -251,11 +252,10 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             if !fps.is_finite() || fps <= 0.0 {
                 anyhow::bail!("--fps must be positive, got {fps}");
             }
-            let joints = joints.unwrap_or_else(|| {
-                gesture_eval::eval::positions::GENEA2020_JOINTS
-                    .map(String::from)
-                    .to_vec()
-            });
+            let (default_joints, default_speed) =
+                gesture_pipeline::commands::evaluate::default_joints(&reference);
+            let joints = joints.unwrap_or(default_joints);
+            let speed_joints = speed_joints.unwrap_or(default_speed);
             let job = gesture_pipeline::commands::evaluate::Evaluation {
                 reference,
                 systems,
@@ -266,6 +266,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 max_speed,
                 genea2020: compat.is_some(),
                 save_positions,
+                body_model,
                 fgd_encoder,
                 fgd_stride,
                 plots: !no_plots,

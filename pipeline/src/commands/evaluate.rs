@@ -1,7 +1,10 @@
 //! `gesture evaluate`: the GENEA 2020 objective measures on folders of BVH
-//! files (natural motion and any number of systems, matched by file stem),
-//! written as a `metrics` table, a `report.md` and PNG plots; and the report
-//! pieces only the `evaluate` stage writes (preview GIFs, `summary.txt`).
+//! files or SMPL-X / SMPL-H `.npz` (natural motion and any number of
+//! systems, matched by file stem; an npz's positions through
+//! `--body-model`) and the GENEA Leaderboard's weight-free measures
+//! ([`super::leaderboard`]), written as a `metrics` table, a `report.md` and
+//! PNG plots; and the report pieces only the `evaluate` stage writes
+//! (preview GIFs, `summary.txt`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -12,12 +15,16 @@ use gesture_eval::eval::positions::{Positions, positions};
 use gesture_eval::eval::score::{ScoreParams, Sequences, score};
 use rayon::prelude::*;
 
+use crate::commands::leaderboard::{load_rotations, table as board_table};
 use crate::commands::tools::{input_error, read_bvh};
 use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
 use crate::stages::evaluate_report::{plots, report};
+use gesture_formats::bvh::Bvh;
+use gesture_formats::smpl::BodyModel;
+use gesture_motion::source::{SourceMotion, is_npz};
 
 /// What to score and how.
 pub struct Evaluation {
@@ -42,6 +49,9 @@ pub struct Evaluation {
     /// Also write each sequence's positions as `<out>/positions/<system>/<stem>.npy`
     /// (frames x joints x 3, float64, cm): the 2020 scripts' input format.
     pub save_positions: bool,
+    /// The body model that places an npz's joints (none: an npz folder gets
+    /// the rotation measures only).
+    pub body_model: Option<PathBuf>,
 }
 
 /// A float64 array of `shape` (C order) in NumPy's .npy format (version 1.0).
@@ -66,20 +76,30 @@ pub fn npy(shape: &[usize], values: &[f64]) -> Vec<u8> {
     out
 }
 
-/// The BVH files of `dir` by stem.
-fn bvh_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> {
-    let mut out = BTreeMap::new();
+/// The motion files of `dir` by stem: `.bvh`, or `.npz` where no BVH has
+/// the stem.
+fn motion_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> {
+    let mut out: BTreeMap<String, PathBuf> = BTreeMap::new();
     for e in std::fs::read_dir(dir).map_err(PipelineError::io(dir))? {
         let p = e.map_err(PipelineError::io(dir))?.path();
-        if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
-            && let Some(stem) = p.file_stem().and_then(|s| s.to_str())
-        {
+        let ext = p
+            .extension()
+            .and_then(|x| x.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let Some(stem) = p.file_stem().and_then(|s| s.to_str()) else {
+            continue;
+        };
+        let bvh_there = out
+            .get(stem)
+            .is_some_and(|q| !is_npz(&q.display().to_string()));
+        if ext == "bvh" || (ext == "npz" && !bvh_there) {
             out.insert(stem.to_string(), p.clone());
         }
     }
     if out.is_empty() {
         return Err(PipelineError::Other(format!(
-            "{}: no .bvh files",
+            "{}: no .bvh or .npz files",
             dir.display()
         )));
     }
@@ -92,8 +112,13 @@ struct Loaded {
     problems: Vec<String>,
 }
 
-fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, PipelineError> {
-    let files = bvh_files(dir)?;
+fn load(
+    dir: &Path,
+    stems: &[String],
+    e: &Evaluation,
+    body: Option<&BodyModel>,
+) -> Result<Loaded, PipelineError> {
+    let files = motion_files(dir)?;
     let mut out = Loaded {
         sequences: BTreeMap::new(),
         problems: Vec::new(),
@@ -104,9 +129,12 @@ fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, Pipeline
         .par_iter()
         .map(|stem| {
             let Some(path) = files.get(stem) else {
-                return (stem, Err(format!("{}: no {stem}.bvh", dir.display())));
+                return (
+                    stem,
+                    Err(format!("{}: no {stem}.bvh or .npz", dir.display())),
+                );
             };
-            let p = read_bvh(path)
+            let p = read_skeleton(path, body)
                 .and_then(|b| positions(&b, &e.joints, e.fps).map_err(|x| input_error(path, x)))
                 .map_err(|x| x.to_string())
                 .and_then(|p| {
@@ -130,11 +158,89 @@ fn load(dir: &Path, stems: &[String], e: &Evaluation) -> Result<Loaded, Pipeline
     Ok(out)
 }
 
+/// The default evaluated and speed joints for the folder `reference`: the
+/// GENEA 2020 set and its wrists, or for a folder of `.npz` only their
+/// smplx names (the built-in `data/smpl.toml` layer's, as the pipeline uses).
+pub fn default_joints(reference: &Path) -> (Vec<String>, Vec<String>) {
+    let npz_only =
+        motion_files(reference).is_ok_and(|f| f.values().all(|p| is_npz(&p.display().to_string())));
+    let c = if npz_only {
+        crate::engine::config::Config::from_toml(
+            crate::engine::config::SMPL_CONFIG,
+            "data/smpl.toml",
+        )
+        .unwrap_or_default()
+    } else {
+        crate::engine::config::Config::default()
+    };
+    (c.evaluate.joints, c.evaluate.speed_joints)
+}
+
+/// What the command's Leaderboard rotations are.
+const ROTATIONS: &str = "an npz's axis-angles of every joint at its own rate, a BVH's exp maps \
+                         of the evaluated joints at the evaluation's rate";
+
+/// A BVH, or an npz on its body's skeleton from `body`.
+fn read_skeleton(path: &Path, body: Option<&BodyModel>) -> Result<Bvh, PipelineError> {
+    if is_npz(&path.display().to_string()) {
+        let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
+        return SourceMotion::parse(&path.display().to_string(), &bytes)
+            .and_then(|m| m.skeleton(body))
+            .map_err(|x| PipelineError::Other(x.to_string()));
+    }
+    read_bvh(path)
+}
+
 /// Score every system against the reference; write `metrics.parquet`,
 /// `report.md` and the plots into `e.out`; returns the report.
 pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
-    let stems: Vec<String> = bvh_files(&e.reference)?.into_keys().collect();
-    let natural = load(&e.reference, &stems, e)?;
+    let reference_files = motion_files(&e.reference)?;
+    let stems: Vec<String> = reference_files.keys().cloned().collect();
+    let body = e
+        .body_model
+        .as_deref()
+        .map(crate::commands::convert::load_body_model)
+        .transpose()?;
+    // The Leaderboard's rotation measures need no skeleton.
+    let mut board_problems = Vec::new();
+    let mut rotations = vec![(
+        "natural".to_string(),
+        load_rotations(
+            &reference_files,
+            &stems,
+            &e.joints,
+            e.fps,
+            &mut board_problems,
+        ),
+    )];
+    for (name, dir) in &e.systems {
+        let files = motion_files(dir)?;
+        rotations.push((
+            name.clone(),
+            load_rotations(&files, &stems, &e.joints, e.fps, &mut board_problems),
+        ));
+    }
+    let npz_only = reference_files
+        .values()
+        .all(|p| is_npz(&p.display().to_string()));
+    if npz_only && body.is_none() {
+        let (rows, md) = board_table(&rotations, &[], None, ROTATIONS);
+        let mut text = String::from(
+            "# Objective evaluation\n\nSMPL motion without --body-model: no joint positions, so the \
+             GENEA 2020 measures and L1-div are left out; the rotation measures follow.\n",
+        );
+        text += &md;
+        for p in &board_problems {
+            text += &format!("\n- {p}\n");
+        }
+        std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
+        let bytes = parquet_io::encode(&metrics_table(&rows), &[])
+            .map_err(|x| PipelineError::Other(format!("writing metrics: {x}")))?;
+        write_atomic(&e.out.join("metrics.parquet"), &bytes)?;
+        write_atomic(&e.out.join("report.md"), text.as_bytes())?;
+        return Ok(text);
+    }
+    let natural = load(&e.reference, &stems, e, body.as_ref())?;
     if natural.sequences.is_empty() {
         return Err(PipelineError::Other(format!(
             "no natural motion could be scored:\n  {}",
@@ -149,7 +255,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     let mut loaded = Vec::new();
     let mut problems = natural.problems.clone();
     for (name, dir) in &e.systems {
-        let l = load(dir, &stems, e)?;
+        let l = load(dir, &stems, e, body.as_ref())?;
         problems.extend(l.problems.iter().cloned());
         loaded.push((name.clone(), l.sequences));
     }
@@ -191,6 +297,12 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         encoder.as_ref(),
         e.fgd_stride,
     );
+    let (board_rows, board_md) = board_table(&rotations, &systems, None, ROTATIONS);
+    text.push_str(&board_md);
+    for p in &board_problems {
+        text.push_str(&format!("\n- {p}\n"));
+    }
+    scored.rows.extend(board_rows);
     std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
     if e.plots {
         let p = plots(&scored, &e.joints, "");

@@ -7,6 +7,7 @@ pub mod dae_eval;
 pub mod embeddings;
 pub mod evaluate;
 pub mod inspect;
+pub mod leaderboard;
 pub mod preview;
 pub mod synthesize;
 pub mod tools;

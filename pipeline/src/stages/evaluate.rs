@@ -33,7 +33,8 @@ use super::eval_data::{
     beats_of, ids, load_body_model, mismatched, pool, predictions_of, to_f32,
 };
 use super::evaluate_report::{
-    PREVIEW_SENTENCES, SUMMARY_FILE, plots, preview_section, summary_text,
+    PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, leaderboard_table, plots, preview_section,
+    summary_text,
 };
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
@@ -106,8 +107,8 @@ fn add_artifact(
 impl StageDef for Evaluate {
     type Params = EvaluateStageParams;
     const NAME: &'static str = "evaluate";
-    /// 3: previews and summary.txt.
-    const VERSION: u32 = 4;
+    /// 3: previews and summary.txt; 5: the GENEA Leaderboard's measures.
+    const VERSION: u32 = 5;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
@@ -229,6 +230,8 @@ impl StageDef for Evaluate {
             let families = (MOTION_OF.split(split), RECORDINGS_OF.split(split));
             let mut models: BTreeMap<String, Sequences> = BTreeMap::new();
             let mut extras = Extras::default();
+            // Each system's exp maps by sentence, for the Leaderboard's measures.
+            let mut rotations: BTreeMap<String, Rotations> = BTreeMap::new();
             for id in ids(inputs, &families.0) {
                 let Some(rec) = RecordingMotion::load(
                     ctx,
@@ -269,6 +272,10 @@ impl StageDef for Evaluate {
                             extras.add_code(name, &c, t);
                         }
                         seqs.insert(sentence.clone(), pos);
+                        rotations
+                            .entry(name.to_string())
+                            .or_default()
+                            .insert(sentence.clone(), (exp.to_vec(), width));
                         Ok(())
                     };
                     add("natural", expmap, None, &mut natural)?;
@@ -389,6 +396,20 @@ impl StageDef for Evaluate {
                      unrelated motion or none).\n\n{table}"
                 ));
             }
+            // The Leaderboard's measures on the motion table's exp maps, in
+            // the scored systems' order.
+            let board: Vec<(String, Rotations)> = systems
+                .iter()
+                .filter_map(|(n, _)| Some((n.clone(), rotations.remove(n)?)))
+                .collect();
+            let (mut board_rows, board_md) = leaderboard_table(
+                &board,
+                &systems,
+                Some(split),
+                "the motion table's exp maps of the model's joints, on the frame grid",
+            );
+            rows.append(&mut board_rows);
+            report.push_str(&board_md.replacen("### ", &format!("### {split}: "), 1));
             let p = plots(&scored, &e.joints, split);
             report.push_str(&p.markdown);
             problems.extend(p.problems);

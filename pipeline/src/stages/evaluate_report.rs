@@ -4,9 +4,11 @@
 
 use std::collections::BTreeMap;
 
+use gesture_eval::eval::MetricRow;
 use gesture_eval::eval::fgd::{FgdModel, scoring_stride};
+use gesture_eval::eval::leaderboard::{fd_g, fd_k, l1_div, var_k};
 use gesture_eval::eval::plots as plot;
-use gesture_eval::eval::score::{Scored, report_table};
+use gesture_eval::eval::score::{Scored, Sequences, report_table};
 
 /// The report's text: the table, the notes on the measures, what was left out.
 /// `fgd_stride`: the FGD windows' stride as configured (0: half a window).
@@ -203,4 +205,98 @@ pub fn summary_text(stats: &BTreeMap<String, f64>, splits: &[String]) -> String 
         out += &line(&format!("  FGD, {dev}"), "fgd", dev, 2, "");
     }
     out
+}
+
+/// A system's sequences, in name order.
+fn sequences_of(r: &Rotations) -> Vec<&[f64]> {
+    r.values().map(|(v, _)| v.as_slice()).collect()
+}
+
+/// Centimetres per metre: our positions to the Leaderboard's.
+const CM_PER_M: f64 = 100.0;
+
+/// One system's rotation sequences by sequence name: (values, values per frame).
+pub type Rotations = BTreeMap<String, (Vec<f64>, usize)>;
+
+/// The GENEA Leaderboard table ([`gesture_eval::eval::leaderboard`]): its
+/// rows (metric `fd_g`, `fd_k`, `var_k`, `l1_div`; one value per system over
+/// every sequence, on `split`) and its markdown. `systems` start with
+/// natural motion; `positions` (cm) give L1-div in metres, the
+/// Leaderboard's smplx unit.
+pub fn leaderboard_table(
+    systems: &[(String, Rotations)],
+    positions: &[(String, &Sequences)],
+    split: Option<&str>,
+    rotations: &str,
+) -> (Vec<MetricRow>, String) {
+    let mut rows = Vec::new();
+    let mut md = format!(
+        "\n### GENEA Leaderboard measures (weight-free)\n\nAs `GENEALeaderboard/objective_metric`'s \
+         `evaluation_a2p` and EMAGE's `L1div`: FD_g and FD_k the Frechet distance to natural \
+         motion of the pooled per-frame rotation vectors and of their frame differences, var_k \
+         the mean per-dimension variance over each sequence's frames (rotations: {rotations}); \
+         L1-div the mean absolute deviation of positions (m) from their sequence's mean, per \
+         frame.\n\n| system | FD_g | FD_k | var_k | L1-div (m) |\n|---|---|---|---|---|\n"
+    );
+    let Some((_, natural)) = systems.first() else {
+        return (rows, md);
+    };
+    let dim_of = |r: &Rotations| r.values().next().map(|(_, d)| *d);
+    // Four significant figures: the small distances of near-natural systems stay readable.
+    let fmt = |v: Option<f64>| match v {
+        None => "-".to_string(),
+        Some(0.0) => "0".to_string(),
+        Some(v) if v.abs() >= 0.01 => format!("{v:.4}"),
+        Some(v) => format!("{v:.3e}"),
+    };
+    for (name, seqs) in systems {
+        let dim = dim_of(seqs);
+        let same =
+            dim.is_some() && dim == dim_of(natural) && seqs.values().all(|(_, d)| Some(*d) == dim);
+        let list = sequences_of;
+        let (g, k, var) = match (same, dim) {
+            (true, Some(d)) => (
+                fd_g(&list(natural), &list(seqs), d),
+                fd_k(&list(natural), &list(seqs), d),
+                var_k(&list(seqs), d),
+            ),
+            _ => (None, None, None),
+        };
+        let l1 = positions
+            .iter()
+            .find(|(n, _)| n == name)
+            .and_then(|(_, p)| {
+                let metres: Vec<Vec<f64>> = p
+                    .values()
+                    .map(|x| x.values.iter().map(|v| v / CM_PER_M).collect())
+                    .collect();
+                let width = p.values().next()?.width();
+                l1_div(&metres.iter().map(Vec::as_slice).collect::<Vec<_>>(), width)
+            });
+        for (metric, value, unit) in [
+            ("fd_g", g, "rad^2"),
+            ("fd_k", k, "rad^2"),
+            ("var_k", var, "rad^2"),
+            ("l1_div", l1, "m"),
+        ] {
+            if let Some(value) = value {
+                rows.push(MetricRow {
+                    system: name.clone(),
+                    split: split.map(str::to_string),
+                    sequence: None,
+                    metric: metric.to_string(),
+                    value,
+                    unit: unit.to_string(),
+                });
+            }
+        }
+        md += &format!(
+            "| {name} | {} | {} | {} | {} |\n",
+            fmt(g),
+            fmt(k),
+            fmt(var),
+            fmt(l1)
+        );
+    }
+    (rows, md)
 }

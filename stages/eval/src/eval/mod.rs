@@ -1,7 +1,8 @@
 //! Objective evaluation of generated motion (the GENEA 2020 numerical
 //! measures): joint positions from BVH, average jerk and acceleration,
 //! speed histograms and their Hellinger distance, canonical correlation,
-//! the Frechet Gesture Distance; the scoring of systems and its pictures.
+//! the Frechet Gesture Distance; the GENEA Leaderboard's weight-free
+//! measures ([`leaderboard`]); the scoring of systems and its pictures.
 
 pub mod beats;
 pub mod cca;
@@ -9,6 +10,7 @@ pub mod extras;
 pub mod fgd;
 pub mod frechet;
 pub mod kinematics;
+pub mod leaderboard;
 pub mod plots;
 pub mod positions;
 pub mod score;
