@@ -491,6 +491,14 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         assert!(get(split, "mismatched", "cca") < get(split, "natural", "cca") - 0.01);
         assert_eq!(get(split, "mean_pose", "aj"), 0.0);
         assert_eq!(get(split, "mean_pose", "aa"), 0.0);
+        // The Leaderboard's measures, per split, on the sentences' exp maps.
+        assert_eq!(get(split, "natural", "fd_g"), 0.0);
+        // A held pose: 0 up to the rounding of its mean.
+        assert!(get(split, "mean_pose", "var_k") < 1e-20);
+        assert!(get(split, "mean_pose", "l1_div") < 1e-9);
+        assert!(get(split, "natural", "fd_g") < get(split, "mismatched", "fd_g"));
+        assert!(get(split, "mismatched", "fd_g") < get(split, "mean_pose", "fd_g"));
+        assert!(get(split, "natural", "var_k") > 0.0 && get(split, "natural", "l1_div") > 0.0);
         for plot in ["speed_histograms", "joint_jerk", "fgd"] {
             let png = fs::read(out.join(format!("{plot}_{split}.png"))).unwrap();
             assert!(
@@ -686,6 +694,26 @@ fn leaderboard_measures_match_numpy_on_real_beat2_motion() {
         }
     }
     eprintln!("worst relative difference {worst:.1e}");
+    // The reference itself takes means, variances and differences in the
+    // files' float32: ours (in float64) differs from that by its rounding.
+    let f32s = &theirs["in_the_files_dtype"];
+    let mut worst32: f64 = 0.0;
+    for sys in ["wobbly", "fast"] {
+        for m in ["fd_g", "fd_k", "var_k"] {
+            let a = ours[&(sys.to_string(), m.to_string())];
+            let b = f32s[sys][m].as_f64().unwrap();
+            if m.starts_with("fd") && b < 1e-3 {
+                assert!(
+                    (a - b).abs() < 1e-6,
+                    "{sys} {m}: ours {a}, float32 numpy {b}"
+                );
+                continue;
+            }
+            worst32 = worst32.max((a - b).abs() / b.abs());
+        }
+    }
+    eprintln!("against the reference's float32 arithmetic: worst relative {worst32:.1e}");
+    assert!(worst32 < 1e-6, "{worst32}");
     // Without a body model an npz folder still gets the rotation measures.
     let bare = dir.path().join("bare");
     let o = Command::new(BIN)

@@ -224,7 +224,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         .values()
         .all(|p| is_npz(&p.display().to_string()));
     if npz_only && body.is_none() {
-        let (rows, md) = board_table(&rotations, &[], None, ROTATIONS);
+        let (rows, md) = board_table(&rotations, &[], None, ROTATIONS, &mut board_problems);
         let mut text = String::from(
             "# Objective evaluation\n\nSMPL motion without --body-model: no joint positions, so the \
              GENEA 2020 measures and L1-div are left out; the rotation measures follow.\n",
@@ -297,7 +297,8 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         encoder.as_ref(),
         e.fgd_stride,
     );
-    let (board_rows, board_md) = board_table(&rotations, &systems, None, ROTATIONS);
+    let (board_rows, board_md) =
+        board_table(&rotations, &systems, None, ROTATIONS, &mut board_problems);
     text.push_str(&board_md);
     for p in &board_problems {
         text.push_str(&format!("\n- {p}\n"));

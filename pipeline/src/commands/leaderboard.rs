@@ -49,6 +49,9 @@ pub fn load_rotations(
     let mut out = BTreeMap::new();
     for stem in stems {
         let Some(path) = files.get(stem) else {
+            problems.push(format!(
+                "leaderboard measures: no {stem}.bvh or .npz in the system's folder"
+            ));
             continue;
         };
         match rotations(path, joints, fps) {

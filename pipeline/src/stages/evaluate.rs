@@ -406,7 +406,9 @@ impl StageDef for Evaluate {
                 &board,
                 &systems,
                 Some(split),
-                "the motion table's exp maps of the model's joints, on the frame grid",
+                "the motion table's exp maps of the model's joints on the frame grid, per sentence, \
+                 so var_k and L1-div are over sentences, not whole takes",
+                &mut problems,
             );
             rows.append(&mut board_rows);
             report.push_str(&board_md.replacen("### ", &format!("### {split}: "), 1));

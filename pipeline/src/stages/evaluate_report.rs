@@ -228,20 +228,44 @@ pub fn leaderboard_table(
     positions: &[(String, &Sequences)],
     split: Option<&str>,
     rotations: &str,
+    problems: &mut Vec<String>,
 ) -> (Vec<MetricRow>, String) {
     let mut rows = Vec::new();
     let mut md = format!(
-        "\n### GENEA Leaderboard measures (weight-free)\n\nAs `GENEALeaderboard/objective_metric`'s \
-         `evaluation_a2p` and EMAGE's `L1div`: FD_g and FD_k the Frechet distance to natural \
-         motion of the pooled per-frame rotation vectors and of their frame differences, var_k \
-         the mean per-dimension variance over each sequence's frames (rotations: {rotations}); \
-         L1-div the mean absolute deviation of positions (m) from their sequence's mean, per \
-         frame.\n\n| system | FD_g | FD_k | var_k | L1-div (m) |\n|---|---|---|---|---|\n"
+        "\n### GENEA Leaderboard measures (weight-free)\n\nFD_g, FD_k and var_k as \
+         `GENEALeaderboard/objective_metric`'s `evaluation_a2p`: the Frechet distance to natural \
+         motion of the pooled per-frame rotation vectors and of their frame differences, and the \
+         mean per-dimension variance over each sequence's frames (rotations: {rotations}); \
+         L1-div EMAGE's `L1div` formula on this evaluation's positions (m): the mean absolute \
+         deviation from each sequence's mean, per frame (not the Leaderboard's value, which \
+         takes all 55 smplx joints with the root orientation at zero, at 30 fps).\n\n\
+         | system | FD_g | FD_k | var_k | L1-div (m) |\n|---|---|---|---|---|\n"
     );
     let Some((_, natural)) = systems.first() else {
         return (rows, md);
     };
-    let dim_of = |r: &Rotations| r.values().next().map(|(_, d)| *d);
+    // One width over natural motion's sequences, else no distances at all.
+    let width = |r: &Rotations| -> Result<Option<usize>, String> {
+        let mut widths: Vec<usize> = r.values().map(|(_, d)| *d).collect();
+        widths.sort_unstable();
+        widths.dedup();
+        match widths[..] {
+            [] => Ok(None),
+            [d] => Ok(Some(d)),
+            _ => Err(format!(
+                "values per frame differ between sequences: {widths:?}"
+            )),
+        }
+    };
+    let natural_width = match width(natural) {
+        Ok(d) => d,
+        Err(e) => {
+            problems.push(format!(
+                "leaderboard measures: natural motion's {e}; none computed"
+            ));
+            None
+        }
+    };
     // Four significant figures: the small distances of near-natural systems stay readable.
     let fmt = |v: Option<f64>| match v {
         None => "-".to_string(),
@@ -250,17 +274,36 @@ pub fn leaderboard_table(
         Some(v) => format!("{v:.3e}"),
     };
     for (name, seqs) in systems {
-        let dim = dim_of(seqs);
-        let same =
-            dim.is_some() && dim == dim_of(natural) && seqs.values().all(|(_, d)| Some(*d) == dim);
-        let list = sequences_of;
-        let (g, k, var) = match (same, dim) {
-            (true, Some(d)) => (
-                fd_g(&list(natural), &list(seqs), d),
-                fd_k(&list(natural), &list(seqs), d),
-                var_k(&list(seqs), d),
+        let missing = natural.keys().filter(|k| !seqs.contains_key(*k)).count();
+        let usable = match (width(seqs), natural_width) {
+            (Ok(Some(d)), Some(n)) if d == n && missing == 0 => Some(d),
+            (_, None) => None,
+            (Ok(Some(d)), Some(n)) if d != n => {
+                problems.push(format!(
+                    "leaderboard measures: {name} has {d} values per frame, natural motion {n}"
+                ));
+                None
+            }
+            (Err(e), _) => {
+                problems.push(format!("leaderboard measures: {name}'s {e}"));
+                None
+            }
+            _ => {
+                // The Leaderboard refuses a system without every take.
+                problems.push(format!(
+                    "leaderboard measures: {name} lacks {missing} of natural motion's {} sequences",
+                    natural.len()
+                ));
+                None
+            }
+        };
+        let (g, k, var) = match usable {
+            Some(d) => (
+                fd_g(&sequences_of(natural), &sequences_of(seqs), d),
+                fd_k(&sequences_of(natural), &sequences_of(seqs), d),
+                var_k(&sequences_of(seqs), d),
             ),
-            _ => (None, None, None),
+            None => (None, None, None),
         };
         let l1 = positions
             .iter()
