@@ -54,26 +54,13 @@ pub struct Evaluation {
     pub body_model: Option<PathBuf>,
 }
 
-/// A float64 array of `shape` (C order) in NumPy's .npy format (version 1.0).
+/// A float64 array of `shape` (C order) in NumPy's .npy format (version
+/// 1.0): `gesture_formats::npz`'s writer, byte for byte numpy's.
 pub fn npy(shape: &[usize], values: &[f64]) -> Vec<u8> {
-    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
-    let trailing = if shape.len() == 1 { "," } else { "" };
-    let mut header = format!(
-        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}{trailing}), }}",
-        dims.join(", ")
-    );
-    // Magic (6) + version (2) + length (2) + header + newline, padded to 64 bytes.
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header.as_bytes());
-    for v in values {
-        out.extend(v.to_le_bytes());
-    }
-    out
+    gesture_formats::npz::npy::to_bytes(&gesture_formats::npz::NpyArray {
+        shape: shape.to_vec(),
+        data: gesture_formats::npz::NpyData::F64(values.to_vec()),
+    })
 }
 
 /// The motion files of `dir` by stem: `.bvh`, or `.npz` where no BVH has
