@@ -40,7 +40,7 @@ lint: sysdeps
 # tests then print SKIPPED); under CI=true a failed install fails the build.
 # Pinned, so that an API change cannot break CI unannounced; the marker
 # names the list, so a changed list reinstalls.
-VENV_PACKAGES := pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 spacy==3.8.21 thinc==10.0.0 praat-parselmouth==0.4.6
+VENV_PACKAGES := pyarrow==26.0.1 duckdb==2.0.1 polars==2.2.0 bvh==0.3 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 spacy==3.8.21 thinc==10.0.0 praat-parselmouth==0.4.6 librosa==0.11.0 numba==0.68.1 soundfile==0.14.0
 VENV_MARKER   := $(VENV)/.installed-$(shell echo '$(VENV_PACKAGES)' | md5sum | cut -c1-8)
 venv: $(VENV_MARKER)
 $(VENV_MARKER):

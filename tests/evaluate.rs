@@ -208,6 +208,8 @@ fn bad_arguments_and_files_are_named() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let report = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Results card (`results.json`)"), "{report}");
+    assert!(report.contains("### test: Intervals"), "{report}");
     // The cut-off file names its line; the missing one its name; the rest is scored.
     assert!(
         report.contains("a.bvh") && report.contains("line "),
@@ -499,6 +501,32 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         assert!(get(split, "natural", "fd_g") < get(split, "mismatched", "fd_g"));
         assert!(get(split, "mismatched", "fd_g") < get(split, "mean_pose", "fd_g"));
         assert!(get(split, "natural", "var_k") > 0.0 && get(split, "natural", "l1_div") > 0.0);
+        // The results card: natural motion's distances to itself have
+        // intervals holding 0; the mean pose's FGD interval lies above 0,
+        // its value above mismatched motion's.
+        let card: serde_json::Value =
+            serde_json::from_slice(&fs::read(out.join("results.json")).unwrap()).unwrap();
+        let number = |system: &str, metric: &str| {
+            card["numbers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|n| n["split"] == split && n["system"] == system && n["metric"] == metric)
+                .cloned()
+                .unwrap_or_else(|| panic!("{split} {system} {metric} not on the card"))
+        };
+        for metric in ["fgd", "fd_g", "fd_k", "hellinger_speed"] {
+            let n = number("natural", metric);
+            let (lo, hi) = (n["low"].as_f64().unwrap(), n["high"].as_f64().unwrap());
+            assert!(
+                lo <= 0.0 && hi >= 0.0,
+                "{split} natural {metric}: [{lo}, {hi}]"
+            );
+        }
+        let (still, other) = (number("mean_pose", "fgd"), number("mismatched", "fgd"));
+        assert!(still["low"].as_f64().unwrap() > 0.0, "{split}: {still}");
+        assert!(still["value"].as_f64().unwrap() > other["value"].as_f64().unwrap());
+        assert_eq!(card["splits"].as_array().unwrap().len(), 2);
         for plot in ["speed_histograms", "joint_jerk", "fgd"] {
             let png = fs::read(out.join(format!("{plot}_{split}.png"))).unwrap();
             assert!(

@@ -146,53 +146,7 @@ pub enum Command {
     /// Hellinger distance, CCA, and with an encoder the FGD) and the GENEA Leaderboard's
     /// FD_g, FD_k, var_k and L1-div of systems' BVH or .npz against natural motion, by
     /// file stem.
-    Evaluate {
-        /// Folder of natural-motion BVH files (the reference).
-        #[arg(long)]
-        reference: PathBuf,
-        /// A system to score: NAME=FOLDER of BVH files named as the reference's (repeatable).
-        #[arg(long = "system", value_name = "NAME=DIR")]
-        systems: Vec<String>,
-        /// Report folder: metrics.parquet, report.md and the PNG plots.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Frame rate the positions are resampled to (the 2020 scripts: 20).
-        #[arg(long, default_value_t = 20.0)]
-        fps: f64,
-        /// Joints, comma-separated (default: the GENEA 2020 set of 14; for .npz its 12
-        /// smplx equivalents, data/smpl.toml's).
-        #[arg(long, value_delimiter = ',')]
-        joints: Option<Vec<String>>,
-        /// Joints whose speeds make the histogram
-        /// (default: RightHand,LeftHand; right_wrist,left_wrist for .npz).
-        #[arg(long, value_delimiter = ',')]
-        speed_joints: Option<Vec<String>>,
-        /// Upper end of the speed histogram, cm/s (1 cm/s bins).
-        #[arg(long, default_value_t = 59.0)]
-        max_speed: f64,
-        /// `genea2020`: the Hellinger distance on the 2020 script's own histogram
-        /// ((LeftHand + RightHand) / all joints, per bin).
-        #[arg(long, value_parser = ["genea2020"])]
-        compat: Option<String>,
-        /// Also write the positions as OUTPUT/positions/SYSTEM/STEM.npy (the 2020 scripts' input).
-        #[arg(long)]
-        save_positions: bool,
-        /// The body model (the smplx package's .npz) that places the joints of .npz folders;
-        /// without it an npz evaluation has the rotation measures only.
-        #[arg(long)]
-        body_model: Option<PathBuf>,
-        /// An FGD encoder artifact folder (a build's fgd_model/fgd, trained by `gesture run`):
-        /// adds the Frechet Gesture Distance. Its joints and frame rate must be the evaluation's.
-        #[arg(long, value_name = "MODEL_DIR")]
-        fgd_encoder: Option<PathBuf>,
-        /// Frames between the FGD's window starts (0: half a window, as the
-        /// reference's system table; 1: its per-sequence table).
-        #[arg(long, default_value_t = 0)]
-        fgd_stride: usize,
-        /// Skip the PNG plots.
-        #[arg(long)]
-        no_plots: bool,
-    },
+    Evaluate(EvaluateArgs),
     /// Reconstruction quality of a DAE on a split of the built motion table:
     /// R^2 of the exp-map values and geodesic angle error per joint.
     DaeEval {
@@ -382,4 +336,111 @@ pub enum Command {
         #[arg(long)]
         markdown: bool,
     },
+}
+
+/// `gesture evaluate`'s arguments.
+#[derive(Args)]
+pub struct EvaluateArgs {
+    /// Folder of natural-motion BVH files (the reference).
+    #[arg(long)]
+    pub reference: PathBuf,
+    /// A system to score: NAME=FOLDER of BVH files named as the reference's (repeatable).
+    #[arg(long = "system", value_name = "NAME=DIR")]
+    pub systems: Vec<String>,
+    /// Report folder: metrics.parquet, report.md and the PNG plots.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Frame rate the positions are resampled to (the 2020 scripts: 20).
+    #[arg(long, default_value_t = 20.0)]
+    pub fps: f64,
+    /// Joints, comma-separated (default: the GENEA 2020 set of 14; for .npz its 12
+    /// smplx equivalents, data/smpl.toml's).
+    #[arg(long, value_delimiter = ',')]
+    pub joints: Option<Vec<String>>,
+    /// Joints whose speeds make the histogram
+    /// (default: RightHand,LeftHand; right_wrist,left_wrist for .npz).
+    #[arg(long, value_delimiter = ',')]
+    pub speed_joints: Option<Vec<String>>,
+    /// Upper end of the speed histogram, cm/s (1 cm/s bins).
+    #[arg(long, default_value_t = 59.0)]
+    pub max_speed: f64,
+    /// `genea2020`: the Hellinger distance on the 2020 script's own histogram
+    /// ((LeftHand + RightHand) / all joints, per bin).
+    #[arg(long, value_parser = ["genea2020"])]
+    pub compat: Option<String>,
+    /// Also write the positions as OUTPUT/positions/SYSTEM/STEM.npy (the 2020 scripts' input).
+    #[arg(long)]
+    pub save_positions: bool,
+    /// The body model (the smplx package's .npz) that places the joints of .npz folders;
+    /// without it an npz evaluation has the rotation measures only.
+    #[arg(long)]
+    pub body_model: Option<PathBuf>,
+    /// An FGD encoder artifact folder (a build's fgd_model/fgd, trained by `gesture run`):
+    /// adds the Frechet Gesture Distance. Its joints and frame rate must be the evaluation's.
+    #[arg(long, value_name = "MODEL_DIR")]
+    pub fgd_encoder: Option<PathBuf>,
+    /// Frames between the FGD's window starts (0: half a window, as the
+    /// reference's system table; 1: its per-sequence table).
+    #[arg(long, default_value_t = 0)]
+    pub fgd_stride: usize,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Folder of speech as STEM.wav (any rate; resampled to 16 kHz): adds BC, the
+    /// two-way beat score and the mismatch test.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// Bootstrap draws of every interval.
+    #[arg(long, default_value_t = 1000)]
+    pub replicates: usize,
+    /// Seed of the bootstrap draws.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl EvaluateArgs {
+    /// The evaluation these arguments ask for.
+    pub fn job(self) -> anyhow::Result<gesture_pipeline::commands::evaluate::Evaluation> {
+        let systems = self
+            .systems
+            .iter()
+            .map(|s| match s.split_once('=') {
+                Some((name, dir)) if !name.is_empty() && name != "natural" => {
+                    Ok((name.to_string(), PathBuf::from(dir)))
+                }
+                _ => Err(anyhow::anyhow!(
+                    "--system takes NAME=DIR (NAME not 'natural'), got '{s}'"
+                )),
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        if !self.fps.is_finite() || self.fps <= 0.0 {
+            anyhow::bail!("--fps must be positive, got {}", self.fps);
+        }
+        if self.replicates < 40 {
+            anyhow::bail!(
+                "--replicates must be at least 40 (for a 95% interval), got {}",
+                self.replicates
+            );
+        }
+        let (default_joints, default_speed) =
+            gesture_pipeline::commands::evaluate::default_joints(&self.reference);
+        Ok(gesture_pipeline::commands::evaluate::Evaluation {
+            reference: self.reference,
+            systems,
+            out: self.output,
+            fps: self.fps,
+            joints: self.joints.unwrap_or(default_joints),
+            speed_joints: self.speed_joints.unwrap_or(default_speed),
+            max_speed: self.max_speed,
+            genea2020: self.compat.is_some(),
+            save_positions: self.save_positions,
+            body_model: self.body_model,
+            fgd_encoder: self.fgd_encoder,
+            fgd_stride: self.fgd_stride,
+            plots: !self.no_plots,
+            audio: self.audio,
+            replicates: self.replicates,
+            seed: self.seed,
+        })
+    }
 }

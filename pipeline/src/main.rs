@@ -223,55 +223,11 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             }
             Ok(0)
         }
-        Command::Evaluate {
-            reference,
-            systems,
-            output,
-            fps,
-            joints,
-            speed_joints,
-            max_speed,
-            compat,
-            save_positions,
-            body_model,
-            fgd_encoder,
-            fgd_stride,
-            no_plots,
-        } => {
-            let systems = systems
-                .iter()
-                .map(|s| match s.split_once('=') {
-                    Some((name, dir)) if !name.is_empty() && name != "natural" => {
-                        Ok((name.to_string(), PathBuf::from(dir)))
-                    }
-                    _ => Err(anyhow::anyhow!(
-                        "--system takes NAME=DIR (NAME not 'natural'), got '{s}'"
-                    )),
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            if !fps.is_finite() || fps <= 0.0 {
-                anyhow::bail!("--fps must be positive, got {fps}");
-            }
-            let (default_joints, default_speed) =
-                gesture_pipeline::commands::evaluate::default_joints(&reference);
-            let joints = joints.unwrap_or(default_joints);
-            let speed_joints = speed_joints.unwrap_or(default_speed);
-            let job = gesture_pipeline::commands::evaluate::Evaluation {
-                reference,
-                systems,
-                out: output,
-                fps,
-                joints,
-                speed_joints,
-                max_speed,
-                genea2020: compat.is_some(),
-                save_positions,
-                body_model,
-                fgd_encoder,
-                fgd_stride,
-                plots: !no_plots,
-            };
-            print!("{}", gesture_pipeline::commands::evaluate::evaluate(&job)?);
+        Command::Evaluate(args) => {
+            print!(
+                "{}",
+                gesture_pipeline::commands::evaluate::evaluate(&args.job()?)?
+            );
             Ok(0)
         }
         Command::DaeEval {

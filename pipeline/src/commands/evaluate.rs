@@ -22,6 +22,11 @@ use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
 use crate::stages::evaluate_report::{plots, report};
+use crate::stages::evaluate_uncertainty::{
+    CardSplit, card_header, results_card, speech_measures, uncertainty_section,
+};
+use gesture_eval::eval::speech::{SPEECH_RATE, Speech};
+use gesture_eval::eval::uncertainty::{Replicates, Units, attach, comparisons, score_replicates};
 use gesture_formats::bvh::Bvh;
 use gesture_formats::smpl::BodyModel;
 use gesture_motion::source::{SourceMotion, is_npz};
@@ -52,6 +57,88 @@ pub struct Evaluation {
     /// The body model that places an npz's joints (none: an npz folder gets
     /// the rotation measures only).
     pub body_model: Option<PathBuf>,
+    /// A folder of `<stem>.wav` speech: adds BC, the beat score and the mismatch test.
+    pub audio: Option<PathBuf>,
+    /// Bootstrap draws of every interval.
+    pub replicates: usize,
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+/// The speech of `stems` from `dir` at BC's 16 kHz; unreadable or missing
+/// files go to `problems`.
+fn load_speech(dir: &Path, stems: &[String], problems: &mut Vec<String>) -> Speech {
+    let read = |stem: &String| -> Result<Vec<f32>, String> {
+        let path = dir.join(format!("{stem}.wav"));
+        let bytes = std::fs::read(&path).map_err(|x| format!("{}: {x}", path.display()))?;
+        let (y, sr) = gesture_formats::wav::read_mono(&bytes)
+            .map_err(|x| format!("{}: {x}", path.display()))?;
+        gesture_signal::audio::resample(&y, sr, SPEECH_RATE)
+            .map_err(|x| format!("{}: {x}", path.display()))
+    };
+    let read: Vec<(String, Result<Vec<f32>, String>)> =
+        stems.par_iter().map(|s| (s.clone(), read(s))).collect();
+    let mut out = Speech::new();
+    for (stem, r) in read {
+        match r {
+            Ok(y) => {
+                out.insert(stem, y);
+            }
+            Err(x) => problems.push(format!("speech measures: {x}")),
+        }
+    }
+    out
+}
+
+/// Intervals on `rows`, the verdicts of every system against the others,
+/// and their report section; writes `results.json` and opens `text` with
+/// the card.
+fn finish(
+    e: &Evaluation,
+    rows: &mut [gesture_eval::eval::MetricRow],
+    reps: &Replicates,
+    files: &BTreeMap<String, PathBuf>,
+    text: &mut String,
+) -> Result<(), PipelineError> {
+    attach(rows, reps);
+    let under_test: Vec<String> = {
+        let mut v: Vec<String> = Vec::new();
+        for r in rows
+            .iter()
+            .filter(|r| r.system != "natural" && !r.system.starts_with("null_"))
+        {
+            if !v.contains(&r.system) {
+                v.push(r.system.clone());
+            }
+        }
+        v
+    };
+    let compared = comparisons(rows, reps, &under_test);
+    text.push_str(&uncertainty_section(rows, &compared, e.replicates));
+    let mut sequences = Vec::new();
+    for (stem, path) in files {
+        let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
+        sequences.push((stem.clone(), blake3::hash(&bytes).to_hex().to_string()));
+    }
+    let split = CardSplit {
+        name: "reference".to_string(),
+        sequences,
+    };
+    let params = serde_json::json!({
+        "reference": e.reference, "systems": e.systems, "fps": e.fps, "joints": e.joints,
+        "speed_joints": e.speed_joints, "max_speed": e.max_speed, "genea2020": e.genea2020,
+        "fgd_encoder": e.fgd_encoder, "fgd_stride": e.fgd_stride, "body_model": e.body_model,
+        "audio": e.audio, "replicates": e.replicates, "seed": e.seed,
+    });
+    let card = results_card(&params, &[split], rows, &compared, e.replicates, e.seed);
+    let head = card_header(&card);
+    *text = match text.split_once('\n') {
+        Some((title, rest)) => format!("{title}\n\n{head}{rest}"),
+        None => format!("{head}{text}"),
+    };
+    std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
+    let json = serde_json::to_vec_pretty(&card).expect("the card serialises");
+    write_atomic(&e.out.join("results.json"), &json)
 }
 
 /// A float64 array of `shape` (C order) in NumPy's .npy format (version
@@ -183,6 +270,7 @@ fn read_skeleton(path: &Path, body: Option<&BodyModel>) -> Result<Bvh, PipelineE
 pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     let reference_files = motion_files(&e.reference)?;
     let stems: Vec<String> = reference_files.keys().cloned().collect();
+    let units = Units::new(stems.clone(), e.replicates, e.seed);
     let body = e
         .body_model
         .as_deref()
@@ -211,12 +299,20 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         .values()
         .all(|p| is_npz(&p.display().to_string()));
     if npz_only && body.is_none() {
-        let (rows, md) = board_table(&rotations, &[], None, ROTATIONS, &mut board_problems);
+        let (mut rows, md, reps) = board_table(
+            &rotations,
+            &[],
+            None,
+            ROTATIONS,
+            &units,
+            &mut board_problems,
+        );
         let mut text = String::from(
             "# Objective evaluation\n\nSMPL motion without --body-model: no joint positions, so the \
              GENEA 2020 measures and L1-div are left out; the rotation measures follow.\n",
         );
         text += &md;
+        finish(e, &mut rows, &reps, &reference_files, &mut text)?;
         for p in &board_problems {
             text += &format!("\n- {p}\n");
         }
@@ -284,13 +380,39 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         encoder.as_ref(),
         e.fgd_stride,
     );
-    let (board_rows, board_md) =
-        board_table(&rotations, &systems, None, ROTATIONS, &mut board_problems);
+    let (board_rows, board_md, mut reps) = board_table(
+        &rotations,
+        &systems,
+        None,
+        ROTATIONS,
+        &units,
+        &mut board_problems,
+    );
     text.push_str(&board_md);
+    scored.rows.extend(board_rows);
+    reps.extend(
+        score_replicates(
+            &units,
+            &natural.sequences,
+            &systems,
+            &no_groups,
+            &params,
+            encoder.as_ref(),
+            e.seed,
+        )
+        .map_err(|x| PipelineError::Other(x.to_string()))?,
+    );
+    if let Some(dir) = &e.audio {
+        let speech = load_speech(dir, &stems, &mut board_problems);
+        let (rows, r, md) = speech_measures(&systems, &speech, &units, None, &natural.sequences);
+        scored.rows.extend(rows);
+        reps.extend(r);
+        text.push_str(&md);
+    }
+    finish(e, &mut scored.rows, &reps, &reference_files, &mut text)?;
     for p in &board_problems {
         text.push_str(&format!("\n- {p}\n"));
     }
-    scored.rows.extend(board_rows);
     std::fs::create_dir_all(&e.out).map_err(PipelineError::io(&e.out))?;
     if e.plots {
         let p = plots(&scored, &e.joints, "");

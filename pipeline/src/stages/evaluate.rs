@@ -33,9 +33,10 @@ use super::eval_data::{
     beats_of, ids, load_body_model, mismatched, pool, predictions_of, to_f32,
 };
 use super::evaluate_report::{
-    PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, leaderboard_table, plots, preview_section,
-    summary_text,
+    PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, extras_section, leaderboard_table, plots,
+    preview_section, summary_text,
 };
+use super::evaluate_uncertainty::{CardSplit, split_uncertainty, with_card};
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -46,6 +47,7 @@ use super::{
     ArtifactDef, ArtifactIn, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard,
     StageDef, StageRef, TableIn, corpus_fingerprint,
 };
+use gesture_eval::eval::uncertainty::{Units, score_replicates};
 
 const STATS_IN: TableIn = TableIn("motion_stats");
 const DAE_IN: ArtifactIn = ArtifactIn("dae");
@@ -62,8 +64,10 @@ pub struct Evaluate;
 
 pub const EVALUATION_ARTIFACT: ArtifactDef = ArtifactDef {
     name: "evaluation",
-    version: 2,
-    doc: "The objective evaluation: metrics.parquet (the metrics table: one row per system x \
+    version: 3,
+    doc: "The objective evaluation: results.json (the results card: code version, params hash, \
+          the sentences scored with their content hashes, metric versions, every overall number \
+          with its bootstrap interval, the verdicts), metrics.parquet (the metrics table: one row per system x \
           split x sequence x metric), report.md (system x metric tables per split), PNG \
           plots per split (speed histograms, jerk per joint, FGD per system) and GIF previews \
           of the test split's first sentences (preview_<sentence>.gif), summary.txt (the headline \
@@ -107,8 +111,9 @@ fn add_artifact(
 impl StageDef for Evaluate {
     type Params = EvaluateStageParams;
     const NAME: &'static str = "evaluate";
-    /// 3: previews and summary.txt; 5: the GENEA Leaderboard's measures.
-    const VERSION: u32 = 5;
+    /// 3: previews and summary.txt; 5: the GENEA Leaderboard's measures;
+    /// 6: bootstrap intervals and verdicts.
+    const VERSION: u32 = 6;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
@@ -219,8 +224,10 @@ impl StageDef for Evaluate {
         let mut report = String::from("# Objective evaluation\n");
         let mut files = BTreeMap::new();
         let mut stats = BTreeMap::new();
+        let (mut all_compared, mut card_splits) = (Vec::new(), Vec::new());
         for split in &e.splits {
             let mut groups = BTreeMap::new();
+            let mut hashes = Vec::new();
             let (mut natural, mut still, mut other, mut recon) = (
                 Sequences::new(),
                 Sequences::new(),
@@ -262,14 +269,14 @@ impl StageDef for Evaluate {
                      -> Result<(), InputError> {
                         let pos = rec.positions(exp, &render)?;
                         if let Some(o) = &onsets {
-                            extras.add_beats(name, &pos, start, o)?;
+                            extras.add_beats(name, sentence, &pos, start, o)?;
                         }
                         if let (Some(t), Some(m)) = (&truth, &dae) {
                             let c = match code {
                                 Some(c) => c,
                                 None => m.encode(&to_f32(exp))?,
                             };
-                            extras.add_code(name, &c, t);
+                            extras.add_code(name, sentence, &c, t);
                         }
                         seqs.insert(sentence.clone(), pos);
                         rotations
@@ -279,6 +286,8 @@ impl StageDef for Evaluate {
                         Ok(())
                     };
                     add("natural", expmap, None, &mut natural)?;
+                    let bytes: Vec<u8> = expmap.iter().flat_map(|v| v.to_le_bytes()).collect();
+                    hashes.push((sentence.clone(), blake3::hash(&bytes).to_hex().to_string()));
                     groups.insert(sentence.clone(), id.clone());
                     let held: Vec<f64> = mean.iter().copied().cycle().take(expmap.len()).collect();
                     add("mean_pose", &held, None, &mut still)?;
@@ -354,6 +363,17 @@ impl StageDef for Evaluate {
                 encoder.as_ref(),
                 Some(split),
             )?;
+            let units = Units::new(natural.keys().cloned().collect(), e.replicates, e.seed);
+            let mut reps = score_replicates(
+                &units,
+                &natural,
+                &systems,
+                &groups,
+                &e.score_params(),
+                encoder.as_ref(),
+                e.seed,
+            )?;
+            let first_row = rows.len();
             for s in &scored.systems {
                 if let Some(Ok((f, _))) = s.fgd {
                     stats.insert(format!("fgd_{split}_{}", s.name), f);
@@ -362,6 +382,7 @@ impl StageDef for Evaluate {
             stats.insert(format!("sentences_{split}"), natural.len() as f64);
             rows.append(&mut scored.rows);
             rows.extend(extras.rows(split));
+            reps.extend(extras.replicates(&units));
             for (name, _) in &systems {
                 if let Some(v) = extras.code_mse(name) {
                     stats.insert(format!("code_mse_{split}_{name}"), v);
@@ -385,33 +406,40 @@ impl StageDef for Evaluate {
                 e.fgd_stride,
             );
             report.push_str(&format!("\n#{text}"));
-            let table = extras.markdown();
-            if !table.is_empty() {
-                report.push_str(&format!(
-                    "\n### {split}: code MSE and beat timing\n\nCode MSE: each frame's DAE code \
-                     against natural motion's (a model's own predicted code), mean over frames \
-                     and code dimensions. Beat timing: per sentence, the share of shifted \
-                     timings (0.25-1 s either way) that the planted beats' timing out-correlates \
-                     with the summed wrist speed, mean over sentences (1: on the beats, 0.5: \
-                     unrelated motion or none).\n\n{table}"
-                ));
-            }
+            report.push_str(&extras_section(split, &extras.markdown()));
             // The Leaderboard's measures on the motion table's exp maps, in
             // the scored systems' order.
             let board: Vec<(String, Rotations)> = systems
                 .iter()
                 .filter_map(|(n, _)| Some((n.clone(), rotations.remove(n)?)))
                 .collect();
-            let (mut board_rows, board_md) = leaderboard_table(
+            let (mut board_rows, board_md, board_reps) = leaderboard_table(
                 &board,
                 &systems,
                 Some(split),
                 "the motion table's exp maps of the model's joints on the frame grid, per sentence, \
                  so var_k and L1-div are over sentences, not whole takes",
+                &units,
                 &mut problems,
             );
             rows.append(&mut board_rows);
+            reps.extend(board_reps);
             report.push_str(&board_md.replacen("### ", &format!("### {split}: "), 1));
+            let under_test: Vec<String> = models.keys().cloned().collect();
+            let (md, compared) = split_uncertainty(
+                split,
+                &mut rows[first_row..],
+                &reps,
+                &under_test,
+                e.replicates,
+            );
+            report.push_str(&md);
+            all_compared.extend(compared);
+            let sequences = std::mem::take(&mut hashes);
+            card_splits.push(CardSplit {
+                name: split.clone(),
+                sequences,
+            });
             let p = plots(&scored, &e.joints, split);
             report.push_str(&p.markdown);
             problems.extend(p.problems);
@@ -434,6 +462,10 @@ impl StageDef for Evaluate {
                 report.push_str(&format!("- {p}\n"));
             }
         }
+        let params_json = serde_json::to_value(params).expect("params serialise");
+        let (report, card) =
+            with_card(&report, &params_json, &card_splits, &rows, &all_compared, e);
+        files.insert("results.json".to_string(), card);
         let metrics = parquet_io::encode(&metrics_table(&rows), &[])
             .map_err(|e| InputError::new(format!("writing metrics: {e}")))?;
         files.insert("metrics.parquet".to_string(), metrics);

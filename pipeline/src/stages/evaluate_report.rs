@@ -5,10 +5,12 @@
 use std::collections::BTreeMap;
 
 use gesture_eval::eval::MetricRow;
+use gesture_eval::eval::bootstrap::{Moments, frechet_replicates};
 use gesture_eval::eval::fgd::{FgdModel, scoring_stride};
-use gesture_eval::eval::leaderboard::{fd_g, fd_k, l1_div, var_k};
+use gesture_eval::eval::leaderboard::{differences, fd_g, fd_k, l1_div, var_k};
 use gesture_eval::eval::plots as plot;
 use gesture_eval::eval::score::{Scored, Sequences, report_table};
+use gesture_eval::eval::uncertainty::{Replicates, Units};
 
 /// The report's text: the table, the notes on the measures, what was left out.
 /// `fgd_stride`: the FGD windows' stride as configured (0: half a window).
@@ -228,9 +230,11 @@ pub fn leaderboard_table(
     positions: &[(String, &Sequences)],
     split: Option<&str>,
     rotations: &str,
+    units: &Units,
     problems: &mut Vec<String>,
-) -> (Vec<MetricRow>, String) {
+) -> (Vec<MetricRow>, String, Replicates) {
     let mut rows = Vec::new();
+    let mut reps = Replicates::new();
     let mut md = format!(
         "\n### GENEA Leaderboard measures (weight-free)\n\nFD_g, FD_k and var_k as \
          `GENEALeaderboard/objective_metric`'s `evaluation_a2p`: the Frechet distance to natural \
@@ -242,7 +246,7 @@ pub fn leaderboard_table(
          | system | FD_g | FD_k | var_k | L1-div (m) |\n|---|---|---|---|---|\n"
     );
     let Some((_, natural)) = systems.first() else {
-        return (rows, md);
+        return (rows, md, reps);
     };
     // One width over natural motion's sequences, else no distances at all.
     let width = |r: &Rotations| -> Result<Option<usize>, String> {
@@ -273,7 +277,11 @@ pub fn leaderboard_table(
         Some(v) if v.abs() >= 0.01 => format!("{v:.4}"),
         Some(v) => format!("{v:.3e}"),
     };
+    let mut usable_systems: Vec<(String, &Rotations, usize)> = Vec::new();
     for (name, seqs) in systems {
+        if let Some((_, p)) = positions.iter().find(|(n, _)| n == name) {
+            l1_replicates(name, p, units, &mut reps);
+        }
         let missing = natural.keys().filter(|k| !seqs.contains_key(*k)).count();
         let usable = match (width(seqs), natural_width) {
             (Ok(Some(d)), Some(n)) if d == n && missing == 0 => Some(d),
@@ -297,6 +305,9 @@ pub fn leaderboard_table(
                 None
             }
         };
+        if let Some(d) = usable {
+            usable_systems.push((name.clone(), seqs, d));
+        }
         let (g, k, var) = match usable {
             Some(d) => (
                 fd_g(&sequences_of(natural), &sequences_of(seqs), d),
@@ -330,6 +341,7 @@ pub fn leaderboard_table(
                     metric: metric.to_string(),
                     value,
                     unit: unit.to_string(),
+                    interval: None,
                 });
             }
         }
@@ -341,5 +353,88 @@ pub fn leaderboard_table(
             fmt(l1)
         );
     }
-    (rows, md)
+    rotation_replicates(&usable_systems, units, &mut reps);
+    (rows, md, reps)
+}
+
+/// L1-div's replicates: the drawn sequences' summed deviations over their frames.
+fn l1_replicates(name: &str, p: &Sequences, units: &Units, reps: &mut Replicates) {
+    let parts: BTreeMap<String, (f64, f64)> = p
+        .iter()
+        .filter_map(|(k, x)| {
+            let m: Vec<f64> = x.values.iter().map(|v| v / CM_PER_M).collect();
+            let v = l1_div(&[&m], x.width())?;
+            Some((k.clone(), (v * x.frames() as f64, x.frames() as f64)))
+        })
+        .collect();
+    reps.insert((name.to_string(), "l1_div".into()), units.ratio(&parts));
+}
+
+/// FD_g's, FD_k's and var_k's replicates of the usable systems (natural
+/// motion first): the drawn sequences' frames and differences pooled anew.
+fn rotation_replicates(
+    usable: &[(String, &Rotations, usize)],
+    units: &Units,
+    reps: &mut Replicates,
+) {
+    let Some((first, natural, d)) = usable.first() else {
+        return;
+    };
+    if first != "natural" {
+        return;
+    }
+    let frames = |r: &Rotations| -> Vec<Vec<f64>> {
+        units
+            .names
+            .iter()
+            .map(|n| r.get(n).map_or(Vec::new(), |x| x.0.clone()))
+            .collect()
+    };
+    let diffs = |r: &Rotations| -> Vec<Vec<f64>> {
+        frames(r)
+            .iter()
+            .map(|f| differences(&[f.as_slice()], *d))
+            .collect()
+    };
+    for (metric, of) in [
+        ("fd_g", &frames as &dyn Fn(&Rotations) -> Vec<Vec<f64>>),
+        ("fd_k", &diffs),
+    ] {
+        let nat = Moments::new(&of(natural), *d);
+        let moments: Vec<Moments> = usable
+            .iter()
+            .map(|(_, r, _)| Moments::new(&of(r), *d))
+            .collect();
+        let refs: Vec<&Moments> = moments.iter().collect();
+        let r = frechet_replicates(&units.draws, &nat, &refs);
+        for (k, (name, _, _)) in usable.iter().enumerate() {
+            let col: Vec<f64> = if k == 0 {
+                vec![0.0; r.len()]
+            } else {
+                r.iter().map(|x| x[k]).collect()
+            };
+            reps.insert((name.clone(), metric.into()), col);
+        }
+    }
+    for (name, r, _) in usable {
+        let v: BTreeMap<String, f64> = r
+            .iter()
+            .filter_map(|(k, x)| var_k(&[x.0.as_slice()], *d).map(|v| (k.clone(), v)))
+            .collect();
+        reps.insert((name.clone(), "var_k".into()), units.mean(&v));
+    }
+}
+
+/// The stage's code MSE and beat timing section of `split` (empty without a table).
+pub fn extras_section(split: &str, table: &str) -> String {
+    if table.is_empty() {
+        return String::new();
+    }
+    format!(
+        "\n### {split}: code MSE and beat timing\n\nCode MSE: each frame's DAE code against \
+         natural motion's (a model's own predicted code), mean over frames and code dimensions. \
+         Beat timing: per sentence, the share of shifted timings (0.25-1 s either way) that the \
+         planted beats' timing out-correlates with the summed wrist speed, mean over sentences \
+         (1: on the beats, 0.5: unrelated motion or none).\n\n{table}"
+    )
 }

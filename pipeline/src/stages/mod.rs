@@ -26,6 +26,7 @@ pub mod embedding_stats;
 pub mod eval_data;
 pub mod evaluate;
 pub mod evaluate_report;
+pub mod evaluate_uncertainty;
 pub mod fgd_model;
 pub mod gesture_model;
 pub mod ingest;

@@ -187,7 +187,7 @@ pub const TRAINING_LOG: TableDef = TableDef {
 
 pub const METRICS: TableDef = TableDef {
     name: "metrics",
-    version: 2,
+    version: 3,
     status: TableStatus::Draft,
     stage: "evaluate",
     grain: "one row per (system, sequence, metric), plus one per (system, metric) over all sequences",
@@ -222,7 +222,9 @@ pub const METRICS: TableDef = TableDef {
             utf8,
             false,
             "",
-            "aj | aa (mean over joints) | hellinger_speed (wrists) | cca",
+            "aj | aa (mean over joints) | hellinger_speed (wrists) | cca | fgd | fgd_raw | fd_g | \
+             fd_k | var_k | l1_div | bc_a2m | bc_m2a | beat_precision | beat_recall | \
+             mismatch_win | beat_timing | code_mse | ...",
         ),
         col("value", f64_, false, "(see unit)", "Value"),
         col(
@@ -230,7 +232,23 @@ pub const METRICS: TableDef = TableDef {
             utf8,
             false,
             "",
-            "Unit of value: cm/s^3, cm/s^2, or empty for unitless measures",
+            "Unit of value: cm/s^3, cm/s^2, rad^2, m, or empty for unitless measures",
+        ),
+        col(
+            "low",
+            f64_,
+            true,
+            "(see unit)",
+            "Lower end of the 95% percentile bootstrap interval of an overall value (B draws of \
+             natural motion's sequences, seeded; see the README's evaluation protocol); null \
+             for per-sequence rows and measures without one",
+        ),
+        col(
+            "high",
+            f64_,
+            true,
+            "(see unit)",
+            "Upper end of the same interval",
         ),
     ],
 };

@@ -17,6 +17,9 @@ pub struct Extras {
     beats: BTreeMap<String, BeatTally>,
     /// Systems in first-seen order, for the report.
     order: Vec<String>,
+    /// Each (system, metric)'s per-sentence (numerator, denominator), for
+    /// the bootstrap ([`super::uncertainty`]).
+    parts: BTreeMap<(String, String), BTreeMap<String, (f64, f64)>>,
 }
 
 impl Extras {
@@ -27,28 +30,51 @@ impl Extras {
     }
 
     /// One sentence's codes of `system` against natural motion's (same length).
-    pub fn add_code(&mut self, system: &str, code: &[f32], natural: &[f32]) {
+    pub fn add_code(&mut self, system: &str, sentence: &str, code: &[f32], natural: &[f32]) {
         self.seen(system);
         let e = self.code.entry(system.to_string()).or_default();
-        for (a, b) in code.iter().zip(natural) {
-            e.0 += f64::from(a - b).powi(2);
-        }
-        e.1 += code.len().min(natural.len());
+        let sum: f64 = code
+            .iter()
+            .zip(natural)
+            .map(|(a, b)| f64::from(a - b).powi(2))
+            .sum();
+        let n = code.len().min(natural.len());
+        e.0 += sum;
+        e.1 += n;
+        self.parts
+            .entry((system.to_string(), "code_mse".to_string()))
+            .or_default()
+            .insert(sentence.to_string(), (sum, n as f64));
+    }
+
+    /// The replicates of code MSE and beat timing on `units`' draws.
+    pub fn replicates(&self, units: &super::uncertainty::Units) -> super::uncertainty::Replicates {
+        self.parts
+            .iter()
+            .map(|(k, parts)| (k.clone(), units.ratio(parts)))
+            .collect()
     }
 
     /// One sentence of `system` against the recording's beat `onsets`.
     pub fn add_beats(
         &mut self,
         system: &str,
+        sentence: &str,
         pos: &Positions,
         start_s: f64,
         onsets: &[f64],
     ) -> Result<(), InputError> {
         self.seen(system);
-        self.beats
-            .entry(system.to_string())
-            .or_default()
-            .add(pos, start_s, onsets)
+        let tally = self.beats.entry(system.to_string()).or_default();
+        let before = (tally.sum, tally.sentences);
+        tally.add(pos, start_s, onsets)?;
+        if tally.sentences > before.1 {
+            self.parts
+                .entry((system.to_string(), "beat_timing".to_string()))
+                .or_default()
+                .insert(sentence.to_string(), (tally.sum - before.0, 1.0));
+        }
+        Ok(())
     }
 
     pub fn code_mse(&self, system: &str) -> Option<f64> {
@@ -73,6 +99,7 @@ impl Extras {
                 metric: metric.to_string(),
                 value,
                 unit: unit.to_string(),
+                interval: None,
             };
             if let Some(v) = self.code_mse(s) {
                 out.push(row("code_mse", v, "code units^2"));

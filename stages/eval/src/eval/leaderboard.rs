@@ -28,7 +28,7 @@ fn pooled(seqs: &[Sequence<'_>]) -> Vec<f64> {
 }
 
 /// Each sequence's frame-to-frame differences, pooled.
-fn differences(seqs: &[Sequence<'_>], dim: usize) -> Vec<f64> {
+pub fn differences(seqs: &[Sequence<'_>], dim: usize) -> Vec<f64> {
     let mut out = Vec::new();
     for s in seqs {
         let frames = s.len() / dim;

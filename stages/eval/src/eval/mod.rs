@@ -4,7 +4,9 @@
 //! the Frechet Gesture Distance; the GENEA Leaderboard's weight-free
 //! measures ([`leaderboard`]); the scoring of systems and its pictures.
 
+pub mod beat_consistency;
 pub mod beats;
+pub mod bootstrap;
 pub mod cca;
 pub mod extras;
 pub mod fgd;
@@ -14,6 +16,8 @@ pub mod leaderboard;
 pub mod plots;
 pub mod positions;
 pub mod score;
+pub mod speech;
+pub mod uncertainty;
 
 use std::sync::Arc;
 
@@ -31,6 +35,8 @@ pub struct MetricRow {
     pub metric: String,
     pub value: f64,
     pub unit: String,
+    /// The 95% bootstrap interval of an overall value (see [`uncertainty`]).
+    pub interval: Option<bootstrap::Interval>,
 }
 
 /// `rows` as a `metrics` batch.
@@ -45,6 +51,16 @@ pub fn metrics_table(rows: &[MetricRow]) -> RecordBatch {
         s(|r| Some(r.metric.as_str())),
         Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.value))),
         s(|r| Some(r.unit.as_str())),
+        Arc::new(
+            rows.iter()
+                .map(|r| r.interval.map(|i| i.low))
+                .collect::<Float64Array>(),
+        ),
+        Arc::new(
+            rows.iter()
+                .map(|r| r.interval.map(|i| i.high))
+                .collect::<Float64Array>(),
+        ),
     ];
     RecordBatch::try_new(METRICS.schema(), columns).expect("columns match the schema")
 }
@@ -69,6 +85,8 @@ pub struct EvaluateParams {
     pub fgd_stride: usize,
     /// The FGD encoder.
     pub fgd: fgd::FgdParams,
+    /// Bootstrap draws of every interval (seeded by `seed`).
+    pub replicates: usize,
 }
 
 impl Default for EvaluateParams {
@@ -82,6 +100,7 @@ impl Default for EvaluateParams {
             seed: 1,
             fgd_stride: 0,
             fgd: fgd::FgdParams::default(),
+            replicates: bootstrap::DEFAULT_REPLICATES,
         }
     }
 }

@@ -68,14 +68,23 @@ pub fn mean_std(v: &[f64]) -> (f64, f64) {
     )
 }
 
+/// Each joint's speed histogram (1 cm/s bins) of one sequence.
+pub fn sequence_histograms(p: &Positions, max_speed: f64) -> Vec<Vec<f64>> {
+    let edges = edges(max_speed, 1.0);
+    speeds(p)
+        .iter()
+        .map(|s| histogram(s, &edges).into_iter().map(|c| c as f64).collect())
+        .collect()
+}
+
 /// Each joint's speed histogram (1 cm/s bins) summed over every sequence.
 fn joint_histograms(s: &Sequences, joints: usize, max_speed: f64) -> Vec<Vec<f64>> {
-    let edges = edges(max_speed, 1.0);
-    let mut h = vec![vec![0.0; edges.len() - 1]; joints];
+    let bins = edges(max_speed, 1.0).len() - 1;
+    let mut h = vec![vec![0.0; bins]; joints];
     for p in s.values() {
-        for (acc, s) in h.iter_mut().zip(speeds(p)) {
-            for (b, c) in acc.iter_mut().zip(histogram(&s, &edges)) {
-                *b += c as f64;
+        for (acc, c) in h.iter_mut().zip(sequence_histograms(p, max_speed)) {
+            for (b, c) in acc.iter_mut().zip(c) {
+                *b += c;
             }
         }
     }
@@ -86,7 +95,15 @@ fn joint_histograms(s: &Sequences, joints: usize, max_speed: f64) -> Vec<Vec<f64
 /// summed, or (`genea2020`) the 2020 script's per-bin wrist share over every
 /// joint but the first two; Err names the bins where that share is undefined.
 fn speed_histogram(s: &Sequences, joints: &[String], p: &ScoreParams) -> Result<Vec<f64>, String> {
-    let h = joint_histograms(s, joints.len(), p.max_speed);
+    compared_histogram(&joint_histograms(s, joints.len(), p.max_speed), joints, p)
+}
+
+/// [`speed_histogram`] from per-joint histograms `h`.
+pub fn compared_histogram(
+    h: &[Vec<f64>],
+    joints: &[String],
+    p: &ScoreParams,
+) -> Result<Vec<f64>, String> {
     let wrists: Vec<usize> = p
         .speed_joints
         .iter()
@@ -102,7 +119,7 @@ fn speed_histogram(s: &Sequences, joints: &[String], p: &ScoreParams) -> Result<
         return Ok(sum);
     }
     let all: Vec<usize> = (2.min(h.len())..h.len()).collect();
-    wrist_share(&h, &wrists, &all).map_err(|bins| {
+    wrist_share(h, &wrists, &all).map_err(|bins| {
         let shown: Vec<String> = bins.iter().map(|b| format!("{b}-{} cm/s", b + 1)).collect();
         format!("undefined: no speeds in bins {}", shown.join(", "))
     })
@@ -188,6 +205,7 @@ pub fn score(
                 metric: metric.to_string(),
                 value,
                 unit: String::new(),
+                interval: None,
             };
             out.rows.push(row("fgd", feature));
             out.rows.push(row("fgd_raw", raw));
@@ -264,6 +282,7 @@ fn measure(name: &str, seqs: &Sequences, c: &Context<'_>) -> Measured {
         metric: metric.to_string(),
         value,
         unit: unit.to_string(),
+        interval: None,
     };
     let mut rows = Vec::new();
     let (mut aj, mut aa, mut cca) = (Vec::new(), Vec::new(), Vec::new());

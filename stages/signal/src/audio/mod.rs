@@ -20,6 +20,7 @@
 //!   rows.
 
 pub mod mfcc;
+pub mod onset;
 pub mod pitch;
 
 use rubato::audioadapter_buffers::direct::InterleavedSlice;

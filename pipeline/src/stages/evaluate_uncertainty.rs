@@ -1,0 +1,417 @@
+//! The evaluation's speech measures (BC, the two-way beat score, the
+//! mismatch test) and its intervals and verdicts, as rows, replicates and
+//! report sections; shared by the `evaluate` stage and `gesture evaluate`.
+
+use std::collections::BTreeMap;
+
+use gesture_eval::eval::MetricRow;
+use gesture_eval::eval::beat_consistency::mean_speeds;
+use gesture_eval::eval::bootstrap::interval;
+use gesture_eval::eval::score::Sequences;
+use gesture_eval::eval::speech::{Speech, beat_parts, beat_scores, mismatch, speech_envelope};
+use gesture_eval::eval::uncertainty::{Comparison, Replicates, Units};
+
+/// The beat joints: every evaluated joint but the first (the root).
+pub fn beat_joints(joints: &[String]) -> Vec<usize> {
+    (1..joints.len()).collect()
+}
+
+fn overall(system: &str, split: Option<&str>, metric: &str, value: f64, unit: &str) -> MetricRow {
+    MetricRow {
+        system: system.to_string(),
+        split: split.map(str::to_string),
+        sequence: None,
+        metric: metric.to_string(),
+        value,
+        unit: unit.to_string(),
+        interval: None,
+    }
+}
+
+/// The speech measures of `systems` (natural motion first) on the
+/// sequences with speech: rows (with the null baselines as systems
+/// `null_shifted` and `null_other_speech`), replicates and the report
+/// section. `mean_speed_of`: the sequences whose per-joint mean speed
+/// normalises BC (the training split's natural motion in the pipeline).
+pub fn speech_measures(
+    systems: &[(String, &Sequences)],
+    speech: &Speech,
+    units: &Units,
+    split: Option<&str>,
+    mean_speed_of: &Sequences,
+) -> (Vec<MetricRow>, Replicates, String) {
+    let (mut rows, mut reps) = (Vec::new(), Replicates::new());
+    let mut md = String::from(
+        "\n### Speech measures\n\nBC (beat consistency) as the GENEA Leaderboard computes it: \
+         librosa's onsets of the 16 kHz speech, motion beats at the local minima (order 7) of \
+         each beat joint's speed over its mean speed (kept above 0.10), the Gaussian hit rate \
+         with sigma 0.3 s both ways (a2m: for each onset the nearest motion beat; m2a: for \
+         each motion beat the nearest onset), 2 s trimmed at both ends. Beat precision / \
+         recall: motion beats within 0.1 s of an onset, and onsets within 0.1 s of a motion \
+         beat. Null baselines: natural motion against its onsets shifted 1 s (`null_shifted`) \
+         and against the next sequence's speech (`null_other_speech`). Mismatch: the share of \
+         other sequences' speech that a sequence's own speech beats in agreement with its \
+         motion (50%: chance; see the README). Values [95% interval].\n\n\
+         | system | BC a2m | BC m2a | beat precision | beat recall | mismatch wins |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    let Some((_, natural)) = systems.first() else {
+        return (rows, reps, md);
+    };
+    let Some(first) = natural.values().next() else {
+        return (rows, reps, md);
+    };
+    let joints = beat_joints(&first.joints);
+    let mean_speed = mean_speeds(mean_speed_of.values());
+    let envelopes: BTreeMap<String, Vec<f64>> = natural
+        .iter()
+        .filter_map(|(k, p)| {
+            let s = speech.get(k)?;
+            Some((k.clone(), speech_envelope(s, p.frames() + 1, p.fps)))
+        })
+        .collect();
+    let cell = |v: Option<f64>, r: Option<&Vec<f64>>| match v {
+        None => "-".to_string(),
+        Some(v) => match r.and_then(|r| interval(r)) {
+            Some(i) => format!("{v:.3} [{:.3}, {:.3}]", i.low, i.high),
+            None => format!("{v:.3}"),
+        },
+    };
+    let (mut null_lines, mut note) = (Vec::new(), String::new());
+    let mut add =
+        |name: &str, beats: &BTreeMap<String, _>, wins: Option<&BTreeMap<String, f64>>| {
+            let mut cells = Vec::new();
+            for (metric, parts) in beat_parts(beats) {
+                let num: f64 = parts.values().map(|p| p.0).sum();
+                let den: f64 = parts.values().map(|p| p.1).sum();
+                let value = (den > 0.0).then(|| num / den);
+                let r = units.ratio(&parts);
+                if let Some(v) = value {
+                    rows.push(overall(name, split, metric, v, ""));
+                }
+                cells.push((metric, cell(value, Some(&r))));
+                reps.insert((name.to_string(), metric.to_string()), r);
+            }
+            let get = |m: &str| {
+                cells
+                    .iter()
+                    .find(|(k, _)| *k == m)
+                    .map_or("-".to_string(), |(_, c)| c.clone())
+            };
+            let mism = wins.map_or("-".to_string(), |w| {
+                let value = (!w.is_empty()).then(|| w.values().sum::<f64>() / w.len() as f64);
+                let r = units.mean(w);
+                if let Some(v) = value {
+                    rows.push(overall(name, split, "mismatch_win", v, ""));
+                }
+                let c = cell(value, Some(&r));
+                reps.insert((name.to_string(), "mismatch_win".to_string()), r);
+                c
+            });
+            format!(
+                "| {name} | {} | {} | {} | {} | {mism} |\n",
+                get("bc_a2m"),
+                get("bc_m2a"),
+                get("beat_precision"),
+                get("beat_recall")
+            )
+        };
+    for (k, (name, seqs)) in systems.iter().enumerate() {
+        let b = beat_scores(seqs, speech, &joints, &mean_speed);
+        let m = mismatch(seqs, &envelopes, &joints, &mean_speed);
+        md += &add(name, &b.own, Some(&m.wins));
+        if k == 0 {
+            null_lines.push(add("null_shifted", &b.shifted, None));
+            null_lines.push(add("null_other_speech", &b.other, None));
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+            let mut null = m.null.clone();
+            null.sort_by(f64::total_cmp);
+            if let (Some(lo), Some(hi)) =
+                (null.get(null.len() / 40), null.get(null.len() * 39 / 40))
+            {
+                note = format!(
+                    "\nMismatch agreement on natural motion: own speech {:.3} on average, other \
+                     speech {:.3} (2.5-97.5%: {lo:.3} to {hi:.3}, {} pairs): the null distribution.\n",
+                    mean(&m.matched),
+                    mean(&m.null),
+                    m.null.len()
+                );
+            }
+        }
+    }
+    for l in null_lines {
+        md += &l;
+    }
+    md += &note;
+    (rows, reps, md)
+}
+
+/// The report's intervals table (every overall value with one) and, per
+/// system under test, its verdicts against every other system.
+pub fn uncertainty_section(
+    rows: &[MetricRow],
+    comparisons: &[Comparison],
+    replicates: usize,
+) -> String {
+    let mut systems: Vec<&str> = Vec::new();
+    let mut metrics: Vec<&str> = Vec::new();
+    for r in rows.iter().filter(|r| r.sequence.is_none()) {
+        if !systems.contains(&r.system.as_str()) {
+            systems.push(&r.system);
+        }
+        if !metrics.contains(&r.metric.as_str()) {
+            metrics.push(&r.metric);
+        }
+    }
+    let fmt = |v: f64| {
+        if v == 0.0 {
+            "0".to_string()
+        } else if v.abs() >= 0.01 && v.abs() < 1e4 {
+            format!("{v:.3}")
+        } else {
+            format!("{v:.2e}")
+        }
+    };
+    let mut md = format!(
+        "\n### Intervals\n\nEach overall value [its 95% percentile bootstrap interval]: {replicates} \
+         seeded draws of natural motion's sequences (recordings for CCA), every system on the \
+         same draws; for the distances the drawn sequences' frames or windows are pooled anew. \
+         No interval with fewer than 5 sequences (or recordings), nor for FGD (raw). A distance \
+         between distributions grows when fewer distinct sequences are drawn, so its interval \
+         can lie above its value; the verdicts read paired differences, where that bias mostly \
+         cancels.\n\n\
+         | metric | {} |\n|---|{}\n",
+        systems.join(" | "),
+        "---|".repeat(systems.len())
+    );
+    for m in &metrics {
+        md += &format!("| {m} |");
+        for s in &systems {
+            let r = rows
+                .iter()
+                .find(|r| r.sequence.is_none() && r.system == *s && r.metric == *m);
+            md += &match r {
+                Some(r) => match r.interval {
+                    Some(i) => format!(" {} [{}, {}] |", fmt(r.value), fmt(i.low), fmt(i.high)),
+                    None => format!(" {} (no interval) |", fmt(r.value)),
+                },
+                None => " - |".to_string(),
+            };
+        }
+        md.push('\n');
+    }
+    let mut by_system: BTreeMap<&str, Vec<&Comparison>> = BTreeMap::new();
+    for c in comparisons {
+        by_system.entry(&c.system).or_default().push(c);
+    }
+    for (system, cs) in by_system {
+        let mut against: Vec<&str> = Vec::new();
+        for c in &cs {
+            if !against.contains(&c.against.as_str()) {
+                against.push(&c.against);
+            }
+        }
+        md += &format!(
+            "\n#### {system} against the others\n\nVerdict at 95% (difference [interval]; for \
+             AJ, AA, var_k, L1-div, BC and the beat score the difference of distances to \
+             natural motion's value, so negative is closer):\n\n| metric | {} |\n|---|{}\n",
+            against.join(" | "),
+            "---|".repeat(against.len())
+        );
+        let mut ms: Vec<&str> = Vec::new();
+        for c in &cs {
+            if !ms.contains(&c.metric.as_str()) {
+                ms.push(&c.metric);
+            }
+        }
+        for m in ms {
+            md += &format!("| {m} |");
+            for a in &against {
+                md += &match cs.iter().find(|c| c.metric == m && c.against == *a) {
+                    Some(c) => format!(
+                        " {} ({} [{}, {}]) |",
+                        c.verdict,
+                        fmt(c.difference),
+                        fmt(c.interval.low),
+                        fmt(c.interval.high)
+                    ),
+                    None => " - |".to_string(),
+                };
+            }
+            md.push('\n');
+        }
+    }
+    md
+}
+
+/// What each metric's formula follows, and its version here (a version
+/// changes whenever a formula's numbers would).
+pub const METRIC_VERSIONS: &[(&str, &str)] = &[
+    (
+        "aj",
+        "1: GENEA 2020 calc_jerk (mean jerk norm over frames and joints)",
+    ),
+    ("aa", "1: GENEA 2020 calc_jerk at order 2"),
+    (
+        "hellinger_speed",
+        "1: wrists' speed histograms, 1 cm/s bins, Hellinger distance",
+    ),
+    ("cca", "1: GENEA 2020 CCA, one component, per recording"),
+    (
+        "fgd",
+        "1: this build's FGD encoder; not comparable across encoders",
+    ),
+    ("fd_g", "1: GENEA Leaderboard evaluation_a2p, pooled frames"),
+    (
+        "fd_k",
+        "1: GENEA Leaderboard evaluation_a2p, pooled frame differences",
+    ),
+    ("var_k", "1: GENEA Leaderboard evaluation_a2p"),
+    ("l1_div", "1: EMAGE L1div on this evaluation's positions"),
+    (
+        "bc_a2m",
+        "1: GENEA Leaderboard BC (EMAGE metric_modified.py), onsets as librosa 0.11",
+    ),
+    ("bc_m2a", "1: the same, motion beats to onsets"),
+    ("beat_precision", "1: motion beats within 0.1 s of an onset"),
+    ("beat_recall", "1: onsets within 0.1 s of a motion beat"),
+    (
+        "mismatch_win",
+        "1: activity-onset-strength correlation, sigma 0.1 s",
+    ),
+    (
+        "beat_timing",
+        "1: the demo's planted beats, rank among shifted timings",
+    ),
+    ("code_mse", "1: DAE code MSE against natural motion's"),
+];
+
+/// One scored split of the card: its name and each sequence's content hash.
+pub struct CardSplit {
+    pub name: String,
+    pub sequences: Vec<(String, String)>,
+}
+
+/// The results card (`results.json`): the code version, the params' hash,
+/// the splits scored (sequence ids and content hashes), the metric
+/// versions, the bootstrap's settings, every overall number with its
+/// interval, and the verdicts.
+pub fn results_card(
+    params: &serde_json::Value,
+    splits: &[CardSplit],
+    rows: &[MetricRow],
+    comparisons: &[Comparison],
+    replicates: usize,
+    seed: u64,
+) -> serde_json::Value {
+    use serde_json::json;
+    let numbers: Vec<serde_json::Value> = rows
+        .iter()
+        .filter(|r| r.sequence.is_none())
+        .map(|r| {
+            json!({
+                "system": r.system, "split": r.split, "metric": r.metric, "value": r.value,
+                "unit": r.unit, "low": r.interval.map(|i| i.low), "high": r.interval.map(|i| i.high),
+            })
+        })
+        .collect();
+    let verdicts: Vec<serde_json::Value> = comparisons
+        .iter()
+        .map(|c| {
+            json!({
+                "system": c.system, "against": c.against, "metric": c.metric,
+                "difference": c.difference, "low": c.interval.low, "high": c.interval.high,
+                "verdict": c.verdict,
+            })
+        })
+        .collect();
+    let versions: serde_json::Map<String, serde_json::Value> = METRIC_VERSIONS
+        .iter()
+        .map(|(k, v)| (k.to_string(), json!(v)))
+        .collect();
+    json!({
+        "card": 1,
+        "code_version": env!("CARGO_PKG_VERSION"),
+        "params_blake3": crate::engine::keys::params_hash(params),
+        "params": params,
+        "bootstrap": {"replicates": replicates, "seed": seed, "interval": "percentile 2.5-97.5",
+                      "units": "natural motion's sequences (CCA: recordings)", "min_units": gesture_eval::eval::bootstrap::MIN_UNITS},
+        "splits": splits.iter().map(|s| json!({
+            "name": s.name,
+            "sequences": s.sequences.iter().map(|(id, h)| json!({"id": id, "blake3": h})).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "metric_versions": versions,
+        "numbers": numbers,
+        "verdicts": verdicts,
+    })
+}
+
+/// The report's opening lines from the card.
+pub fn card_header(card: &serde_json::Value) -> String {
+    let splits: Vec<String> = card["splits"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|s| {
+                    format!(
+                        "{} ({} sequences)",
+                        s["name"].as_str().unwrap_or(""),
+                        s["sequences"].as_array().map_or(0, Vec::len)
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    format!(
+        "Results card (`results.json`): code {}, params blake3 {}, {} bootstrap draws (seed {}); \
+         scored: {}; {} numbers with their intervals and {} verdicts.\n",
+        card["code_version"].as_str().unwrap_or(""),
+        &card["params_blake3"].as_str().unwrap_or("")
+            [..16.min(card["params_blake3"].as_str().map_or(0, str::len))],
+        card["bootstrap"]["replicates"],
+        card["bootstrap"]["seed"],
+        splits.join(", "),
+        card["numbers"].as_array().map_or(0, Vec::len),
+        card["verdicts"].as_array().map_or(0, Vec::len),
+    )
+}
+
+/// A split's intervals (set on `rows`), its verdicts for `under_test`, and
+/// its report section.
+pub fn split_uncertainty(
+    split: &str,
+    rows: &mut [MetricRow],
+    reps: &Replicates,
+    under_test: &[String],
+    replicates: usize,
+) -> (String, Vec<Comparison>) {
+    gesture_eval::eval::uncertainty::attach(rows, reps);
+    let compared = gesture_eval::eval::uncertainty::comparisons(rows, reps, under_test);
+    let md = uncertainty_section(rows, &compared, replicates).replacen(
+        "### ",
+        &format!("### {split}: "),
+        1,
+    );
+    (md, compared)
+}
+
+/// The stage's report opened by the card, and the card's bytes.
+pub fn with_card(
+    report: &str,
+    params: &serde_json::Value,
+    splits: &[CardSplit],
+    rows: &[MetricRow],
+    compared: &[Comparison],
+    e: &gesture_eval::eval::EvaluateParams,
+) -> (String, Vec<u8>) {
+    let card = results_card(params, splits, rows, compared, e.replicates, e.seed);
+    let report = report.replacen(
+        "# Objective evaluation\n",
+        &format!("# Objective evaluation\n\n{}", card_header(&card)),
+        1,
+    );
+    (
+        report,
+        serde_json::to_vec_pretty(&card).expect("the card serialises"),
+    )
+}
