@@ -163,6 +163,7 @@ bench: build models venv
 	$(CARGO) bench --quiet -p gesture-stages --bench model_memory
 	pipeline/benches/fgd.sh
 	pipeline/benches/evaluate.sh "$(FIXTURES)"
+	pipeline/benches/evaluate_intervals.sh "$(FIXTURES)"
 	pipeline/benches/embed.sh
 	pipeline/benches/text_features.sh
 	pipeline/benches/synthesize.sh

@@ -501,6 +501,12 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         assert!(get(split, "natural", "fd_g") < get(split, "mismatched", "fd_g"));
         assert!(get(split, "mismatched", "fd_g") < get(split, "mean_pose", "fd_g"));
         assert!(get(split, "natural", "var_k") > 0.0 && get(split, "natural", "l1_div") > 0.0);
+        // Plausibility: a held pose is frozen, natural motion is not, and
+        // about 1% of natural frames pass its own 99th percentile of jerk.
+        assert!(get(split, "mean_pose", "plaus_frozen") > 0.5);
+        assert_eq!(get(split, "natural", "plaus_frozen"), 0.0);
+        let jitter = get(split, "natural", "plaus_jitter");
+        assert!((0.005..0.015).contains(&jitter), "{split}: natural jitter {jitter}");
         // The results card: natural motion's distances to itself have
         // intervals holding 0; the mean pose's FGD interval lies above 0,
         // its value above mismatched motion's.

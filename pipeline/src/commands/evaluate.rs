@@ -23,8 +23,10 @@ use crate::engine::parquet_io;
 use crate::error::PipelineError;
 use crate::stages::evaluate_report::{plots, report};
 use crate::stages::evaluate_uncertainty::{
-    CardSplit, card_header, results_card, speech_measures, uncertainty_section,
+    CardSplit, card_header, plausibility_measures, results_card, speech_measures,
+    uncertainty_section,
 };
+use gesture_eval::eval::plausibility::Reference;
 use gesture_eval::eval::speech::{SPEECH_RATE, Speech};
 use gesture_eval::eval::uncertainty::{Replicates, Units, attach, comparisons, score_replicates};
 use gesture_formats::bvh::Bvh;
@@ -402,6 +404,16 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         )
         .map_err(|x| PipelineError::Other(x.to_string()))?,
     );
+    let dim = rotations[0].1.values().next().map_or(0, |r| r.1);
+    let reference = Reference::new(
+        natural.sequences.values(),
+        rotations[0].1.values().map(|r| r.0.as_slice()),
+        dim,
+    );
+    let (rows, r, md) = plausibility_measures(&systems, &rotations, &reference, &units, None);
+    scored.rows.extend(rows);
+    reps.extend(r);
+    text.push_str(&md);
     if let Some(dir) = &e.audio {
         let speech = load_speech(dir, &stems, &mut board_problems);
         let (rows, r, md) = speech_measures(&systems, &speech, &units, None, &natural.sequences);

@@ -36,17 +36,18 @@ use super::evaluate_report::{
     PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, extras_section, leaderboard_table, plots,
     preview_section, summary_text,
 };
-use super::evaluate_uncertainty::{CardSplit, split_uncertainty, with_card};
+use super::evaluate_uncertainty::{CardSplit, plausibility_measures, split_uncertainty, with_card};
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::motion::Motion;
 use super::motion_stats::MotionStats;
-use super::plan::{add_corpus_shard, add_split, upstream_manifest};
+use super::plan::{add_artifact, add_corpus_shard, add_split};
 use super::predict::Predict;
 use super::{
     ArtifactDef, ArtifactIn, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard,
     StageDef, StageRef, TableIn, corpus_fingerprint,
 };
+use gesture_eval::eval::plausibility::Reference;
 use gesture_eval::eval::uncertainty::{Units, score_replicates};
 
 const STATS_IN: TableIn = TableIn("motion_stats");
@@ -90,22 +91,6 @@ pub struct EvaluateStageParams {
     /// `[motion] body_model` (SMPL builds); left out when empty.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub body_model: String,
-}
-
-/// Add artifact `upstream` as input `name` when it was built.
-fn add_artifact(
-    ctx: &Ctx<'_>,
-    me: &str,
-    upstream: StageRef,
-    name: ArtifactIn,
-    inputs: &mut Inputs,
-) {
-    if let Ok(m) = upstream_manifest(ctx, me, upstream)
-        && let Some(e) = m.shards.get("all").filter(|e| !e.failed())
-    {
-        let fp = e.blake3.clone().unwrap_or_default();
-        inputs.artifact(name.0, upstream.name, upstream.output_dir(ctx), fp);
-    }
 }
 
 impl StageDef for Evaluate {
@@ -213,6 +198,7 @@ impl StageDef for Evaluate {
             }
         };
         let body = load_body_model(ctx, inputs)?;
+        let train = pool(inputs, &MOTION_OF.split("train"))?;
         let mut everything = Vec::new();
         for split in ["train".to_string()].iter().chain(&e.splits) {
             everything.extend(pool(inputs, &MOTION_OF.split(split))?);
@@ -424,7 +410,17 @@ impl StageDef for Evaluate {
             );
             rows.append(&mut board_rows);
             reps.extend(board_reps);
+            let reference = Reference::new(
+                natural.values(),
+                train.iter().map(|(_, _, v)| v.as_slice()),
+                width,
+            );
+            let (plaus_rows, plaus_reps, md) =
+                plausibility_measures(&systems, &board, &reference, &units, Some(split));
+            rows.extend(plaus_rows);
+            reps.extend(plaus_reps);
             report.push_str(&board_md.replacen("### ", &format!("### {split}: "), 1));
+            report.push_str(&md.replacen("### ", &format!("### {split}: "), 1));
             let under_test: Vec<String> = models.keys().cloned().collect();
             let (md, compared) = split_uncertainty(
                 split,

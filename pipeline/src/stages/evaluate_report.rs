@@ -400,20 +400,20 @@ fn rotation_replicates(
         ("fd_g", &frames as &dyn Fn(&Rotations) -> Vec<Vec<f64>>),
         ("fd_k", &diffs),
     ] {
+        // Natural motion against itself is 0 by definition: not drawn.
         let nat = Moments::new(&of(natural), *d);
-        let moments: Vec<Moments> = usable
+        let moments: Vec<Moments> = usable[1..]
             .iter()
             .map(|(_, r, _)| Moments::new(&of(r), *d))
             .collect();
         let refs: Vec<&Moments> = moments.iter().collect();
         let r = frechet_replicates(&units.draws, &nat, &refs);
-        for (k, (name, _, _)) in usable.iter().enumerate() {
-            let col: Vec<f64> = if k == 0 {
-                vec![0.0; r.len()]
-            } else {
-                r.iter().map(|x| x[k]).collect()
-            };
-            reps.insert((name.clone(), metric.into()), col);
+        reps.insert((first.clone(), metric.into()), vec![0.0; r.len()]);
+        for (k, (name, _, _)) in usable[1..].iter().enumerate() {
+            reps.insert(
+                (name.clone(), metric.into()),
+                r.iter().map(|x| x[k]).collect(),
+            );
         }
     }
     for (name, r, _) in usable {

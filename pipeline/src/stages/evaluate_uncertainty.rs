@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use gesture_eval::eval::MetricRow;
 use gesture_eval::eval::beat_consistency::mean_speeds;
 use gesture_eval::eval::bootstrap::interval;
+use gesture_eval::eval::plausibility::{self, Reference};
 use gesture_eval::eval::score::Sequences;
 use gesture_eval::eval::speech::{Speech, beat_parts, beat_scores, mismatch, speech_envelope};
 use gesture_eval::eval::uncertainty::{Comparison, Replicates, Units};
@@ -414,4 +415,94 @@ pub fn with_card(
         report,
         serde_json::to_vec_pretty(&card).expect("the card serialises"),
     )
+}
+
+/// The plausibility table ([`gesture_eval::eval::plausibility`]) of
+/// `systems` (natural motion first): rows, replicates and the report section.
+/// `rotations`: each system's rotations by sequence, for the range rule.
+pub fn plausibility_measures(
+    systems: &[(String, &Sequences)],
+    rotations: &[(String, crate::stages::evaluate_report::Rotations)],
+    reference: &Reference,
+    units: &Units,
+    split: Option<&str>,
+) -> (Vec<MetricRow>, Replicates, String) {
+    let (mut rows, mut reps) = (Vec::new(), Replicates::new());
+    let mut md = format!(
+        "\n### Plausibility\n\nShares of frames: jitter (jerk above natural motion's 99th \
+         percentile, {:.0} cm/s^3), rotations outside natural motion's range (the training \
+         split's in the pipeline; per joint and component, beyond 5% of its width or 0.01 rad), a wrist inside the torso (within \
+         {} shoulder widths of the root-neck segment), frozen (stretches of {} s or more with \
+         every joint below {} cm/s). Values [95% interval].\n\n\
+         | system | jitter | out of range | hands in torso | frozen |\n|---|---|---|---|---|\n",
+        reference.jerk_p99,
+        plausibility::TORSO_RADIUS,
+        plausibility::FROZEN_S,
+        plausibility::FROZEN_CM_S
+    );
+    for (name, seqs) in systems {
+        let Some(first) = seqs.values().next() else {
+            continue;
+        };
+        let torso = plausibility::Torso::find(&first.joints);
+        let rot = rotations.iter().find(|(n, _)| n == name).map(|(_, r)| r);
+        let mut parts: BTreeMap<&str, BTreeMap<String, (f64, f64)>> = BTreeMap::new();
+        for (stem, p) in seqs.iter() {
+            let r = rot
+                .and_then(|r| r.get(stem))
+                .filter(|(_, d)| *d == reference.range.len())
+                .map(|(v, _)| v.as_slice());
+            let c = plausibility::counts(p, r, reference, torso);
+            let f = c.frames as f64;
+            let mut put = |m: &'static str, n: usize, d: f64| {
+                parts
+                    .entry(m)
+                    .or_default()
+                    .insert(stem.clone(), (n as f64, d));
+            };
+            put("plaus_jitter", c.jitter, f);
+            if r.is_some() {
+                put(
+                    "plaus_out_of_range",
+                    c.out_of_range,
+                    c.rotation_frames as f64,
+                );
+            }
+            if torso.is_some() {
+                put("plaus_hands_in_torso", c.in_torso, f);
+            }
+            put("plaus_frozen", c.frozen, f);
+        }
+        let mut cells = Vec::new();
+        for m in [
+            "plaus_jitter",
+            "plaus_out_of_range",
+            "plaus_hands_in_torso",
+            "plaus_frozen",
+        ] {
+            let Some(p) = parts.get(m) else {
+                cells.push("-".to_string());
+                continue;
+            };
+            let (num, den) = p.values().fold((0.0, 0.0), |a, x| (a.0 + x.0, a.1 + x.1));
+            let r = units.ratio(p);
+            let value = (den > 0.0).then(|| num / den);
+            cells.push(match (value, interval(&r)) {
+                (Some(v), Some(i)) => format!(
+                    "{:.2}% [{:.2}, {:.2}]",
+                    100.0 * v,
+                    100.0 * i.low,
+                    100.0 * i.high
+                ),
+                (Some(v), None) => format!("{:.2}%", 100.0 * v),
+                _ => "-".to_string(),
+            });
+            if let Some(v) = value {
+                rows.push(overall(name, split, m, v, "share of frames"));
+            }
+            reps.insert((name.clone(), m.to_string()), r);
+        }
+        md += &format!("| {name} | {} |\n", cells.join(" | "));
+    }
+    (rows, reps, md)
 }

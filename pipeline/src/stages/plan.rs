@@ -280,3 +280,19 @@ pub fn recording_audio(
     let (samples, rate) = gesture_formats::wav::read_mono(&bytes).map_err(|e| e.in_file(&file))?;
     Ok((file, samples, rate))
 }
+
+/// Add artifact `upstream` as input `name` when it was built.
+pub fn add_artifact(
+    ctx: &Ctx<'_>,
+    me: &str,
+    upstream: StageRef,
+    name: ArtifactIn,
+    inputs: &mut Inputs,
+) {
+    if let Ok(m) = upstream_manifest(ctx, me, upstream)
+        && let Some(e) = m.shards.get("all").filter(|e| !e.failed())
+    {
+        let fp = e.blake3.clone().unwrap_or_default();
+        inputs.artifact(name.0, upstream.name, upstream.output_dir(ctx), fp);
+    }
+}

@@ -68,6 +68,7 @@ pub fn direction(metric: &str) -> Option<Better> {
             Better::Lower
         }
         "cca" | "beat_timing" | "mismatch_win" => Better::Higher,
+        m if m.starts_with("plaus_") => Better::CloserToNatural,
         _ => return None,
     })
 }
@@ -172,17 +173,22 @@ pub fn score_replicates(
         };
         let dim = model.config.feature;
         let natural_m = Moments::new(&embed(natural)?, dim);
-        let moments: Vec<Moments> = systems
+        // Natural motion against itself is 0 by definition: not drawn.
+        let others: Vec<&(String, &Sequences)> = systems
+            .iter()
+            .filter(|(_, s)| !std::ptr::eq(*s, natural))
+            .collect();
+        let moments: Vec<Moments> = others
             .iter()
             .map(|(_, s)| embed(s).map(|e| Moments::new(&e, dim)))
             .collect::<Result<_, _>>()?;
         let refs: Vec<&Moments> = moments.iter().collect();
         let reps = frechet_replicates(&units.draws, &natural_m, &refs);
-        for (k, (name, seqs)) in systems.iter().enumerate() {
-            let col: Vec<f64> = if std::ptr::eq(*seqs, natural) {
-                vec![0.0; reps.len()]
-            } else {
-                reps.iter().map(|r| r[k]).collect()
+        for (name, seqs) in systems {
+            let col: Vec<f64> = match others.iter().position(|(n, _)| n == name) {
+                Some(k) => reps.iter().map(|r| r[k]).collect(),
+                None if std::ptr::eq(*seqs, natural) => vec![0.0; reps.len()],
+                None => continue,
             };
             out.insert((name.clone(), "fgd".into()), col);
         }
