@@ -506,7 +506,10 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         assert!(get(split, "mean_pose", "plaus_frozen") > 0.5);
         assert_eq!(get(split, "natural", "plaus_frozen"), 0.0);
         let jitter = get(split, "natural", "plaus_jitter");
-        assert!((0.005..0.015).contains(&jitter), "{split}: natural jitter {jitter}");
+        assert!(
+            (0.005..0.015).contains(&jitter),
+            "{split}: natural jitter {jitter}"
+        );
         // The results card: natural motion's distances to itself have
         // intervals holding 0; the mean pose's FGD interval lies above 0,
         // its value above mismatched motion's.

@@ -267,3 +267,55 @@ pub(super) fn beats_of(
             .collect(),
     ))
 }
+
+/// Each sentence's speech of `rec` at BC's 16 kHz, from its first frame
+/// for its frames (`width` values each) at `fps` (its `recordings` member);
+/// a recording without audio adds nothing.
+pub(super) fn sentence_speech(
+    ctx: &Ctx<'_>,
+    inputs: &Inputs,
+    (recordings, rec): (&Family, &RecordingMotion),
+    width: usize,
+    fps: f64,
+    out: &mut gesture_eval::eval::speech::Speech,
+) -> Result<(), InputError> {
+    use gesture_eval::eval::speech::SPEECH_RATE;
+    let row = inputs.read_member(recordings, &rec.id)?;
+    if corpus_file(ctx, &row, "audio")?.is_none() {
+        return Ok(());
+    }
+    let (file, samples, rate) = super::plan::recording_audio(ctx, &row)?;
+    let y = gesture_signal::audio::resample(&samples, rate, SPEECH_RATE)
+        .map_err(|e| e.in_file(&file))?;
+    let sr = f64::from(SPEECH_RATE);
+    for ((sentence, expmap), start) in rec.sentences.iter().zip(&rec.starts) {
+        let frames = expmap.len() / width.max(1);
+        let a = ((start * sr) as usize).min(y.len());
+        let b = ((start + frames as f64 / fps) * sr) as usize;
+        out.insert(sentence.clone(), y[a..b.min(y.len())].to_vec());
+    }
+    Ok(())
+}
+
+/// The natural positions of every sentence of `split` (the training
+/// split's, for BC's mean speeds).
+pub(super) fn natural_positions(
+    ctx: &Ctx<'_>,
+    inputs: &Inputs,
+    split: &str,
+    body: Option<&BodyModel>,
+    render: &Render<'_>,
+) -> Result<BTreeMap<String, Positions>, InputError> {
+    let (motion, recordings) = (MOTION_OF.split(split), RECORDINGS_OF.split(split));
+    let families = (&motion, &recordings);
+    let mut out = BTreeMap::new();
+    for id in ids(inputs, families.0) {
+        let Some(rec) = RecordingMotion::load(ctx, inputs, &id, families, body)? else {
+            continue;
+        };
+        for (sentence, expmap) in &rec.sentences {
+            out.insert(sentence.clone(), rec.positions(expmap, render)?);
+        }
+    }
+    Ok(out)
+}

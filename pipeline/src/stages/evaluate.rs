@@ -30,13 +30,14 @@ use serde::{Deserialize, Serialize};
 use super::dae_model::{DaeModelStage, f64_column};
 use super::eval_data::{
     BEATS_OF, MOTION_OF, PREDICTIONS_OF, RECORDINGS_OF, RecordingMotion, Render, add_body_model,
-    beats_of, ids, load_body_model, mismatched, pool, predictions_of, to_f32,
+    beats_of, ids, load_body_model, mismatched, natural_positions, pool, predictions_of,
+    sentence_speech, to_f32,
 };
 use super::evaluate_report::{
     PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, extras_section, leaderboard_table, plots,
     preview_section, summary_text,
 };
-use super::evaluate_uncertainty::{CardSplit, plausibility_measures, split_uncertainty, with_card};
+use super::evaluate_uncertainty::{CardSplit, beyond_genea, split_uncertainty, with_card};
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -47,7 +48,7 @@ use super::{
     ArtifactDef, ArtifactIn, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard,
     StageDef, StageRef, TableIn, corpus_fingerprint,
 };
-use gesture_eval::eval::plausibility::Reference;
+use gesture_eval::eval::speech::Speech;
 use gesture_eval::eval::uncertainty::{Units, score_replicates};
 
 const STATS_IN: TableIn = TableIn("motion_stats");
@@ -199,6 +200,7 @@ impl StageDef for Evaluate {
         };
         let body = load_body_model(ctx, inputs)?;
         let train = pool(inputs, &MOTION_OF.split("train"))?;
+        let train_positions = natural_positions(ctx, inputs, "train", body.as_ref(), &render)?;
         let mut everything = Vec::new();
         for split in ["train".to_string()].iter().chain(&e.splits) {
             everything.extend(pool(inputs, &MOTION_OF.split(split))?);
@@ -214,6 +216,7 @@ impl StageDef for Evaluate {
         for split in &e.splits {
             let mut groups = BTreeMap::new();
             let mut hashes = Vec::new();
+            let mut speech = Speech::new();
             let (mut natural, mut still, mut other, mut recon) = (
                 Sequences::new(),
                 Sequences::new(),
@@ -237,6 +240,14 @@ impl StageDef for Evaluate {
                     continue;
                 };
                 let predicted = predictions_of(inputs, &PREDICTIONS_OF.split(split), &id)?;
+                sentence_speech(
+                    ctx,
+                    inputs,
+                    (&families.1, &rec),
+                    width,
+                    params.fps,
+                    &mut speech,
+                )?;
                 let onsets = beats_of(ctx, inputs, &BEATS_OF.split(split), &id)?;
                 for ((sentence, expmap), &start) in rec.sentences.iter().zip(&rec.starts) {
                     let frames = expmap.len() / width;
@@ -410,17 +421,14 @@ impl StageDef for Evaluate {
             );
             rows.append(&mut board_rows);
             reps.extend(board_reps);
-            let reference = Reference::new(
-                natural.values(),
-                train.iter().map(|(_, _, v)| v.as_slice()),
-                width,
-            );
-            let (plaus_rows, plaus_reps, md) =
-                plausibility_measures(&systems, &board, &reference, &units, Some(split));
-            rows.extend(plaus_rows);
-            reps.extend(plaus_reps);
             report.push_str(&board_md.replacen("### ", &format!("### {split}: "), 1));
-            report.push_str(&md.replacen("### ", &format!("### {split}: "), 1));
+            let train_rotations: Vec<&[f64]> = train.iter().map(|(_, _, v)| v.as_slice()).collect();
+            let inputs = (&systems[..], &board[..], &train_rotations[..], width);
+            let (more_rows, more_reps, md) =
+                beyond_genea(inputs, &speech, &units, split, &train_positions);
+            rows.extend(more_rows);
+            reps.extend(more_reps);
+            report.push_str(&md);
             let under_test: Vec<String> = models.keys().cloned().collect();
             let (md, compared) = split_uncertainty(
                 split,

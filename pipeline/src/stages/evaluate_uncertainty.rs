@@ -506,3 +506,47 @@ pub fn plausibility_measures(
     }
     (rows, reps, md)
 }
+
+/// One split's systems (natural motion first), their rotations, the
+/// training split's rotations and their width.
+pub type SplitMotion<'a> = (
+    &'a [(String, &'a Sequences)],
+    &'a [(String, crate::stages::evaluate_report::Rotations)],
+    &'a [&'a [f64]],
+    usize,
+);
+
+/// The stage's measures beyond the GENEA 2020 set on one split:
+/// plausibility (rotation ranges from the training split's exp maps,
+/// `width` wide) and the speech measures (BC normalised by the training
+/// split's natural motion); rows, replicates and the report sections.
+pub fn beyond_genea(
+    (systems, rotations, train_rotations, width): SplitMotion<'_>,
+    speech: &Speech,
+    units: &Units,
+    split: &str,
+    train_positions: &Sequences,
+) -> (Vec<MetricRow>, Replicates, String) {
+    let natural = systems.first().map(|(_, s)| *s);
+    let reference = Reference::new(
+        natural.into_iter().flat_map(|s| s.values()),
+        train_rotations.iter().copied(),
+        width,
+    );
+    let (mut rows, mut reps, md) =
+        plausibility_measures(systems, rotations, &reference, units, Some(split));
+    let (r, p, speech_md) = speech_measures(systems, speech, units, Some(split), train_positions);
+    rows.extend(r);
+    reps.extend(p);
+    let tag = |m: String| m.replacen("### ", &format!("### {split}: "), 1);
+    // Sentences are short (2-6 s on the demo): BC's 2 s trims leave most
+    // out, and the mismatch test needs more than a few seconds per sequence.
+    let speech_md = speech_md.replacen(
+        "Values [95% interval].",
+        "Values [95% interval]. Here per sentence: BC's 2 s trims leave sentences under 4 s \
+         out, and the agreement of a few seconds of motion with speech is noisy; `gesture \
+         evaluate --audio` on whole takes is the measure to quote.",
+        1,
+    );
+    (rows, reps, tag(md) + &tag(speech_md))
+}
