@@ -208,8 +208,6 @@ fn bad_arguments_and_files_are_named() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let report = fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(report.contains("Results card (`results.json`)"), "{report}");
-    assert!(report.contains("### test: Intervals"), "{report}");
     // The cut-off file names its line; the missing one its name; the rest is scored.
     assert!(
         report.contains("a.bvh") && report.contains("line "),
@@ -545,6 +543,8 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         }
     }
     let report = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Results card (`results.json`)"), "{report}");
+    assert!(report.contains("### test: Intervals"), "{report}");
     assert!(
         report.contains("not comparable")
             && report.contains("![FGD per system (dev)](fgd_dev.png)"),

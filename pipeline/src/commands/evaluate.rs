@@ -15,8 +15,8 @@ use gesture_eval::eval::positions::{Positions, positions};
 use gesture_eval::eval::score::{ScoreParams, Sequences, score};
 use rayon::prelude::*;
 
-use crate::commands::leaderboard::{load_rotations, table as board_table};
-use crate::commands::tools::{input_error, read_bvh};
+use crate::commands::leaderboard::{Rotations, load_rotations, rotations_of, table as board_table};
+use crate::commands::tools::input_error;
 use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
@@ -29,7 +29,6 @@ use crate::stages::evaluate_uncertainty::{
 use gesture_eval::eval::plausibility::Reference;
 use gesture_eval::eval::speech::{SPEECH_RATE, Speech};
 use gesture_eval::eval::uncertainty::{Replicates, Units, attach, comparisons, score_replicates};
-use gesture_formats::bvh::Bvh;
 use gesture_formats::smpl::BodyModel;
 use gesture_motion::source::{SourceMotion, is_npz};
 
@@ -182,9 +181,11 @@ fn motion_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> 
     Ok(out)
 }
 
-/// One system's positions by sequence, and the files that could not be read.
+/// One system's positions and rotations by sequence (each file parsed
+/// once), and the files that could not be read.
 struct Loaded {
     sequences: Sequences,
+    rotations: Rotations,
     problems: Vec<String>,
 }
 
@@ -197,11 +198,13 @@ fn load(
     let files = motion_files(dir)?;
     let mut out = Loaded {
         sequences: BTreeMap::new(),
+        rotations: BTreeMap::new(),
         problems: Vec::new(),
     };
     // Parsing and forward kinematics dominate the command's time: one file
     // per task; the results go in in stem order whatever the thread count.
-    let read: Vec<(&String, Result<Positions, String>)> = stems
+    type Read = Result<(Positions, (Vec<f64>, usize)), String>;
+    let read: Vec<(&String, Read)> = stems
         .par_iter()
         .map(|stem| {
             let Some(path) = files.get(stem) else {
@@ -210,23 +213,30 @@ fn load(
                     Err(format!("{}: no {stem}.bvh or .npz", dir.display())),
                 );
             };
-            let p = read_skeleton(path, body)
-                .and_then(|b| positions(&b, &e.joints, e.fps).map_err(|x| input_error(path, x)))
-                .map_err(|x| x.to_string())
-                .and_then(|p| {
-                    if p.frames() >= 4 {
-                        Ok(p)
-                    } else {
-                        Err(format!("{}: fewer than 4 frames", path.display()))
-                    }
+            let parsed = std::fs::read(path)
+                .map_err(|x| format!("{}: {x}", path.display()))
+                .and_then(|b| {
+                    SourceMotion::parse(&path.display().to_string(), &b).map_err(|x| x.to_string())
                 });
+            let p = parsed.and_then(|m| {
+                let r = rotations_of(&m, path, &e.joints, e.fps).map_err(|x| x.to_string())?;
+                let b = m.skeleton(body).map_err(|x| x.to_string())?;
+                let p = positions(&b, &e.joints, e.fps)
+                    .map_err(|x| input_error(path, x).to_string())?;
+                if p.frames() >= 4 {
+                    Ok((p, r))
+                } else {
+                    Err(format!("{}: fewer than 4 frames", path.display()))
+                }
+            });
             (stem, p)
         })
         .collect();
     for (stem, p) in read {
         match p {
-            Ok(p) => {
+            Ok((p, r)) => {
                 out.sequences.insert(stem.clone(), p);
+                out.rotations.insert(stem.clone(), r);
             }
             Err(x) => out.problems.push(x),
         }
@@ -256,17 +266,6 @@ pub fn default_joints(reference: &Path) -> (Vec<String>, Vec<String>) {
 const ROTATIONS: &str = "an npz's axis-angles of every joint at its own rate, a BVH's exp maps \
                          of the evaluated joints at the evaluation's rate";
 
-/// A BVH, or an npz on its body's skeleton from `body`.
-fn read_skeleton(path: &Path, body: Option<&BodyModel>) -> Result<Bvh, PipelineError> {
-    if is_npz(&path.display().to_string()) {
-        let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
-        return SourceMotion::parse(&path.display().to_string(), &bytes)
-            .and_then(|m| m.skeleton(body))
-            .map_err(|x| PipelineError::Other(x.to_string()));
-    }
-    read_bvh(path)
-}
-
 /// Score every system against the reference; write `metrics.parquet`,
 /// `report.md` and the plots into `e.out`; returns the report.
 pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
@@ -278,29 +277,29 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
         .as_deref()
         .map(crate::commands::convert::load_body_model)
         .transpose()?;
-    // The Leaderboard's rotation measures need no skeleton.
     let mut board_problems = Vec::new();
-    let mut rotations = vec![(
-        "natural".to_string(),
-        load_rotations(
-            &reference_files,
-            &stems,
-            &e.joints,
-            e.fps,
-            &mut board_problems,
-        ),
-    )];
-    for (name, dir) in &e.systems {
-        let files = motion_files(dir)?;
-        rotations.push((
-            name.clone(),
-            load_rotations(&files, &stems, &e.joints, e.fps, &mut board_problems),
-        ));
-    }
     let npz_only = reference_files
         .values()
         .all(|p| is_npz(&p.display().to_string()));
     if npz_only && body.is_none() {
+        // The Leaderboard's rotation measures need no skeleton.
+        let mut rotations = vec![(
+            "natural".to_string(),
+            load_rotations(
+                &reference_files,
+                &stems,
+                &e.joints,
+                e.fps,
+                &mut board_problems,
+            ),
+        )];
+        for (name, dir) in &e.systems {
+            let files = motion_files(dir)?;
+            rotations.push((
+                name.clone(),
+                load_rotations(&files, &stems, &e.joints, e.fps, &mut board_problems),
+            ));
+        }
         let (mut rows, md, reps) = board_table(
             &rotations,
             &[],
@@ -342,10 +341,14 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     for (name, dir) in &e.systems {
         let l = load(dir, &stems, e, body.as_ref())?;
         problems.extend(l.problems.iter().cloned());
-        loaded.push((name.clone(), l.sequences));
+        loaded.push((name.clone(), (l.sequences, l.rotations)));
+    }
+    let mut rotations = vec![("natural".to_string(), natural.rotations.clone())];
+    for (name, l) in &loaded {
+        rotations.push((name.clone(), l.1.clone()));
     }
     let mut systems: Vec<(String, &Sequences)> = vec![("natural".to_string(), &natural.sequences)];
-    systems.extend(loaded.iter().map(|(n, s)| (n.clone(), s)));
+    systems.extend(loaded.iter().map(|(n, s)| (n.clone(), &s.0)));
     if e.save_positions {
         for (name, seqs) in &systems {
             let dir = e.out.join("positions").join(name);
@@ -395,6 +398,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     reps.extend(
         score_replicates(
             &units,
+            &scored.rows,
             &natural.sequences,
             &systems,
             &no_groups,

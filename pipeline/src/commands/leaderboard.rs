@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gesture_motion::source::SourceMotion;
+use rayon::prelude::*;
 
 use crate::commands::tools::input_error;
 use crate::error::PipelineError;
@@ -27,7 +28,17 @@ pub fn rotations(
     let bytes = std::fs::read(path).map_err(PipelineError::io(path))?;
     let m = SourceMotion::parse(&path.display().to_string(), &bytes)
         .map_err(|e| PipelineError::Other(e.to_string()))?;
-    Ok(match &m {
+    rotations_of(&m, path, joints, fps)
+}
+
+/// The rotations of motion `m`, read from `path` (named in errors).
+pub fn rotations_of(
+    m: &SourceMotion,
+    path: &Path,
+    joints: &[String],
+    fps: f64,
+) -> Result<(Vec<f64>, usize), PipelineError> {
+    Ok(match m {
         SourceMotion::Smpl(s) => (s.poses.clone(), s.body.joints().len() * 3),
         SourceMotion::Bvh(_) => {
             let ids = m.select_joints(joints).map_err(|e| input_error(path, e))?;
@@ -46,19 +57,22 @@ pub fn load_rotations(
     fps: f64,
     problems: &mut Vec<String>,
 ) -> Rotations {
+    // Parsing dominates: one file per task, collected in stem order.
+    type Read = Option<Result<(Vec<f64>, usize), PipelineError>>;
+    let read: Vec<(&String, Read)> = stems
+        .par_iter()
+        .map(|stem| (stem, files.get(stem).map(|p| rotations(p, joints, fps))))
+        .collect();
     let mut out = BTreeMap::new();
-    for stem in stems {
-        let Some(path) = files.get(stem) else {
-            problems.push(format!(
+    for (stem, r) in read {
+        match r {
+            None => problems.push(format!(
                 "leaderboard measures: no {stem}.bvh or .npz in the system's folder"
-            ));
-            continue;
-        };
-        match rotations(path, joints, fps) {
-            Ok(r) => {
+            )),
+            Some(Ok(r)) => {
                 out.insert(stem.clone(), r);
             }
-            Err(e) => problems.push(format!("leaderboard measures: {e}")),
+            Some(Err(e)) => problems.push(format!("leaderboard measures: {e}")),
         }
     }
     out

@@ -363,6 +363,7 @@ impl StageDef for Evaluate {
             let units = Units::new(natural.keys().cloned().collect(), e.replicates, e.seed);
             let mut reps = score_replicates(
                 &units,
+                &scored.rows,
                 &natural,
                 &systems,
                 &groups,

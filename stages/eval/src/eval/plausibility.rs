@@ -19,8 +19,10 @@
 
 use super::positions::Positions;
 
-/// The torso capsule's radius, in shoulder widths.
-pub const TORSO_RADIUS: f64 = 0.35;
+/// The torso capsule's radius, in shoulder widths (the upper arms' roots, about
+/// 26 cm on ZEGGS: 4 cm, so a hand resting on the belly is not inside; natural
+/// ZEGGS motion has 0.4% of its frames inside, 4.8% at 0.35).
+pub const TORSO_RADIUS: f64 = 0.15;
 /// A frozen stretch's shortest duration, s.
 pub const FROZEN_S: f64 = 2.0;
 /// The speed below which a joint is still, cm/s.

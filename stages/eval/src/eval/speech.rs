@@ -13,9 +13,9 @@
 //! those others its own speech beats (ties one half); the value is the mean
 //! over sequences, 0.5 being chance. The null distribution is the
 //! agreements with other speech (their mean and 2.5/97.5 percentiles are
-//! reported). Why this score: speakers' hands and heads move with the
-//! syllables and stresses of their speech and rest in its pauses; unlike
-//! beat counting it does not reward motion that is merely busy. The
+//! reported). What it sees is mostly whether the motion rests when the
+//! speech pauses: on whole recordings natural motion wins clearly (the demo,
+//! ZEGGS), on 2-6 s sentences of continuous speech it is near chance. The
 //! smoothing was chosen on natural motion (the README shows the sweep).
 //!
 //! Owns these per-sequence computations. Must not read files: callers hand

@@ -74,9 +74,12 @@ pub fn direction(metric: &str) -> Option<Better> {
 }
 
 /// The replicates of the GENEA measures [`super::score::score`] reports
-/// (AJ, AA, CCA, Hellinger, FGD), on the same draws for every system.
+/// (AJ, AA, CCA, Hellinger, FGD), on the same draws for every system;
+/// `scored`: the score's rows (CCA's per-group values are read there).
+#[allow(clippy::too_many_arguments)]
 pub fn score_replicates(
     units: &Units,
+    scored: &[MetricRow],
     natural: &Sequences,
     systems: &[(String, &Sequences)],
     groups: &BTreeMap<String, String>,
@@ -148,10 +151,13 @@ pub fn score_replicates(
             hellinger(&a, &b)
         });
         out.insert(key(super::score::hellinger_metric(p)), hell);
-        out.insert(
-            key("cca"),
-            cca_replicates(&group_units, natural, seqs, groups),
-        );
+        // CCA per group, as the score computed it (its per-group rows).
+        let cca: BTreeMap<String, f64> = scored
+            .iter()
+            .filter(|r| r.system == *name && r.metric == "cca")
+            .filter_map(|r| Some((r.sequence.clone()?, r.value)))
+            .collect();
+        out.insert(key("cca"), group_units.mean(&cca));
     }
     if let Some(model) = encoder {
         let embed = |s: &Sequences| -> Result<Vec<Vec<f64>>, InputError> {
@@ -194,35 +200,6 @@ pub fn score_replicates(
         }
     }
     Ok(out)
-}
-
-/// CCA per group as the score computes it (each group's sequences
-/// concatenated, each pair trimmed to the shorter), the mean over groups.
-fn cca_replicates(
-    group_units: &Units,
-    natural: &Sequences,
-    seqs: &Sequences,
-    groups: &BTreeMap<String, String>,
-) -> Vec<f64> {
-    let mut grouped: BTreeMap<String, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
-    for (stem, s) in seqs.iter() {
-        if let Some(n) = natural.get(stem) {
-            let frames = n.frames().min(s.frames());
-            let w = s.width();
-            let g = groups.get(stem).cloned().unwrap_or_else(|| stem.clone());
-            let (x, y) = grouped.entry(g).or_default();
-            x.extend_from_slice(&n.values[..frames * w]);
-            y.extend_from_slice(&s.values[..frames * w]);
-        }
-    }
-    let values: BTreeMap<String, f64> = grouped
-        .par_iter()
-        .filter_map(|(g, (x, y))| {
-            let w = seqs.values().next()?.width();
-            super::cca::genea_cca(x, w, y, w, 1500, 1e-6).map(|r| (g.clone(), r))
-        })
-        .collect();
-    group_units.mean(&values)
 }
 
 /// Set each overall row's interval from its replicates.
