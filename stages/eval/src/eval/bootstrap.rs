@@ -195,13 +195,18 @@ pub fn ratio(num: &[f64], den: &[f64], w: &[f64]) -> Option<f64> {
 }
 
 /// Each unit's row count, sum and scatter `sum x x^T` of `dim`-wide rows:
-/// the weighted mean and covariance of any draw without the rows.
+/// the weighted mean and covariance of any draw without the rows. Stored
+/// as matrices with a row per unit, so that a block of draws is two
+/// matrix products (a draw's weights times every unit's sums and scatters).
 pub struct Moments {
     dim: usize,
-    count: Vec<f64>,
-    sum: Vec<Vec<f64>>,
-    scatter: Vec<Mat<f64>>,
+    count: Mat<f64>,
+    sum: Mat<f64>,
+    scatter: Mat<f64>,
 }
+
+/// A weighted mean and covariance, or None with under two rows.
+pub type Weighted = Option<(Vec<f64>, Mat<f64>)>;
 
 impl Moments {
     /// `units[i]`: unit i's rows, row-major.
@@ -217,47 +222,74 @@ impl Moments {
                         *s += v;
                     }
                 }
-                (n as f64, sum, m.transpose() * &m)
+                // The scatter is symmetric: its lower triangle, mirrored.
+                use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+                let mut q = Mat::<f64>::zeros(dim, dim);
+                matmul(
+                    q.as_mut(),
+                    BlockStructure::TriangularLower,
+                    faer::Accum::Replace,
+                    m.transpose(),
+                    BlockStructure::Rectangular,
+                    m.as_ref(),
+                    BlockStructure::Rectangular,
+                    1.0,
+                    faer::Par::Seq,
+                );
+                let q = Mat::from_fn(dim, dim, |i, j| if i >= j { q[(i, j)] } else { q[(j, i)] });
+                (n as f64, sum, q)
             })
             .collect();
-        let mut out = Self {
+        let u = per.len();
+        Self {
             dim,
-            count: Vec::new(),
-            sum: Vec::new(),
-            scatter: Vec::new(),
-        };
-        for (n, s, q) in per {
-            out.count.push(n);
-            out.sum.push(s);
-            out.scatter.push(q);
+            count: Mat::from_fn(u, 1, |i, _| per[i].0),
+            sum: Mat::from_fn(u, dim, |i, j| per[i].1[j]),
+            scatter: Mat::from_fn(u, dim * dim, |i, k| per[i].2[(k / dim, k % dim)]),
         }
-        out
     }
 
-    /// The weighted mean and covariance (ddof 1); None with under two rows.
-    pub fn weighted(&self, w: &[f64]) -> Option<(Vec<f64>, Mat<f64>)> {
-        let n: f64 = self.count.iter().zip(w).map(|(c, x)| c * x).sum();
-        if n < 2.0 {
-            return None;
+    /// The weighted mean and covariance (ddof 1) of each row of weights `w`
+    /// (draws x units); products in sequence, so the same bytes anywhere.
+    pub fn weighted_block(&self, w: faer::MatRef<'_, f64>) -> Vec<Weighted> {
+        use faer::linalg::matmul::matmul;
+        let (b, d) = (w.nrows(), self.dim);
+        let mut q = Mat::<f64>::zeros(b, d * d);
+        let mut s = Mat::<f64>::zeros(b, d);
+        let mut n = Mat::<f64>::zeros(b, 1);
+        for (out, m) in [
+            (&mut q, &self.scatter),
+            (&mut s, &self.sum),
+            (&mut n, &self.count),
+        ] {
+            matmul(
+                out.as_mut(),
+                faer::Accum::Replace,
+                w,
+                m.as_ref(),
+                1.0,
+                faer::Par::Seq,
+            );
         }
-        let mut mean = vec![0.0; self.dim];
-        let mut q = Mat::<f64>::zeros(self.dim, self.dim);
-        for ((s, m), &x) in self.sum.iter().zip(&self.scatter).zip(w) {
-            if x == 0.0 {
-                continue;
-            }
-            for (a, b) in mean.iter_mut().zip(s) {
-                *a += x * b;
-            }
-            q += faer::Scale(x) * m;
-        }
-        for a in &mut mean {
-            *a /= n;
-        }
-        let cov = Mat::from_fn(self.dim, self.dim, |i, j| {
-            (q[(i, j)] - n * mean[i] * mean[j]) / (n - 1.0)
-        });
-        Some((mean, cov))
+        (0..b)
+            .map(|r| {
+                let count = n[(r, 0)];
+                if count < 2.0 {
+                    return None;
+                }
+                let mean: Vec<f64> = (0..d).map(|j| s[(r, j)] / count).collect();
+                let cov = Mat::from_fn(d, d, |i, j| {
+                    (q[(r, i * d + j)] - count * mean[i] * mean[j]) / (count - 1.0)
+                });
+                Some((mean, cov))
+            })
+            .collect()
+    }
+
+    /// [`Self::weighted_block`] of one draw.
+    pub fn weighted(&self, w: &[f64]) -> Weighted {
+        let m = Mat::from_fn(1, w.len(), |_, j| w[j]);
+        self.weighted_block(m.as_ref()).pop().flatten()
     }
 }
 
@@ -288,9 +320,31 @@ impl Side1 {
             .zip(mean)
             .map(|(a, b)| (a - b).powi(2))
             .sum();
-        let m = &self.root * cov * &self.root;
-        let sym = Mat::from_fn(m.nrows(), m.ncols(), |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
-        let l = sym.self_adjoint_eigenvalues(Side::Lower).ok()?;
+        // root cov root, symmetric: only its lower triangle (what the
+        // eigensolver reads) of the second product, sequentially.
+        use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+        let mut left = Mat::<f64>::zeros(cov.nrows(), cov.ncols());
+        faer::linalg::matmul::matmul(
+            left.as_mut(),
+            faer::Accum::Replace,
+            self.root.as_ref(),
+            cov.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        let mut m = Mat::<f64>::zeros(cov.nrows(), cov.ncols());
+        matmul(
+            m.as_mut(),
+            BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            left.as_ref(),
+            BlockStructure::Rectangular,
+            self.root.as_ref(),
+            BlockStructure::Rectangular,
+            1.0,
+            faer::Par::Seq,
+        );
+        let l = m.self_adjoint_eigenvalues(Side::Lower).ok()?;
         let top = l.iter().fold(0.0_f64, |a, &x| a.max(x));
         let floor = l.len() as f64 * f64::EPSILON * top;
         let tr: f64 = l.iter().filter(|&&x| x > floor).map(|x| x.sqrt()).sum();
@@ -301,19 +355,43 @@ impl Side1 {
     }
 }
 
+/// Draws per block of [`frechet_replicates`]'s matrix products.
+const BLOCK: usize = 25;
+
 /// For each draw, the Frechet distance of every system's weighted moments
 /// to the natural side's (`[draw][system]`): the natural side's square root
-/// once per draw.
+/// once per draw; blocks of draws in parallel, collected in draw order.
 pub fn frechet_replicates(draws: &Draws, natural: &Moments, systems: &[&Moments]) -> Vec<Vec<f64>> {
-    draws.replicate_many(|w| {
-        let Some(side) = natural.weighted(w).and_then(|(m, c)| Side1::new(m, c)) else {
-            return vec![None; systems.len()];
-        };
-        systems
-            .iter()
-            .map(|s| s.weighted(w).and_then(|(m, c)| side.distance(&m, &c)))
-            .collect()
-    })
+    if draws.units < MIN_UNITS {
+        return vec![vec![f64::NAN; systems.len()]; draws.weights.len()];
+    }
+    let blocks: Vec<&[Vec<f64>]> = draws.weights.chunks(BLOCK).collect();
+    let per_block: Vec<Vec<Vec<f64>>> = blocks
+        .par_iter()
+        .map(|block| {
+            let w = Mat::from_fn(block.len(), draws.units, |i, j| block[i][j]);
+            let nat = natural.weighted_block(w.as_ref());
+            let own: Vec<Vec<Weighted>> = systems
+                .iter()
+                .map(|s| s.weighted_block(w.as_ref()))
+                .collect();
+            nat.into_iter()
+                .enumerate()
+                .map(|(i, n)| {
+                    let side = n.and_then(|(m, c)| Side1::new(m, c));
+                    own.iter()
+                        .map(|o| {
+                            let (Some(side), Some((m, c))) = (&side, &o[i]) else {
+                                return f64::NAN;
+                            };
+                            side.distance(m, c).unwrap_or(f64::NAN)
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    per_block.into_iter().flatten().collect()
 }
 
 #[cfg(test)]
