@@ -21,10 +21,10 @@ use crate::engine::fit::Artifact;
 use crate::engine::fsutil::write_atomic;
 use crate::engine::parquet_io;
 use crate::error::PipelineError;
+use crate::stages::evaluate_card::{CardSplit, card_header, results_card};
 use crate::stages::evaluate_report::{plots, report};
 use crate::stages::evaluate_uncertainty::{
-    CardSplit, card_header, plausibility_measures, results_card, speech_measures,
-    uncertainty_section,
+    plausibility_measures, speech_measures, uncertainty_section,
 };
 use gesture_eval::eval::plausibility::Reference;
 use gesture_eval::eval::speech::{SPEECH_RATE, Speech};

@@ -33,11 +33,12 @@ use super::eval_data::{
     beats_of, ids, load_body_model, mismatched, natural_positions, pool, predictions_of,
     sentence_speech, to_f32,
 };
+use super::evaluate_card::{CardSplit, with_card};
 use super::evaluate_report::{
     PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, extras_section, leaderboard_table, plots,
     preview_section, summary_text,
 };
-use super::evaluate_uncertainty::{CardSplit, beyond_genea, split_uncertainty, with_card};
+use super::evaluate_uncertainty::{beyond_genea, split_uncertainty};
 use super::fgd_model::FgdModelStage;
 use super::ingest::Ingest;
 use super::motion::Motion;
@@ -48,7 +49,6 @@ use super::{
     ArtifactDef, ArtifactIn, ArtifactOutput, Ctx, FitWork, Inputs, Output, Plan, PlannedShard,
     StageDef, StageRef, TableIn, corpus_fingerprint,
 };
-use gesture_eval::eval::speech::Speech;
 use gesture_eval::eval::uncertainty::{Units, score_replicates};
 
 const STATS_IN: TableIn = TableIn("motion_stats");
@@ -216,7 +216,7 @@ impl StageDef for Evaluate {
         for split in &e.splits {
             let mut groups = BTreeMap::new();
             let mut hashes = Vec::new();
-            let mut speech = Speech::new();
+            let mut speech = gesture_eval::eval::speech::Speech::new();
             let (mut natural, mut still, mut other, mut recon) = (
                 Sequences::new(),
                 Sequences::new(),

@@ -25,6 +25,7 @@ pub mod embedder;
 pub mod embedding_stats;
 pub mod eval_data;
 pub mod evaluate;
+pub mod evaluate_card;
 pub mod evaluate_report;
 pub mod evaluate_uncertainty;
 pub mod fgd_model;
