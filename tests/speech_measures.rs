@@ -50,6 +50,17 @@ fn pieces(bvh: &Path, wav: &Path, n: usize, out: &Path) -> (PathBuf, PathBuf) {
     (motion, audio)
 }
 
+/// The BEAT2 take in `n` pieces under `dir/beat2`, and the `--body-model`
+/// argument of a synthetic body model (real rotations, made-up bones).
+fn beat2_pieces(fx: &Path, dir: &Path, n: usize) -> (PathBuf, String) {
+    let beat2 = dir.join("beat2");
+    smpl_support::beat2_corpus(&fx.join("beat2-take"), &beat2, n, &["train"]);
+    let model = dir.join("body.npz");
+    let bytes = gesture_formats::npz::write(&smpl_support::body_model()).unwrap();
+    fs::write(&model, bytes).unwrap();
+    (beat2, model.display().to_string())
+}
+
 fn evaluate(reference: &Path, audio: &Path, out: &Path, extra: &[&str]) -> String {
     let o = Command::new(BIN)
         .arg("evaluate")
@@ -119,15 +130,7 @@ fn bc_and_its_onsets_match_librosa_and_the_leaderboards_formula_on_real_speech()
     fs::create_dir_all(&za).unwrap();
     fs::copy(z.join("067_Speech_2_x_1_0.bvh"), zm.join("take.bvh")).unwrap();
     fs::copy(z.join("067_Speech_2_x_1_0.wav"), za.join("take.wav")).unwrap();
-    let beat2 = dir.path().join("beat2");
-    smpl_support::beat2_corpus(&fx.join("beat2-take"), &beat2, 4, &["train"]);
-    let model = dir.path().join("body.npz");
-    fs::write(
-        &model,
-        gesture_formats::npz::write(&smpl_support::body_model()).unwrap(),
-    )
-    .unwrap();
-    let model_arg = model.display().to_string();
+    let (beat2, model_arg) = beat2_pieces(&fx, dir.path(), 4);
     let cases: [(&str, PathBuf, PathBuf, Vec<&str>); 2] = [
         ("zeggs-067", zm, za, vec![]),
         (
@@ -216,15 +219,7 @@ fn natural_motion_is_above_chance_on_the_mismatch_test_and_natural_against_itsel
         8,
         &dir.path().join("z"),
     );
-    let beat2 = dir.path().join("beat2");
-    smpl_support::beat2_corpus(&fx.join("beat2-take"), &beat2, 8, &["train"]);
-    let model = dir.path().join("body.npz");
-    fs::write(
-        &model,
-        gesture_formats::npz::write(&smpl_support::body_model()).unwrap(),
-    )
-    .unwrap();
-    let model_arg = model.display().to_string();
+    let (beat2, model_arg) = beat2_pieces(&fx, dir.path(), 8);
     let cases: [(&str, PathBuf, PathBuf, Vec<&str>); 3] = [
         ("demo", corpus.join("Motion"), corpus.join("Audio"), vec![]),
         ("zeggs-067", zm, za, vec![]),

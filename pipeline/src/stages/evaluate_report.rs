@@ -334,15 +334,7 @@ pub fn leaderboard_table(
             ("l1_div", l1, "m"),
         ] {
             if let Some(value) = value {
-                rows.push(MetricRow {
-                    system: name.clone(),
-                    split: split.map(str::to_string),
-                    sequence: None,
-                    metric: metric.to_string(),
-                    value,
-                    unit: unit.to_string(),
-                    interval: None,
-                });
+                rows.push(MetricRow::overall(name, split, metric, value, unit));
             }
         }
         md += &format!(

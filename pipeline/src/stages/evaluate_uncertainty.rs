@@ -9,24 +9,14 @@ use gesture_eval::eval::beat_consistency::mean_speeds;
 use gesture_eval::eval::bootstrap::interval;
 use gesture_eval::eval::plausibility::{self, Reference};
 use gesture_eval::eval::score::Sequences;
-use gesture_eval::eval::speech::{Speech, beat_parts, beat_scores, mismatch, speech_envelope};
+use gesture_eval::eval::speech::{
+    Onsets, Speech, beat_parts, beat_scores, mismatch, speech_envelope,
+};
 use gesture_eval::eval::uncertainty::{Comparison, Replicates, Units};
 
 /// The beat joints: every evaluated joint but the first (the root).
 pub fn beat_joints(joints: &[String]) -> Vec<usize> {
     (1..joints.len()).collect()
-}
-
-fn overall(system: &str, split: Option<&str>, metric: &str, value: f64, unit: &str) -> MetricRow {
-    MetricRow {
-        system: system.to_string(),
-        split: split.map(str::to_string),
-        sequence: None,
-        metric: metric.to_string(),
-        value,
-        unit: unit.to_string(),
-        interval: None,
-    }
 }
 
 /// The speech measures of `systems` (natural motion first) on the
@@ -64,6 +54,7 @@ pub fn speech_measures(
     };
     let joints = beat_joints(&first.joints);
     let mean_speed = mean_speeds(mean_speed_of.values());
+    let onsets = Onsets::default();
     let envelopes: BTreeMap<String, Vec<f64>> = natural
         .iter()
         .filter_map(|(k, p)| {
@@ -88,7 +79,7 @@ pub fn speech_measures(
                 let value = (den > 0.0).then(|| num / den);
                 let r = units.ratio(&parts);
                 if let Some(v) = value {
-                    rows.push(overall(name, split, metric, v, ""));
+                    rows.push(MetricRow::overall(name, split, metric, v, ""));
                 }
                 cells.push((metric, cell(value, Some(&r))));
                 reps.insert((name.to_string(), metric.to_string()), r);
@@ -103,7 +94,7 @@ pub fn speech_measures(
                 let value = (!w.is_empty()).then(|| w.values().sum::<f64>() / w.len() as f64);
                 let r = units.mean(w);
                 if let Some(v) = value {
-                    rows.push(overall(name, split, "mismatch_win", v, ""));
+                    rows.push(MetricRow::overall(name, split, "mismatch_win", v, ""));
                 }
                 let c = cell(value, Some(&r));
                 reps.insert((name.to_string(), "mismatch_win".to_string()), r);
@@ -118,7 +109,7 @@ pub fn speech_measures(
             )
         };
     for (k, (name, seqs)) in systems.iter().enumerate() {
-        let b = beat_scores(seqs, speech, &joints, &mean_speed);
+        let b = beat_scores(seqs, (speech, &onsets), &joints, &mean_speed, k == 0);
         let m = mismatch(seqs, &envelopes, &joints, &mean_speed);
         md += &add(name, &b.own, Some(&m.wins));
         if k == 0 {
@@ -345,7 +336,7 @@ pub fn plausibility_measures(
                 _ => "-".to_string(),
             });
             if let Some(v) = value {
-                rows.push(overall(name, split, m, v, "share of frames"));
+                rows.push(MetricRow::overall(name, split, m, v, "share of frames"));
             }
             reps.insert((name.clone(), m.to_string()), r);
         }

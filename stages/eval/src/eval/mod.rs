@@ -40,6 +40,27 @@ pub struct MetricRow {
     pub interval: Option<bootstrap::Interval>,
 }
 
+impl MetricRow {
+    /// A value over every sequence, without an interval yet.
+    pub fn overall(
+        system: &str,
+        split: Option<&str>,
+        metric: &str,
+        value: f64,
+        unit: &str,
+    ) -> Self {
+        Self {
+            system: system.to_string(),
+            split: split.map(str::to_string),
+            sequence: None,
+            metric: metric.to_string(),
+            value,
+            unit: unit.to_string(),
+            interval: None,
+        }
+    }
+}
+
 /// `rows` as a `metrics` batch.
 pub fn metrics_table(rows: &[MetricRow]) -> RecordBatch {
     let s = |f: fn(&MetricRow) -> Option<&str>| -> ArrayRef {

@@ -59,11 +59,34 @@ pub struct BeatScores {
     pub other: BTreeMap<String, SequenceBeats>,
 }
 
+/// BC's onsets by (sequence, frame count), each detected once however many
+/// systems read it (the same speech for every system).
+#[derive(Default)]
+pub struct Onsets(std::sync::Mutex<BTreeMap<(String, usize), Vec<f64>>>);
+
+impl Onsets {
+    /// [`bc_onsets`] of `stem`'s speech for `frames` frames at `fps`.
+    pub fn of(&self, speech: &Speech, stem: &str, frames: usize, fps: f64) -> Vec<f64> {
+        let key = (stem.to_string(), frames);
+        if let Some(v) = self.0.lock().expect("no panic holds it").get(&key) {
+            return v.clone();
+        }
+        let v = bc_onsets(&speech[stem], frames, fps);
+        self.0
+            .lock()
+            .expect("no panic holds it")
+            .insert(key, v.clone());
+        v
+    }
+}
+
+/// `with_nulls`: also the two null baselines (natural motion's).
 pub fn beat_scores(
     seqs: &BTreeMap<String, Positions>,
-    speech: &Speech,
+    (speech, onsets): (&Speech, &Onsets),
     joints: &[usize],
     mean_speed: &[f64],
+    with_nulls: bool,
 ) -> BeatScores {
     let names: Vec<&String> = seqs.keys().filter(|k| speech.contains_key(*k)).collect();
     let per: Vec<_> = names
@@ -71,25 +94,22 @@ pub fn beat_scores(
         .enumerate()
         .map(|(i, name)| {
             let p = &seqs[*name];
-            let own = bc_onsets(&speech[*name], p.frames(), p.fps);
-            let span = (p.frames() as f64
-                - 2.0 * super::beat_consistency::trim_frames(p.fps) as f64)
-                / p.fps;
-            let shifted: Vec<f64> = {
+            let own = onsets.of(speech, name, p.frames(), p.fps);
+            let beats = |o: &[f64]| sequence_beats(p, joints, mean_speed, o);
+            let (mut shifted, mut other) = (None, None);
+            if with_nulls {
+                let span = (p.frames() as f64
+                    - 2.0 * super::beat_consistency::trim_frames(p.fps) as f64)
+                    / p.fps;
                 let mut v: Vec<f64> = own.iter().map(|t| (t + SHIFT_S) % span.max(1e-9)).collect();
                 v.sort_by(f64::total_cmp);
-                v
-            };
-            let next = names[(i + 1) % names.len()];
-            let other = bc_onsets(&speech[next], p.frames(), p.fps);
-            (
-                (*name).clone(),
-                sequence_beats(p, joints, mean_speed, &own),
-                sequence_beats(p, joints, mean_speed, &shifted),
-                (names.len() > 1)
-                    .then(|| sequence_beats(p, joints, mean_speed, &other))
-                    .flatten(),
-            )
+                shifted = beats(&v);
+                if names.len() > 1 {
+                    let next = names[(i + 1) % names.len()];
+                    other = beats(&onsets.of(speech, next, p.frames(), p.fps));
+                }
+            }
+            ((*name).clone(), beats(&own), shifted, other)
         })
         .collect();
     let mut out = BeatScores {
