@@ -236,17 +236,12 @@ fn natural_motion_is_above_chance_on_the_mismatch_test_and_natural_against_itsel
         let (v, lo, hi) = overall(&out, "natural", "mismatch_win");
         assert!(lo.is_finite() && hi.is_finite(), "{name}: no interval");
         eprintln!("{name}: natural wins {v:.3} [{lo:.3}, {hi:.3}] of its mismatches");
-        if name == "beat2-take" {
-            // This take's motion follows its speech's energy weakly (r about
-            // 0.1 on every joint): above chance, not clearly (the README
-            // says so: 0.61 [0.38, 0.84] here).
-            assert!(v > 0.6 && hi > 0.75, "{name}: {v} [{lo}, {hi}]");
-        } else {
-            assert!(
-                lo > 0.5,
-                "{name}: natural motion's mismatch interval [{lo}, {hi}] reaches chance"
-            );
-        }
+        // The README's values: demo 1.000 [1.000, 1.000], ZEGGS 1.000
+        // [1.000, 1.000], BEAT2 0.714 [0.518, 0.893] (seeded, so exact).
+        assert!(
+            lo > 0.5 && v > 0.7,
+            "{name}: natural motion's mismatch interval [{lo}, {hi}] reaches chance"
+        );
         assert!(report.contains("the null distribution"), "{report}");
         // Natural motion against itself: every distance's interval holds 0.
         for m in ["hellinger_speed", "fd_g", "fd_k"] {

@@ -26,6 +26,7 @@ use crate::stages::evaluate_report::{plots, report};
 use crate::stages::evaluate_uncertainty::{
     plausibility_measures, speech_measures, uncertainty_section,
 };
+use gesture_eval::eval::mismatch::{BeatRotations, BeatSequences};
 use gesture_eval::eval::plausibility::Reference;
 use gesture_eval::eval::speech::{SPEECH_RATE, Speech};
 use gesture_eval::eval::uncertainty::{Replicates, Units, attach, comparisons, score_replicates};
@@ -186,6 +187,7 @@ fn motion_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>, PipelineError> 
 struct Loaded {
     sequences: Sequences,
     rotations: Rotations,
+    beats: BeatSequences,
     problems: Vec<String>,
 }
 
@@ -199,11 +201,12 @@ fn load(
     let mut out = Loaded {
         sequences: BTreeMap::new(),
         rotations: BTreeMap::new(),
+        beats: BTreeMap::new(),
         problems: Vec::new(),
     };
     // Parsing and forward kinematics dominate the command's time: one file
     // per task; the results go in in stem order whatever the thread count.
-    type Read = Result<(Positions, (Vec<f64>, usize)), String>;
+    type Read = Result<(Positions, (Vec<f64>, usize), BeatRotations), String>;
     let read: Vec<(&String, Read)> = stems
         .par_iter()
         .map(|stem| {
@@ -220,11 +223,12 @@ fn load(
                 });
             let p = parsed.and_then(|m| {
                 let r = rotations_of(&m, path, &e.joints, e.fps).map_err(|x| x.to_string())?;
+                let beats = beat_rotations(&m, &r, path, &e.joints, e.fps)?;
                 let b = m.skeleton(body).map_err(|x| x.to_string())?;
                 let p = positions(&b, &e.joints, e.fps)
                     .map_err(|x| input_error(path, x).to_string())?;
                 if p.frames() >= 4 {
-                    Ok((p, r))
+                    Ok((p, r, beats))
                 } else {
                     Err(format!("{}: fewer than 4 frames", path.display()))
                 }
@@ -234,14 +238,41 @@ fn load(
         .collect();
     for (stem, p) in read {
         match p {
-            Ok((p, r)) => {
+            Ok((p, r, beats)) => {
                 out.sequences.insert(stem.clone(), p);
                 out.rotations.insert(stem.clone(), r);
+                out.beats.insert(stem.clone(), beats);
             }
             Err(x) => out.problems.push(x),
         }
     }
     Ok(out)
+}
+
+/// The mismatch test's local rotations of `m` (read from `path`): the
+/// evaluated joints but the root, on the evaluation's grid; a BVH's are
+/// columns of its Leaderboard rotations `r`.
+fn beat_rotations(
+    m: &SourceMotion,
+    r: &(Vec<f64>, usize),
+    path: &Path,
+    joints: &[String],
+    fps: f64,
+) -> Result<BeatRotations, String> {
+    let columns: Vec<usize> = (1..joints.len()).collect();
+    if let SourceMotion::Bvh(_) = m {
+        return Ok(BeatRotations::select(&r.0, r.1 / 3, &columns, fps));
+    }
+    let ids = m
+        .select_joints(&joints[1.min(joints.len())..])
+        .map_err(|x| input_error(path, x).to_string())?;
+    let g = m.sample_on_grid(&ids, fps, m.grid_frames(fps));
+    Ok(BeatRotations::select(
+        &g.expmap,
+        ids.len(),
+        &(0..ids.len()).collect::<Vec<_>>(),
+        fps,
+    ))
 }
 
 /// The default evaluated and speed joints for the folder `reference`: the
@@ -341,7 +372,7 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     for (name, dir) in &e.systems {
         let l = load(dir, &stems, e, body.as_ref())?;
         problems.extend(l.problems.iter().cloned());
-        loaded.push((name.clone(), (l.sequences, l.rotations)));
+        loaded.push((name.clone(), (l.sequences, l.rotations, l.beats)));
     }
     let mut rotations = vec![("natural".to_string(), natural.rotations.clone())];
     for (name, l) in &loaded {
@@ -420,7 +451,10 @@ pub fn evaluate(e: &Evaluation) -> Result<String, PipelineError> {
     text.push_str(&md);
     if let Some(dir) = &e.audio {
         let speech = load_speech(dir, &stems, &mut board_problems);
-        let (rows, r, md) = speech_measures(&systems, &speech, &units, None, &natural.sequences);
+        let mut beats = vec![&natural.beats];
+        beats.extend(loaded.iter().map(|(_, l)| &l.2));
+        let (rows, r, md) =
+            speech_measures(&systems, &beats, &speech, &units, None, &natural.sequences);
         scored.rows.extend(rows);
         reps.extend(r);
         text.push_str(&md);

@@ -97,9 +97,9 @@ pub struct EvaluateStageParams {
 impl StageDef for Evaluate {
     type Params = EvaluateStageParams;
     const NAME: &'static str = "evaluate";
-    /// 3: previews and summary.txt; 5: the GENEA Leaderboard's measures;
-    /// 6: bootstrap intervals and verdicts.
-    const VERSION: u32 = 6;
+    /// 3: previews, summary.txt; 5: the Leaderboard's measures; 6: intervals,
+    /// verdicts; 7: the mismatch test on local rotations.
+    const VERSION: u32 = 7;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
@@ -426,7 +426,7 @@ impl StageDef for Evaluate {
             let train_rotations: Vec<&[f64]> = train.iter().map(|(_, _, v)| v.as_slice()).collect();
             let inputs = (&systems[..], &board[..], &train_rotations[..], width);
             let (more_rows, more_reps, md) =
-                beyond_genea(inputs, &speech, &units, split, &train_positions);
+                beyond_genea(inputs, &render, &speech, &units, split, &train_positions);
             rows.extend(more_rows);
             reps.extend(more_reps);
             report.push_str(&md);

@@ -38,7 +38,7 @@ pub const METRIC_VERSIONS: &[(&str, &str)] = &[
     ("beat_recall", "1: onsets within 0.1 s of a motion beat"),
     (
         "mismatch_win",
-        "1: activity-onset-strength correlation, sigma 0.1 s",
+        "2: the beat joints' local angular speeds (ln(ratio + 0.1), averaged) against the onset strength, Pearson, sigma 0.1 s",
     ),
     (
         "beat_timing",

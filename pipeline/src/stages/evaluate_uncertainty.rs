@@ -7,12 +7,15 @@ use std::collections::BTreeMap;
 use gesture_eval::eval::MetricRow;
 use gesture_eval::eval::beat_consistency::mean_speeds;
 use gesture_eval::eval::bootstrap::interval;
+use gesture_eval::eval::mismatch::{
+    Agreement, BeatRotations, BeatSequences, mean_angular_speeds, mismatch, speech_envelope,
+};
 use gesture_eval::eval::plausibility::{self, Reference};
 use gesture_eval::eval::score::Sequences;
-use gesture_eval::eval::speech::{
-    Onsets, Speech, beat_parts, beat_scores, mismatch, speech_envelope,
-};
+use gesture_eval::eval::speech::{Onsets, Speech, beat_parts, beat_scores};
 use gesture_eval::eval::uncertainty::{Comparison, Replicates, Units};
+
+use crate::stages::eval_data::Render;
 
 /// The beat joints: every evaluated joint but the first (the root).
 pub fn beat_joints(joints: &[String]) -> Vec<usize> {
@@ -22,10 +25,13 @@ pub fn beat_joints(joints: &[String]) -> Vec<usize> {
 /// The speech measures of `systems` (natural motion first) on the
 /// sequences with speech: rows (with the null baselines as systems
 /// `null_shifted` and `null_other_speech`), replicates and the report
-/// section. `mean_speed_of`: the sequences whose per-joint mean speed
-/// normalises BC (the training split's natural motion in the pipeline).
+/// section. `beats`: each system's beat rotations, in `systems`' order, for
+/// the mismatch test (normalised by natural motion's, the first);
+/// `mean_speed_of`: the sequences whose per-joint mean speed normalises BC
+/// (the training split's natural motion in the pipeline).
 pub fn speech_measures(
     systems: &[(String, &Sequences)],
+    beats: &[&BeatSequences],
     speech: &Speech,
     units: &Units,
     split: Option<&str>,
@@ -42,7 +48,8 @@ pub fn speech_measures(
          beat. Null baselines: natural motion against its onsets shifted 1 s (`null_shifted`) \
          and against the next sequence's speech (`null_other_speech`). Mismatch: the share of \
          other sequences' speech that a sequence's own speech beats in agreement with its \
-         motion (50%: chance; see the README). Values [95% interval].\n\n\
+         motion (the beat joints' local angular speeds, logged, against the speech's onset \
+         strength; 50%: chance; see the README). Values [95% interval].\n\n\
          | system | BC a2m | BC m2a | beat precision | beat recall | mismatch wins |\n\
          |---|---|---|---|---|---|\n",
     );
@@ -55,11 +62,15 @@ pub fn speech_measures(
     let joints = beat_joints(&first.joints);
     let mean_speed = mean_speeds(mean_speed_of.values());
     let onsets = Onsets::default();
-    let envelopes: BTreeMap<String, Vec<f64>> = natural
-        .iter()
-        .filter_map(|(k, p)| {
+    let agreement = Agreement::default();
+    let natural_beats = beats.first().copied();
+    let mean_angular = mean_angular_speeds(natural_beats.into_iter().flat_map(|b| b.values()));
+    let envelopes: BTreeMap<String, Vec<f64>> = natural_beats
+        .into_iter()
+        .flatten()
+        .filter_map(|(k, r)| {
             let s = speech.get(k)?;
-            Some((k.clone(), speech_envelope(s, p.frames() + 1, p.fps)))
+            Some((k.clone(), speech_envelope(s, r.frames(), r.fps, &agreement)))
         })
         .collect();
     let cell = |v: Option<f64>, r: Option<&Vec<f64>>| match v {
@@ -110,7 +121,13 @@ pub fn speech_measures(
         };
     for (k, (name, seqs)) in systems.iter().enumerate() {
         let b = beat_scores(seqs, (speech, &onsets), &joints, &mean_speed, k == 0);
-        let m = mismatch(seqs, &envelopes, &joints, &mean_speed);
+        let empty = BeatSequences::new();
+        let m = mismatch(
+            beats.get(k).copied().unwrap_or(&empty),
+            &envelopes,
+            &mean_angular,
+            &agreement,
+        );
         md += &add(name, &b.own, Some(&m.wins));
         if k == 0 {
             null_lines.push(add("null_shifted", &b.shifted, None));
@@ -357,9 +374,12 @@ pub type SplitMotion<'a> = (
 /// The stage's measures beyond the GENEA 2020 set on one split:
 /// plausibility (rotation ranges from the training split's exp maps,
 /// `width` wide) and the speech measures (BC normalised by the training
-/// split's natural motion); rows, replicates and the report sections.
+/// split's natural motion; the mismatch test on the beat joints the motion
+/// table holds, normalised by the split's natural motion); rows,
+/// replicates and the report sections.
 pub fn beyond_genea(
     (systems, rotations, train_rotations, width): SplitMotion<'_>,
+    render: &Render<'_>,
     speech: &Speech,
     units: &Units,
     split: &str,
@@ -373,7 +393,29 @@ pub fn beyond_genea(
     );
     let (mut rows, mut reps, md) =
         plausibility_measures(systems, rotations, &reference, units, Some(split));
-    let (r, p, speech_md) = speech_measures(systems, speech, units, Some(split), train_positions);
+    // The beat joints (the evaluated joints but the root) among the
+    // motion table's joints, whose exp maps are the local rotations.
+    let beat_names = &render.joints[1.min(render.joints.len())..];
+    let columns: Vec<usize> = (0..render.model_joints.len())
+        .filter(|&j| beat_names.contains(&render.model_joints[j]))
+        .collect();
+    let beats: Vec<BeatSequences> = systems
+        .iter()
+        .map(|(name, _)| {
+            let Some((_, r)) = rotations.iter().find(|(n, _)| n == name) else {
+                return BeatSequences::new();
+            };
+            r.iter()
+                .map(|(k, (v, w))| {
+                    let select = BeatRotations::select(v, w / 3, &columns, render.fps);
+                    (k.clone(), select)
+                })
+                .collect()
+        })
+        .collect();
+    let beats: Vec<&BeatSequences> = beats.iter().collect();
+    let (r, p, speech_md) =
+        speech_measures(systems, &beats, speech, units, Some(split), train_positions);
     rows.extend(r);
     reps.extend(p);
     let tag = |m: String| m.replacen("### ", &format!("### {split}: "), 1);

@@ -13,6 +13,7 @@ pub mod fgd;
 pub mod frechet;
 pub mod kinematics;
 pub mod leaderboard;
+pub mod mismatch;
 pub mod plausibility;
 pub mod plots;
 pub mod positions;
