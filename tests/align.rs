@@ -583,6 +583,24 @@ fn demo_model(dir: &Path) -> PathBuf {
     build.join("align_model/acoustic_model")
 }
 
+/// `gesture align WAV TRANSCRIPT --model MODEL --scores` (the TextGrid into
+/// `dir`): its stderr.
+fn align_with_scores(wav: &Path, transcript: &Path, model: &Path, dir: &Path) -> String {
+    let o = Command::new(BIN)
+        .arg("align")
+        .arg(wav)
+        .arg(transcript)
+        .arg("-o")
+        .arg(dir.join("x.TextGrid"))
+        .arg("--model")
+        .arg(model)
+        .arg("--scores")
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
 /// `(utterance, transcript cost)` of every `score:` line of `gesture align --scores`.
 fn scores(stderr: &str) -> Vec<(String, f64)> {
     stderr
@@ -646,19 +664,7 @@ fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts(
 
     let model = build.join("align_model/acoustic_model");
     let cost = |wav: PathBuf, transcript: PathBuf| -> f64 {
-        let o = Command::new(BIN)
-            .arg("align")
-            .arg(wav)
-            .arg(transcript)
-            .arg("-o")
-            .arg(dir.path().join("x.TextGrid"))
-            .arg("--model")
-            .arg(&model)
-            .arg("--scores")
-            .output()
-            .unwrap();
-        assert_ok(&o);
-        scores(&String::from_utf8_lossy(&o.stderr))[0].1
+        scores(&align_with_scores(&wav, &transcript, &model, dir.path()))[0].1
     };
     let matched: Vec<f64> = stems
         .iter()
@@ -810,4 +816,56 @@ fn triphones_train_and_align_when_asked_for() {
     let phone = figures(&report, "phone boundaries");
     // Measured 8.3 ms (90.2% within 20 ms; monophones: 8.4 ms, 91.1%).
     assert!(phone.mae_ms <= 12.0, "{report}");
+}
+
+#[test]
+fn transcripts_with_too_few_words_are_flagged_with_their_reasons() {
+    let Some(fx) = support::fixtures_with(
+        "transcripts_with_too_few_words_are_flagged_with_their_reasons",
+        &["trinity-audio", "beat2-take"],
+    ) else {
+        return;
+    };
+    // The cases, with the demo's own model: six words over 20 s of
+    // Trinity speech and over the 64 s BEAT2 take stretched one phone over
+    // 9 and 38 s; the take's own 199 words fit.
+    let dir = tempfile::tempdir().unwrap();
+    let model = demo_model(dir.path());
+    let align =
+        |wav: &Path, transcript: &Path| align_with_scores(wav, transcript, &model, dir.path());
+    let cat = dir.path().join("cat.txt");
+    fs::write(&cat, "the cat sat on the mat\n").unwrap();
+    let take = fx.join("beat2-take/2_scott_0_1_1");
+    for wav in [
+        fx.join("trinity-audio/audio3_20sec.wav"),
+        take.with_extension("wav"),
+    ] {
+        let err = align(&wav, &cat);
+        assert!(
+            err.contains("    mismatch: the phone") && err.contains("align.max_phone_s = 1.5"),
+            "{err}"
+        );
+        assert!(err.contains("warning: mismatch: 1 of 1 sentences"), "{err}");
+    }
+    let own = align(
+        &take.with_extension("wav"),
+        &take.with_extension("TextGrid"),
+    );
+    assert!(!own.contains("mismatch"), "{own}");
+    assert_eq!(scores(&own).len(), 1, "{own}");
+    // The first third of its words, as plain text: flagged too.
+    let tg = gesture_formats::textgrid::parse(&fs::read(take.with_extension("TextGrid")).unwrap())
+        .unwrap();
+    let words: Vec<String> = tg
+        .tier("words")
+        .unwrap()
+        .items
+        .iter()
+        .map(|i| i.text.trim().to_string())
+        .filter(|w| !w.is_empty())
+        .collect();
+    let third = dir.path().join("third.txt");
+    fs::write(&third, words[..words.len() / 3].join(" ")).unwrap();
+    let err = align(&take.with_extension("wav"), &third);
+    assert!(err.contains("    mismatch: "), "{err}");
 }

@@ -229,7 +229,9 @@ pub enum Command {
         /// Align once with the model as it is: no adaptation to the file's speaker (fMLLR, MLLR).
         #[arg(long)]
         no_adapt: bool,
-        /// Print each utterance's transcript cost (nats per frame below a free phone loop) and its seconds of untranscribed speech.
+        /// Print each utterance's transcript cost (nats per frame below a free phone loop), its
+        /// untranscribed speech (the filler, speech inside silences, their share of the speech
+        /// heard), its longest phone, and `mismatch:` with the reasons when it does not fit.
         #[arg(long)]
         scores: bool,
     },

@@ -108,10 +108,7 @@ pub fn align_file(
         gesture_align::align_recording(&input, model, params),
     );
     // Poor fits are kept (the user asked for this file), but said.
-    let warnings: Vec<String> = sorted
-        .poor_fit_warning(params.max_transcript_cost)
-        .into_iter()
-        .collect();
+    let warnings: Vec<String> = sorted.poor_fit_warning(params).into_iter().collect();
     let mut problems: Vec<String> = sorted
         .failed
         .iter()
@@ -143,9 +140,20 @@ pub fn align_file(
         for a in &done {
             let _ = write!(
                 msg,
-                "\n  score: {} transcript_cost {:.3} nats/frame, untranscribed {:.2} s",
-                a.sentence_id, a.transcript_cost, a.untranscribed_s
+                "\n  score: {} transcript_cost {:.3} nats/frame, untranscribed {:.2} s, speech in \
+                 silence {:.2} s of {:.2} s heard, untranscribed share {:.3}, longest phone {:.2} s",
+                a.sentence_id,
+                a.transcript_cost,
+                a.untranscribed_s,
+                a.speech_in_silence_s,
+                a.heard_speech_s,
+                a.untranscribed_share(),
+                a.longest_phone_s()
             );
+            let why = gesture_align::mismatch_reasons(a, params);
+            if !why.is_empty() {
+                let _ = write!(msg, "\n    mismatch: {}", why.join("; "));
+            }
         }
     }
     for p in problems {

@@ -44,10 +44,10 @@ use train::{TrainParams, Utterance};
 pub use gesture_lexicon::alignment::{
     Aligned, FILLER_LABEL, SentenceAlignment, from_table, is_silence_label, table,
 };
-pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording};
+pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording, mismatch_reasons};
 
 /// Code version of the align stage; bump when its output changes.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -62,6 +62,12 @@ pub struct AlignParams {
     /// per 10 ms frame below a free phone loop on the same audio (the best
     /// any transcript could do) is dropped as a transcript/audio mismatch.
     pub max_transcript_cost: f64,
+    /// ... or whose words leave out more than this share of the speech a
+    /// free phone loop hears (the filler, and speech inside silences) ...
+    pub max_untranscribed_share: f64,
+    /// ... or that stretches a phone (not a silence) over more than this
+    /// many seconds.
+    pub max_phone_s: f64,
     /// Speaker adaptation: rounds of fMLLR estimation, each followed by a
     /// realignment of the recording (one speaker per recording, as in
     /// GENEA); 0 aligns once with the model as it is ([`fmllr`]).
@@ -78,6 +84,8 @@ impl Default for AlignParams {
             pad_s: 1.0,
             import_textgrids: String::new(),
             max_transcript_cost: 3.5,
+            max_untranscribed_share: 0.2,
+            max_phone_s: 1.5,
             adapt_passes: ADAPT_PASSES,
             mean_adapt_passes: MEAN_ADAPT_PASSES,
             train: TrainParams::default(),
@@ -276,8 +284,8 @@ pub fn alignments_table(
     let sorted = Sorted::new(input, align_recording(input, model, p));
     let mut done = Vec::new();
     for a in sorted.aligned {
-        if a.transcript_cost > p.max_transcript_cost {
-            let why = recording::mismatch_message(&a, p.max_transcript_cost);
+        if !recording::mismatch_reasons(&a, p).is_empty() {
+            let why = recording::mismatch_message(&a, p);
             issues.push(Issue::dropped(&a.sentence_id, InputError::new(why)));
         } else {
             done.push(a);

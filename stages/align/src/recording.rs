@@ -130,46 +130,94 @@ impl Sorted {
         out
     }
 
-    /// The aligned sentences whose transcript cost is above `max_cost`.
-    pub fn poor_fits(&self, max_cost: f64) -> impl Iterator<Item = &SentenceAlignment> {
+    /// The aligned sentences that do not fit their transcripts ([`mismatch_reasons`]).
+    pub fn poor_fits<'a>(
+        &'a self,
+        p: &'a AlignParams,
+    ) -> impl Iterator<Item = &'a SentenceAlignment> + 'a {
         self.aligned
             .iter()
-            .filter(move |a| a.transcript_cost > max_cost)
+            .filter(move |a| !mismatch_reasons(a, p).is_empty())
     }
 
-    /// One warning naming the poor fits and their costs, if any.
-    pub fn poor_fit_warning(&self, max_cost: f64) -> Option<String> {
+    /// One warning naming the poor fits and why, if any.
+    pub fn poor_fit_warning(&self, p: &AlignParams) -> Option<String> {
         let poor: Vec<String> = self
-            .poor_fits(max_cost)
-            .map(|a| format!("{} {:.1}", a.sentence_id, a.transcript_cost))
+            .poor_fits(p)
+            .map(|a| format!("{}: {}", a.sentence_id, mismatch_reasons(a, p).join("; ")))
             .collect();
         (!poor.is_empty()).then(|| {
             format!(
-                "{} of {} sentences fit their words poorly ({} nats per frame below a free phone \
-                 loop; align.max_transcript_cost = {max_cost}): check the transcript (a voice \
-                 unlike the model's corpus scores high too)",
+                "mismatch: {} of {} sentences do not fit their words ({}): check the transcript \
+                 (a voice unlike the model's corpus costs more too)",
                 poor.len(),
                 self.aligned.len(),
-                poor.join(", ")
+                poor.join(" | ")
             )
         })
     }
 }
 
+/// Why `a` does not fit its transcript; empty when it does. Three tests,
+/// each with its cut-off in [`AlignParams`] (the README shows the
+/// calibration): the transcript cost (the forced alignment's log-likelihood
+/// per frame below a free phone loop's); the share of the speech the free
+/// loop hears that the transcript's words leave out (the filler, and speech
+/// inside silences: what a short or partial transcript leaves); and the
+/// longest phone that is not a silence (what a transcript with too few
+/// words stretches over the speech).
+pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
+    let mut out = Vec::new();
+    if a.transcript_cost > p.max_transcript_cost {
+        out.push(format!(
+            "the alignment scores {:.2} nats per frame below a free phone loop \
+             (align.max_transcript_cost = {})",
+            a.transcript_cost, p.max_transcript_cost
+        ));
+    }
+    let share = a.untranscribed_share();
+    if share > p.max_untranscribed_share {
+        out.push(format!(
+            "{:.0}% of the speech ({:.2} of {:.2} s) is not in the transcript's words \
+             (align.max_untranscribed_share = {})",
+            100.0 * share,
+            a.untranscribed_s + a.speech_in_silence_s,
+            a.heard_speech_s,
+            p.max_untranscribed_share
+        ));
+    }
+    let longest = a
+        .phones
+        .iter()
+        .filter(|x| !gesture_lexicon::alignment::is_silence_label(&x.label))
+        .max_by(|x, y| (x.end_s - x.start_s).total_cmp(&(y.end_s - y.start_s)));
+    if let Some(x) = longest.filter(|x| x.end_s - x.start_s > p.max_phone_s) {
+        out.push(format!(
+            "the phone {} at {:.2} s lasts {:.2} s (align.max_phone_s = {})",
+            x.label,
+            x.start_s,
+            x.end_s - x.start_s,
+            p.max_phone_s
+        ));
+    }
+    out
+}
+
 /// The message for a sentence whose audio does not fit its transcript.
-pub fn mismatch_message(a: &SentenceAlignment, max_cost: f64) -> String {
+pub fn mismatch_message(a: &SentenceAlignment, p: &AlignParams) -> String {
     format!(
-        "audio does not match the transcript: the alignment scores {:.2} nats per frame below a \
-         free phone loop (align.max_transcript_cost = {max_cost})",
-        a.transcript_cost
+        "mismatch: audio does not match the transcript: {}",
+        mismatch_reasons(a, p).join("; ")
     )
 }
 
 /// A sentence's alignment and the HMM state of each of its frames.
 struct StatePath {
-    /// Its transcript cost still 0 (see [`with_cost`]).
+    /// Its transcript cost and speech measures still 0 (see [`with_cost`]).
     alignment: SentenceAlignment,
     states: Vec<usize>,
+    /// Per frame: aligned to a silence (`sil`, `sp`; not the filler).
+    in_silence: Vec<bool>,
     /// Log-likelihood of the forced alignment.
     log_lik: f64,
 }
@@ -259,22 +307,35 @@ fn align_path(
         f = e;
     }
     let states = path.nodes.iter().map(|&n| g.nodes[n].state).collect();
+    let in_silence = path
+        .nodes
+        .iter()
+        .map(|&n| {
+            let slot = &g.slots[g.nodes[n].slot];
+            slot.word.is_none() && !slot.filler
+        })
+        .collect();
     let alignment = SentenceAlignment {
         sentence_id: s.sentence_id.clone(),
         words,
         phones,
         transcript_cost: 0.0,
         untranscribed_s: filler_frames as f64 * FRAME_S,
+        speech_in_silence_s: 0.0,
+        heard_speech_s: 0.0,
     };
     Ok(StatePath {
         alignment,
         states,
+        in_silence,
         log_lik: path.log_lik,
     })
 }
 
-/// `path`'s alignment with its transcript cost: the free phone loop's
-/// log-likelihood on the same frames minus the forced alignment's, per frame.
+/// `path`'s alignment with its transcript cost (the free phone loop's
+/// log-likelihood on the same frames minus the forced alignment's, per
+/// frame) and the speech the loop hears: in all, and where the forced
+/// alignment has a silence.
 fn with_cost(
     path: StatePath,
     features: &Features,
@@ -282,10 +343,83 @@ fn with_cost(
     model: &AcousticModel,
 ) -> SentenceAlignment {
     let utt = utterance_in(features, s);
-    let free = viterbi::viterbi(&graph::phone_loop(model), model, utt.features)
-        .map_or(path.log_lik, |p| p.log_lik);
+    let free_graph = graph::phone_loop(model);
+    let free_path = viterbi::viterbi(&free_graph, model, utt.features);
+    let free = free_path.as_ref().map_or(path.log_lik, |p| p.log_lik);
+    let heard: Vec<bool> = free_path.map_or_else(Vec::new, |p| {
+        p.nodes
+            .iter()
+            .map(|&n| {
+                let phone = free_graph.slots[free_graph.nodes[n].slot].phone;
+                !gesture_lexicon::alignment::is_silence_label(PHONES[phone])
+            })
+            .collect()
+    });
+    let heard_frames = heard.iter().filter(|&&h| h).count();
+    let in_silence = heard
+        .iter()
+        .zip(&path.in_silence)
+        .filter(|(h, s)| **h && **s)
+        .count();
     SentenceAlignment {
         transcript_cost: (free - path.log_lik).max(0.0) / path.states.len() as f64,
+        speech_in_silence_s: in_silence as f64 * FRAME_S,
+        heard_speech_s: heard_frames as f64 * FRAME_S,
         ..path.alignment
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn phone(label: &str, start_s: f64, end_s: f64) -> Aligned {
+        Aligned {
+            label: label.into(),
+            start_s,
+            end_s,
+            word_index: None,
+            token: None,
+            stress: None,
+        }
+    }
+
+    fn sentence(phones: Vec<Aligned>, cost: f64, left_out_s: f64) -> SentenceAlignment {
+        SentenceAlignment {
+            sentence_id: "s".into(),
+            words: Vec::new(),
+            phones,
+            transcript_cost: cost,
+            untranscribed_s: 0.0,
+            speech_in_silence_s: left_out_s,
+            heard_speech_s: 10.0,
+        }
+    }
+
+    #[test]
+    fn each_cut_off_gives_its_own_reason() {
+        let p = AlignParams::default();
+        let fits = sentence(
+            vec![phone("AH", 0.0, 0.3), phone("sil", 0.3, 5.0)],
+            1.0,
+            1.0,
+        );
+        assert!(mismatch_reasons(&fits, &p).is_empty());
+        let stretched = sentence(vec![phone("T", 1.0, 9.0)], 1.0, 0.0);
+        let why = mismatch_reasons(&stretched, &p);
+        assert_eq!(why.len(), 1);
+        assert!(
+            why[0].contains("the phone T at 1.00 s lasts 8.00 s"),
+            "{why:?}"
+        );
+        let partial = sentence(vec![phone("AH", 0.0, 0.3)], 4.0, 3.0);
+        let why = mismatch_reasons(&partial, &p);
+        assert_eq!(why.len(), 2, "{why:?}");
+        assert!(why[0].contains("4.00 nats per frame"), "{why:?}");
+        assert!(
+            why[1].contains("30% of the speech (3.00 of 10.00 s)"),
+            "{why:?}"
+        );
+        assert!(mismatch_message(&partial, &p).starts_with("mismatch: "));
     }
 }

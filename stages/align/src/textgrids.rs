@@ -224,6 +224,8 @@ pub fn import_textgrid(
             phones,
             transcript_cost: 0.0,
             untranscribed_s: 0.0,
+            speech_in_silence_s: 0.0,
+            heard_speech_s: 0.0,
         });
     }
     for r in rows.iter().filter(|r| r.span.is_none()) {

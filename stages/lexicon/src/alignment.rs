@@ -33,6 +33,31 @@ pub struct SentenceAlignment {
     pub transcript_cost: f64,
     /// Seconds of untranscribed speech (the filler) between its words.
     pub untranscribed_s: f64,
+    /// Seconds aligned to a silence (`sil`, `sp`) where the free phone loop
+    /// hears a speech phone: speech the transcript leaves out.
+    pub speech_in_silence_s: f64,
+    /// Seconds the free phone loop hears speech phones in (the share's base).
+    pub heard_speech_s: f64,
+}
+
+impl SentenceAlignment {
+    /// Share of the speech the free phone loop hears that the transcript's
+    /// words do not cover (the filler and speech inside silences).
+    pub fn untranscribed_share(&self) -> f64 {
+        if self.heard_speech_s <= 0.0 {
+            return 0.0;
+        }
+        ((self.untranscribed_s + self.speech_in_silence_s) / self.heard_speech_s).min(1.0)
+    }
+
+    /// The longest phone that is not a silence, s (0 without phones).
+    pub fn longest_phone_s(&self) -> f64 {
+        self.phones
+            .iter()
+            .filter(|p| !is_silence_label(&p.label))
+            .map(|p| p.end_s - p.start_s)
+            .fold(0.0, f64::max)
+    }
 }
 
 /// The `alignments` rows of `sentences`.
@@ -110,6 +135,8 @@ pub fn from_table(batch: &RecordBatch) -> Result<Vec<SentenceAlignment>, InputEr
                 phones: Vec::new(),
                 transcript_cost: 0.0,
                 untranscribed_s: 0.0,
+                speech_in_silence_s: 0.0,
+                heard_speech_s: 0.0,
             });
         }
         let s = out.last_mut().expect("pushed above");

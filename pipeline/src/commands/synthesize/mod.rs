@@ -426,6 +426,8 @@ fn silent_alignments(sentences: &RecordBatch) -> Result<Vec<SentenceAlignment>, 
                 }],
                 transcript_cost: 0.0,
                 untranscribed_s: 0.0,
+                speech_in_silence_s: 0.0,
+                heard_speech_s: 0.0,
             })
         })
         .collect())
