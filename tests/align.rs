@@ -822,13 +822,13 @@ fn triphones_train_and_align_when_asked_for() {
 fn transcripts_with_too_few_words_are_flagged_with_their_reasons() {
     let Some(fx) = support::fixtures_with(
         "transcripts_with_too_few_words_are_flagged_with_their_reasons",
-        &["trinity-audio", "beat2-take"],
+        &["trinity-audio", "beat2-take", "librivox-pocketsphinx"],
     ) else {
         return;
     };
     // The cases, with the demo's own model: six words over 20 s of
     // Trinity speech and over the 64 s BEAT2 take stretched one phone over
-    // 9 and 38 s; the take's own 199 words fit.
+    // 9 and 38 s; the take's own 199 words fit (order ratio 0.35).
     let dir = tempfile::tempdir().unwrap();
     let model = demo_model(dir.path());
     let align =
@@ -868,4 +868,22 @@ fn transcripts_with_too_few_words_are_flagged_with_their_reasons() {
     fs::write(&third, words[..words.len() / 3].join(" ")).unwrap();
     let err = align(&take.with_extension("wav"), &third);
     assert!(err.contains("    mismatch: "), "{err}");
+    // 45 wrong English words at a plausible pace (the LibriVox texts'
+    // first words) over the Trinity clip: they cost 3.315, under the
+    // cost's cut-off, but fit no better in their order than shuffled.
+    let lv = fx.join("librivox-pocketsphinx");
+    let mut wrong = Vec::new();
+    for u in ["0870", "0890", "0920", "0930"] {
+        let t =
+            fs::read_to_string(lv.join(format!("sense_and_sensibility_01_austen_64kb-{u}.txt")))
+                .unwrap();
+        wrong.extend(t.split_whitespace().map(str::to_string));
+    }
+    let wrong_txt = dir.path().join("wrong.txt");
+    fs::write(&wrong_txt, wrong[..45].join(" ")).unwrap();
+    let err = align(&fx.join("trinity-audio/audio3_20sec.wav"), &wrong_txt);
+    assert!(
+        err.contains("    mismatch: the words in a shuffled order fit the audio about as well"),
+        "{err}"
+    );
 }

@@ -141,14 +141,17 @@ pub fn align_file(
             let _ = write!(
                 msg,
                 "\n  score: {} transcript_cost {:.3} nats/frame, untranscribed {:.2} s, speech in \
-                 silence {:.2} s of {:.2} s heard, untranscribed share {:.3}, longest phone {:.2} s",
+                 silence {:.2} s of {:.2} s heard, untranscribed share {:.3}, longest phone {:.2} s, \
+                 order ratio {}",
                 a.sentence_id,
                 a.transcript_cost,
                 a.untranscribed_s,
                 a.speech_in_silence_s,
                 a.heard_speech_s,
                 a.untranscribed_share(),
-                a.longest_phone_s()
+                a.longest_phone_s(),
+                a.order_ratio()
+                    .map_or("-".to_string(), |r| format!("{r:.3}"))
             );
             let why = gesture_align::mismatch_reasons(a, params);
             if !why.is_empty() {

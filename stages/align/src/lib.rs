@@ -47,7 +47,7 @@ pub use gesture_lexicon::alignment::{
 pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording, mismatch_reasons};
 
 /// Code version of the align stage; bump when its output changes.
-pub const VERSION: u32 = 5;
+pub const VERSION: u32 = 6;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -66,8 +66,13 @@ pub struct AlignParams {
     /// free phone loop hears (the filler, and speech inside silences) ...
     pub max_untranscribed_share: f64,
     /// ... or that stretches a phone (not a silence) over more than this
-    /// many seconds.
+    /// many seconds ...
     pub max_phone_s: f64,
+    /// ... or whose transcript cost is more than this share of the cost of
+    /// its words in a shuffled order (sentences of at least
+    /// [`recording::MIN_ORDER_WORDS`] words): right words fit much better in
+    /// their order, wrong words no better.
+    pub max_order_ratio: f64,
     /// Speaker adaptation: rounds of fMLLR estimation, each followed by a
     /// realignment of the recording (one speaker per recording, as in
     /// GENEA); 0 aligns once with the model as it is ([`fmllr`]).
@@ -86,6 +91,7 @@ impl Default for AlignParams {
             max_transcript_cost: 3.5,
             max_untranscribed_share: 0.2,
             max_phone_s: 1.5,
+            max_order_ratio: 0.82,
             adapt_passes: ADAPT_PASSES,
             mean_adapt_passes: MEAN_ADAPT_PASSES,
             train: TrainParams::default(),

@@ -186,6 +186,15 @@ pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
             p.max_untranscribed_share
         ));
     }
+    if let Some(r) = a.order_ratio().filter(|r| *r > p.max_order_ratio) {
+        out.push(format!(
+            "the words in a shuffled order fit the audio about as well ({:.2} against {:.2} nats \
+             per frame, ratio {r:.2}; align.max_order_ratio = {})",
+            a.transcript_cost,
+            a.shuffled_cost.unwrap_or(0.0),
+            p.max_order_ratio
+        ));
+    }
     let longest = a
         .phones
         .iter()
@@ -323,6 +332,7 @@ fn align_path(
         untranscribed_s: filler_frames as f64 * FRAME_S,
         speech_in_silence_s: 0.0,
         heard_speech_s: 0.0,
+        shuffled_cost: None,
     };
     Ok(StatePath {
         alignment,
@@ -361,12 +371,42 @@ fn with_cost(
         .zip(&path.in_silence)
         .filter(|(h, s)| **h && **s)
         .count();
+    let per_frame = |log_lik: f64| (free - log_lik).max(0.0) / path.states.len() as f64;
+    let shuffled_cost = shuffled(s)
+        .and_then(|x| align_path(features, &x, model).ok())
+        .map(|x| per_frame(x.log_lik));
     SentenceAlignment {
-        transcript_cost: (free - path.log_lik).max(0.0) / path.states.len() as f64,
+        transcript_cost: per_frame(path.log_lik),
         speech_in_silence_s: in_silence as f64 * FRAME_S,
         heard_speech_s: heard_frames as f64 * FRAME_S,
+        shuffled_cost,
         ..path.alignment
     }
+}
+
+/// Fewest words a sentence needs for the order test: fewer words have too
+/// few orders to tell (four words shuffled cost as much as in order).
+pub const MIN_ORDER_WORDS: usize = 8;
+
+/// `s` with its words in a shuffled order, seeded by its id (None under
+/// [`MIN_ORDER_WORDS`] words).
+fn shuffled(s: &SentenceInput) -> Option<SentenceInput> {
+    if s.words.len() < MIN_ORDER_WORDS {
+        return None;
+    }
+    let mut order: Vec<usize> = (0..s.words.len()).collect();
+    let mut rng = gesture_core::rng::Rng::new(gesture_core::rng::seed_of(&s.sentence_id, 0));
+    for i in (1..order.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
+    Some(SentenceInput {
+        sentence_id: s.sentence_id.clone(),
+        frames: s.frames.clone(),
+        words: order.iter().map(|&k| s.words[k].clone()).collect(),
+        prons: order.iter().map(|&k| s.prons[k].clone()).collect(),
+        pause_after: order.iter().map(|&k| s.pause_after[k]).collect(),
+    })
 }
 
 #[cfg(test)]
@@ -393,6 +433,7 @@ mod tests {
             untranscribed_s: 0.0,
             speech_in_silence_s: left_out_s,
             heard_speech_s: 10.0,
+            shuffled_cost: None,
         }
     }
 

@@ -226,6 +226,7 @@ pub fn import_textgrid(
             untranscribed_s: 0.0,
             speech_in_silence_s: 0.0,
             heard_speech_s: 0.0,
+            shuffled_cost: None,
         });
     }
     for r in rows.iter().filter(|r| r.span.is_none()) {

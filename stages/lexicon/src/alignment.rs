@@ -38,6 +38,9 @@ pub struct SentenceAlignment {
     pub speech_in_silence_s: f64,
     /// Seconds the free phone loop hears speech phones in (the share's base).
     pub heard_speech_s: f64,
+    /// The transcript cost of the same words in a shuffled order (seeded by
+    /// the sentence id), when the sentence has enough words to shuffle.
+    pub shuffled_cost: Option<f64>,
 }
 
 impl SentenceAlignment {
@@ -48,6 +51,15 @@ impl SentenceAlignment {
             return 0.0;
         }
         ((self.untranscribed_s + self.speech_in_silence_s) / self.heard_speech_s).min(1.0)
+    }
+
+    /// The transcript cost over the shuffled words' cost: near 1 when the
+    /// order of the words does not matter to the audio (wrong words), well
+    /// under 1 when it does.
+    pub fn order_ratio(&self) -> Option<f64> {
+        self.shuffled_cost
+            .filter(|c| *c > 0.0)
+            .map(|c| self.transcript_cost / c)
     }
 
     /// The longest phone that is not a silence, s (0 without phones).
@@ -137,6 +149,7 @@ pub fn from_table(batch: &RecordBatch) -> Result<Vec<SentenceAlignment>, InputEr
                 untranscribed_s: 0.0,
                 speech_in_silence_s: 0.0,
                 heard_speech_s: 0.0,
+                shuffled_cost: None,
             });
         }
         let s = out.last_mut().expect("pushed above");

@@ -428,6 +428,7 @@ fn silent_alignments(sentences: &RecordBatch) -> Result<Vec<SentenceAlignment>, 
                 untranscribed_s: 0.0,
                 speech_in_silence_s: 0.0,
                 heard_speech_s: 0.0,
+                shuffled_cost: None,
             })
         })
         .collect())
