@@ -130,21 +130,15 @@ impl Sorted {
         out
     }
 
-    /// The aligned sentences that do not fit their transcripts ([`mismatch_reasons`]).
-    pub fn poor_fits<'a>(
-        &'a self,
-        p: &'a AlignParams,
-    ) -> impl Iterator<Item = &'a SentenceAlignment> + 'a {
-        self.aligned
-            .iter()
-            .filter(move |a| !mismatch_reasons(a, p).is_empty())
-    }
-
     /// One warning naming the poor fits and why, if any.
     pub fn poor_fit_warning(&self, p: &AlignParams) -> Option<String> {
         let poor: Vec<String> = self
-            .poor_fits(p)
-            .map(|a| format!("{}: {}", a.sentence_id, mismatch_reasons(a, p).join("; ")))
+            .aligned
+            .iter()
+            .filter_map(|a| {
+                let why = mismatch_reasons(a, p);
+                (!why.is_empty()).then(|| format!("{}: {}", a.sentence_id, why.join("; ")))
+            })
             .collect();
         (!poor.is_empty()).then(|| {
             format!(
@@ -158,14 +152,15 @@ impl Sorted {
     }
 }
 
-/// Why `a` does not fit its transcript; empty when it does. Three tests,
+/// Why `a` does not fit its transcript; empty when it does. Four tests,
 /// each with its cut-off in [`AlignParams`] (the README shows the
 /// calibration): the transcript cost (the forced alignment's log-likelihood
 /// per frame below a free phone loop's); the share of the speech the free
 /// loop hears that the transcript's words leave out (the filler, and speech
-/// inside silences: what a short or partial transcript leaves); and the
-/// longest phone that is not a silence (what a transcript with too few
-/// words stretches over the speech).
+/// inside silences: what a short or partial transcript leaves); the cost
+/// over that of the words shuffled (wrong words fit no better in their
+/// order); and the longest phone that is not a silence (what a transcript
+/// with too few words stretches over the speech).
 pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
     let mut out = Vec::new();
     if a.transcript_cost > p.max_transcript_cost {
@@ -195,12 +190,10 @@ pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
             p.max_order_ratio
         ));
     }
-    let longest = a
-        .phones
-        .iter()
-        .filter(|x| !gesture_lexicon::alignment::is_silence_label(&x.label))
-        .max_by(|x, y| (x.end_s - x.start_s).total_cmp(&(y.end_s - y.start_s)));
-    if let Some(x) = longest.filter(|x| x.end_s - x.start_s > p.max_phone_s) {
+    if let Some(x) = a
+        .longest_phone()
+        .filter(|x| x.end_s - x.start_s > p.max_phone_s)
+    {
         out.push(format!(
             "the phone {} at {:.2} s lasts {:.2} s (align.max_phone_s = {})",
             x.label,

@@ -62,13 +62,17 @@ impl SentenceAlignment {
             .map(|c| self.transcript_cost / c)
     }
 
-    /// The longest phone that is not a silence, s (0 without phones).
-    pub fn longest_phone_s(&self) -> f64 {
+    /// The longest phone that is not a silence.
+    pub fn longest_phone(&self) -> Option<&Aligned> {
         self.phones
             .iter()
             .filter(|p| !is_silence_label(&p.label))
-            .map(|p| p.end_s - p.start_s)
-            .fold(0.0, f64::max)
+            .max_by(|x, y| (x.end_s - x.start_s).total_cmp(&(y.end_s - y.start_s)))
+    }
+
+    /// [`Self::longest_phone`]'s duration, s (0 without phones).
+    pub fn longest_phone_s(&self) -> f64 {
+        self.longest_phone().map_or(0.0, |p| p.end_s - p.start_s)
     }
 }
 
