@@ -615,16 +615,136 @@ fn scores(stderr: &str) -> Vec<(String, f64)> {
         .collect()
 }
 
+/// A transcript's words, lower-cased, punctuation left out (so that a
+/// shuffled copy keeps its sentence).
+fn plain_words(file: &Path) -> Vec<String> {
+    let name = file.file_name().unwrap().to_string_lossy();
+    gesture_formats::transcript::parse(&name, &fs::read(file).unwrap())
+        .unwrap()
+        .words()
+        .map(|w| {
+            w.word
+                .chars()
+                .filter(|c| c.is_alphanumeric() || *c == '\'')
+                .collect::<String>()
+                .to_lowercase()
+        })
+        .filter(|w| !w.is_empty())
+        .collect()
+}
+
+/// The corrupted copies of `words` the issue lists, named: a third, a
+/// tenth, one word; 10% and 30% dropped; 20% more inserted (from `pool`);
+/// `other` (another utterance's words); shuffled; German. A copy equal to
+/// `words` (nothing dropped from a short one) is left out.
+fn corruptions(
+    name: &str,
+    words: &[String],
+    other: &[String],
+    pool: &[String],
+) -> Vec<(&'static str, Vec<String>)> {
+    let mut rng = gesture_core::rng::Rng::new(gesture_core::rng::seed_of(name, 35));
+    let n = words.len();
+    let mut out = vec![
+        ("third", words[..(n / 3).max(1)].to_vec()),
+        ("tenth", words[..(n / 10).max(1)].to_vec()),
+        ("one", words[..1].to_vec()),
+    ];
+    for (tag, p) in [("drop10", 0.1), ("drop30", 0.3)] {
+        let kept = words.iter().filter(|_| rng.uniform() >= p).cloned();
+        out.push((tag, kept.collect()));
+    }
+    let mut inserted = Vec::new();
+    for w in words {
+        inserted.push(w.clone());
+        if rng.uniform() < 0.2 {
+            inserted.push(pool[(rng.next_u64() % pool.len() as u64) as usize].clone());
+        }
+    }
+    out.push(("insert20", inserted));
+    out.push(("other", other.to_vec()));
+    let mut shuffled = words.to_vec();
+    for i in (1..n).rev() {
+        shuffled.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+    out.push(("shuffled", shuffled));
+    let german = "der schnelle braune fuchs springt über den faulen hund und läuft dann weiter \
+                  in den wald wo er sich versteckt";
+    out.push((
+        "german",
+        german
+            .split(' ')
+            .cycle()
+            .take(n)
+            .map(str::to_string)
+            .collect(),
+    ));
+    out.retain(|(_, v)| v != words);
+    out
+}
+
+/// The worst sentence's misfit ([`gesture_align::misfit`], from `gesture
+/// align --scores`) of `words` over `wav`; infinite when the aligner
+/// refuses them outright (too few frames for the words).
+fn misfit_of(wav: &Path, words: &[String], model: &Path, dir: &Path) -> f64 {
+    let txt = dir.join("words.txt");
+    fs::write(&txt, words.join(" ") + "\n").unwrap();
+    let o = Command::new(BIN)
+        .arg("align")
+        .arg(wav)
+        .arg(&txt)
+        .arg("-o")
+        .arg(dir.join("out.TextGrid"))
+        .arg("--model")
+        .arg(model)
+        .arg("--scores")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    if !o.status.success() {
+        assert!(err.contains("too short for its phone string"), "{err}");
+        return f64::INFINITY;
+    }
+    let misfits: Vec<f64> = err
+        .lines()
+        .filter(|l| l.trim().starts_with("score: "))
+        .map(|l| l.rsplit_once("misfit ").unwrap().1.trim().parse().unwrap())
+        .collect();
+    assert!(!misfits.is_empty(), "{err}");
+    misfits.into_iter().fold(0.0, f64::max)
+}
+
+/// The area under the ROC curve of `scores` telling `positive` from the
+/// rest: the chance a positive outscores a negative (ties count half).
+fn auc(scored: &[(bool, f64)]) -> f64 {
+    let (mut wins, mut pairs) = (0.0, 0.0);
+    for (p, x) in scored.iter().filter(|s| s.0) {
+        for (_, y) in scored.iter().filter(|s| !s.0) {
+            pairs += 1.0;
+            wins += if x > y {
+                1.0
+            } else if x == y {
+                0.5
+            } else {
+                0.0
+            };
+        }
+        let _ = p;
+    }
+    wins / pairs
+}
+
 #[test]
-fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts() {
+fn corrupted_transcripts_of_real_speech_score_worse_than_the_correct_ones() {
     let Some(fixtures) = support::fixtures_with(
-        "the_mismatch_cut_off_keeps_real_matched_speech",
-        &["librivox-pocketsphinx", "praatio", "dsg-tts"],
+        "corrupted_transcripts_of_real_speech_score_worse_than_the_correct_ones",
+        &["librivox-pocketsphinx", "praatio", "dsg-tts", "beat2-take"],
     ) else {
         return;
     };
     // Real speech with its correct transcripts beside the demo, trained on
-    // together (MFA's way): five LibriVox utterances, praatio's two, a TTS clip.
+    // together (MFA's way): five LibriVox utterances, praatio's two, a TTS
+    // clip, the BEAT2 take.
     let dir = tempfile::tempdir().unwrap();
     let corpus = dir.path().join("corpus");
     fs::create_dir_all(&corpus).unwrap();
@@ -638,12 +758,18 @@ fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts(
             &format!("{n}.json"),
         );
     }
-    let lv = fixtures.join("librivox-pocketsphinx");
-    let stems: Vec<String> = ["0870", "0880", "0890", "0920", "0930"]
+    let mut utterances: Vec<(String, &str)> = ["0870", "0880", "0890", "0920", "0930"]
         .iter()
-        .map(|u| format!("sense_and_sensibility_01_austen_64kb-{u}"))
+        .map(|u| (format!("sense_and_sensibility_01_austen_64kb-{u}"), "txt"))
         .collect();
-    for s in &stems {
+    utterances.extend([
+        ("bobby".into(), "TextGrid"),
+        ("mary".into(), "TextGrid"),
+        ("tts".into(), "txt"),
+        ("2_scott_0_1_1".into(), "TextGrid"),
+    ]);
+    let lv = fixtures.join("librivox-pocketsphinx");
+    for (s, _) in &utterances[..5] {
         link(lv.join(format!("{s}.wav")), &format!("{s}.wav"));
         link(lv.join(format!("{s}.txt")), &format!("{s}.txt"));
     }
@@ -654,43 +780,110 @@ fn the_mismatch_cut_off_keeps_real_matched_speech_and_drops_swapped_transcripts(
     link(praat.join("mary.TextGrid"), "mary.TextGrid");
     link(fixtures.join("dsg-tts/tts.wav"), "tts.wav");
     link(fixtures.join("dsg-tts/tts.txt"), "tts.txt");
+    let take = fixtures.join("beat2-take/2_scott_0_1_1");
+    link(take.with_extension("wav"), "2_scott_0_1_1.wav");
+    link(take.with_extension("TextGrid"), "2_scott_0_1_1.TextGrid");
     let build = dir.path().join("build");
     let o = run_until_align(&corpus, &build, None);
     assert_ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
-    // Every matched sentence is kept (the old cut-off, 2.0, dropped two
-    // LibriVox utterances at 2.3).
-    assert_eq!(align_summary(&err), (93, 0), "{err}");
+    // Every matched sentence is kept (the cost's old cut-off, 2.0, dropped
+    // two LibriVox utterances at 2.3).
+    assert_eq!(align_summary(&err), (103, 0), "{err}");
 
+    // Each utterance's correct transcript and its corrupted copies, scored
+    // by their misfit (1 = the cut-off), two at a time.
     let model = build.join("align_model/acoustic_model");
-    let cost = |wav: PathBuf, transcript: PathBuf| -> f64 {
-        scores(&align_with_scores(&wav, &transcript, &model, dir.path()))[0].1
-    };
-    let matched: Vec<f64> = stems
+    let words: Vec<Vec<String>> = utterances
         .iter()
-        .map(|s| (format!("{s}.wav"), format!("{s}.txt")))
-        .chain([
-            ("bobby.wav".to_string(), "bobby.TextGrid".to_string()),
-            ("mary.wav".into(), "mary.TextGrid".into()),
-            ("tts.wav".into(), "tts.txt".into()),
-        ])
-        .map(|(w, t)| cost(corpus.join(w), corpus.join(t)))
+        .map(|(s, ext)| plain_words(&corpus.join(format!("{s}.{ext}"))))
         .collect();
-    // Each LibriVox utterance with the next one's text.
-    let swapped: Vec<f64> = (0..stems.len())
-        .map(|k| {
-            let other = &stems[(k + 1) % stems.len()];
-            cost(
-                corpus.join(format!("{}.wav", stems[k])),
-                corpus.join(format!("{other}.txt")),
-            )
-        })
+    let mut cases: Vec<(String, &'static str, Vec<String>)> = Vec::new();
+    for (k, (s, _)) in utterances.iter().enumerate() {
+        let other = &words[(k + 1) % words.len()];
+        let pool: Vec<String> = (0..words.len())
+            .filter(|&j| j != k)
+            .flat_map(|j| words[j].clone())
+            .collect();
+        cases.push((s.clone(), "correct", words[k].clone()));
+        for (tag, v) in corruptions(s, &words[k], other, &pool) {
+            cases.push((s.clone(), tag, v));
+        }
+    }
+    let misfits: Vec<f64> = std::thread::scope(|scope| {
+        let halves: Vec<_> = [0, 1]
+            .map(|half| {
+                let (cases, model, dir, corpus) = (&cases, &model, dir.path(), &corpus);
+                scope.spawn(move || {
+                    let work = dir.join(format!("score{half}"));
+                    fs::create_dir_all(&work).unwrap();
+                    cases
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| i % 2 == half)
+                        .map(|(i, (s, _, w))| {
+                            (
+                                i,
+                                misfit_of(&corpus.join(format!("{s}.wav")), w, model, &work),
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .into();
+        let mut all: Vec<(usize, f64)> =
+            halves.into_iter().flat_map(|h| h.join().unwrap()).collect();
+        all.sort_by_key(|(i, _)| *i);
+        all.into_iter().map(|(_, m)| m).collect()
+    });
+    let mut by_kind: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+    for ((s, tag, w), m) in cases.iter().zip(&misfits) {
+        println!("{s:40} {tag:9} {:4} words  misfit {m:.3}", w.len());
+        let e = by_kind.entry(tag).or_default();
+        e.0 += usize::from(*m > 1.0);
+        e.1 += 1;
+    }
+    let scored: Vec<(bool, f64)> = cases
+        .iter()
+        .zip(&misfits)
+        .map(|((_, tag, _), m)| (*tag != "correct", *m))
         .collect();
-    println!("matched: {matched:.2?}\nswapped: {swapped:.2?}");
-    // Measured: matched 1.0-2.3 nats per frame, swapped 4.7-15.0; the cut-off is 3.5.
-    let cut = gesture_align::AlignParams::default().max_transcript_cost;
-    assert!(matched.iter().all(|&c| c < cut), "{matched:?}");
-    assert!(swapped.iter().all(|&c| c > cut), "{swapped:?}");
+    let area = auc(&scored);
+    let sorted = |corrupt: bool| {
+        let mut of: Vec<f64> = scored
+            .iter()
+            .filter(|s| s.0 == corrupt)
+            .map(|s| s.1)
+            .collect();
+        of.sort_by(f64::total_cmp);
+        of
+    };
+    let (corrupted, correct) = (sorted(true), sorted(false));
+    let flagged = |of: &[f64]| of.iter().filter(|&&m| m > 1.0).count();
+    let (bad, good) = (flagged(&corrupted), flagged(&correct));
+    println!(
+        "misfit of the correct transcripts: {correct:.2?}\nof the corrupted: {corrupted:.2?}\n\
+         AUC {area:.3}; flagged at the cut-off: {bad} of {} corrupted, {good} of {} correct; \
+         by kind (flagged, of): {by_kind:?}",
+        corrupted.len(),
+        correct.len()
+    );
+    // Measured: AUC 0.986; 56 of 78 corrupted flagged (72%), none of the 9
+    // correct; every cut to a third, a tenth or one word, every other
+    // utterance's and every German transcript flagged, 7 of 9 shuffled;
+    // 10% dropped and 20% inserted words are not told from the right ones
+    // (README: the issue's 95% is not reached).
+    assert!(area >= 0.98, "AUC {area:.3}");
+    for kind in ["third", "tenth", "one", "other", "german"] {
+        let (k, of) = by_kind[kind];
+        assert_eq!(k, of, "{kind}: {k} of {of} flagged");
+    }
+    assert!(
+        bad as f64 >= 0.7 * corrupted.len() as f64,
+        "{bad} of {}",
+        corrupted.len()
+    );
+    assert_eq!(good, 0, "correct transcripts flagged");
 }
 
 #[test]
@@ -842,11 +1035,29 @@ fn transcripts_with_too_few_words_are_flagged_with_their_reasons() {
     ] {
         let err = align(&wav, &cat);
         assert!(
-            err.contains("    mismatch: the phone") && err.contains("align.max_phone_s = 1.5"),
+            err.contains("    mismatch: the phone") && err.contains("align.max_phone_s = 2.5"),
             "{err}"
         );
         assert!(err.contains("warning: mismatch: 1 of 1 sentences"), "{err}");
     }
+    // An empty transcript: refused, saying so.
+    let empty = dir.path().join("empty.txt");
+    fs::write(&empty, "").unwrap();
+    let o = Command::new(BIN)
+        .arg("align")
+        .arg(take.with_extension("wav"))
+        .arg(&empty)
+        .arg("-o")
+        .arg(dir.path().join("empty.TextGrid"))
+        .arg("--model")
+        .arg(&model)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("empty.txt: no words to align"),
+        "{err}"
+    );
     let own = align(
         &take.with_extension("wav"),
         &take.with_extension("TextGrid"),

@@ -163,6 +163,7 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
 
     synthesizes_unseen_speech(test, &build, &reference, dir.path());
     synthesizes_a_beat2_take_in_sentences(test, &build, dir.path());
+    fills_a_mismatched_sentence_from_the_audio_only_model(&build, &data, dir.path());
     // Two recordings, Recording_001 (dev) and Recording_007 (test): each
     // synthesis loads the build afresh (about 4 s), and the contract is per
     // recording, so one of each split the model did not train on checks it.
@@ -426,6 +427,86 @@ fn synthesizes_a_beat2_take_in_sentences(test: &str, build: &Path, tmp: &Path) {
         "{} frames",
         b.num_frames()
     );
+}
+
+/// `gesture synthesize --on-mismatch audio-only`: Recording_001's timed
+/// transcript with one sentence's words (13.9-16.3 s) replaced by German
+/// ones at the same times. The aligner flags that sentence, the warning
+/// names it and what its frames are, and the BVH is the default one
+/// outside the sentence, the audio-only synthesis's (no words) inside it
+/// away from the 0.2 s fades.
+fn fills_a_mismatched_sentence_from_the_audio_only_model(build: &Path, data: &Path, tmp: &Path) {
+    let audio = data.join("Audio/Recording_001.wav");
+    let mut json: serde_json::Value = serde_json::from_str(
+        &fs::read_to_string(data.join("Transcripts/Recording_001.json")).unwrap(),
+    )
+    .unwrap();
+    let german = "der schnelle braune fuchs springt über den faulen.".split(' ');
+    let words = json[1]["alternatives"][0]["words"].as_array_mut().unwrap();
+    assert_eq!(words[0]["start_time"], "13.9s");
+    assert_eq!(words.len(), 8);
+    for (w, g) in words.iter_mut().zip(german) {
+        w["word"] = g.into();
+    }
+    let transcript = tmp.join("Recording_001.json");
+    fs::write(&transcript, json.to_string()).unwrap();
+    let synthesize = |name: &str, extra: &[&str]| {
+        let out = tmp.join(format!("mismatch_{name}.bvh"));
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "synthesize".as_ref(),
+            audio.as_os_str(),
+            "--build".as_ref(),
+            build.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        let o = gesture(&args);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        let b = gesture_formats::bvh::parse(&fs::read_to_string(&out).unwrap()).unwrap();
+        (b, text)
+    };
+    let t = transcript.to_str().unwrap();
+    let (mean_pose, said) = synthesize("mean_pose", &["--transcript", t]);
+    assert!(
+        said.contains("Recording_001_s0003 (align): mismatch: ")
+            && said.contains("its frames take the mean pose"),
+        "{said}"
+    );
+    let (filled, said) = synthesize(
+        "filled",
+        &["--transcript", t, "--on-mismatch", "audio-only"],
+    );
+    assert!(
+        said.contains("Recording_001_s0003 (align): mismatch: ")
+            && said.contains("its frames are model_audio_only's (--on-mismatch audio-only)"),
+        "{said}"
+    );
+    let (audio_only, _) = synthesize("audio_only", &[]);
+    let fps = filled.fps();
+    let (mut inside, mut outside) = (0, 0);
+    for f in 0..filled.num_frames() {
+        let t = f as f64 / fps;
+        let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3);
+        if !(13.0..=17.5).contains(&t) {
+            assert!(
+                same(filled.frame(f), mean_pose.frame(f)),
+                "frame {f} ({t:.2} s)"
+            );
+            outside += 1;
+        } else if same(filled.frame(f), audio_only.frame(f))
+            && !same(filled.frame(f), mean_pose.frame(f))
+        {
+            inside += 1;
+        }
+    }
+    // The sentence's span (segment pads it) but its fades: about 2 s at 60 fps.
+    assert!(
+        inside as f64 > 1.5 * fps,
+        "{inside} frames from the audio-only model"
+    );
+    assert!(outside > 0);
 }
 
 /// One graph, one result: `gesture synthesize` on each corpus recording

@@ -292,6 +292,11 @@ pub enum Command {
         /// Synthesize N times and report the median time (models loaded once; a benchmark).
         #[arg(long, default_value_t = 1, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
         repeat: u32,
+        /// A sentence whose words do not fit the audio (the aligner's mismatch tests) is left
+        /// out: its frames take the mean pose, or with audio-only the audio-only model's motion
+        /// (a build trained with the "audio_only" ablation).
+        #[arg(long, value_enum, default_value = "mean-pose")]
+        on_mismatch: gesture_pipeline::commands::synthesize::OnMismatch,
     },
     /// Pictures of motion: stick figures (front and side views) of one or more BVH files
     /// side by side, over a timeline of the words and the audio's loudness.

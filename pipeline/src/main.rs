@@ -384,6 +384,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             preview,
             textgrid,
             repeat,
+            on_mismatch,
         } => {
             let words = match (transcript, text) {
                 (Some(t), _) => synthesize::Words::Transcript(t),
@@ -398,6 +399,7 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 preview,
                 textgrid,
                 repeat,
+                on_mismatch,
             };
             print!("{}", synthesize::command(&request)?);
             Ok(0)

@@ -73,6 +73,11 @@ pub fn align_file(
     let lexicon = Lexicon::new(user_text.as_deref().map(|t| (t, user_name.as_str())))
         .map_err(|e| PipelineError::Other(e.to_string()))?;
     let tokens: Vec<String> = t.words().map(|w| w.word.clone()).collect();
+    if tokens.is_empty() {
+        return Err(PipelineError::Other(format!(
+            "{name}: no words to align (an empty transcript)"
+        )));
+    }
     let lex = words_table(&tokens, &lexicon).map_err(|e| input_error(transcript_path, e))?;
     let pron = Pronouncer::from_table(&lex.batch).map_err(|e| input_error(transcript_path, e))?;
     let stem = audio
@@ -142,7 +147,7 @@ pub fn align_file(
                 msg,
                 "\n  score: {} transcript_cost {:.3} nats/frame, untranscribed {:.2} s, speech in \
                  silence {:.2} s of {:.2} s heard, untranscribed share {:.3}, longest phone {:.2} s, \
-                 order ratio {}",
+                 order ratio {}, misfit {:.3}",
                 a.sentence_id,
                 a.transcript_cost,
                 a.untranscribed_s,
@@ -151,7 +156,8 @@ pub fn align_file(
                 a.untranscribed_share(),
                 a.longest_phone_s(),
                 a.order_ratio()
-                    .map_or("-".to_string(), |r| format!("{r:.3}"))
+                    .map_or("-".to_string(), |r| format!("{r:.3}")),
+                gesture_align::misfit(a, params)
             );
             let why = gesture_align::mismatch_reasons(a, params);
             if !why.is_empty() {

@@ -44,7 +44,9 @@ use train::{TrainParams, Utterance};
 pub use gesture_lexicon::alignment::{
     Aligned, FILLER_LABEL, SentenceAlignment, from_table, is_silence_label, table,
 };
-pub use recording::{ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording, mismatch_reasons};
+pub use recording::{
+    ADAPT_PASSES, MEAN_ADAPT_PASSES, Sorted, align_recording, misfit, mismatch_reasons,
+};
 
 /// Code version of the align stage; bump when its output changes.
 pub const VERSION: u32 = 6;
@@ -89,8 +91,8 @@ impl Default for AlignParams {
             pad_s: 1.0,
             import_textgrids: String::new(),
             max_transcript_cost: 3.5,
-            max_untranscribed_share: 0.2,
-            max_phone_s: 1.5,
+            max_untranscribed_share: 0.15,
+            max_phone_s: 2.5,
             max_order_ratio: 0.82,
             adapt_passes: ADAPT_PASSES,
             mean_adapt_passes: MEAN_ADAPT_PASSES,

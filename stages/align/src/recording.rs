@@ -152,57 +152,82 @@ impl Sorted {
     }
 }
 
-/// Why `a` does not fit its transcript; empty when it does. Four tests,
-/// each with its cut-off in [`AlignParams`] (the README shows the
-/// calibration): the transcript cost (the forced alignment's log-likelihood
-/// per frame below a free phone loop's); the share of the speech the free
-/// loop hears that the transcript's words leave out (the filler, and speech
-/// inside silences: what a short or partial transcript leaves); the cost
-/// over that of the words shuffled (wrong words fit no better in their
-/// order); and the longest phone that is not a silence (what a transcript
-/// with too few words stretches over the speech).
-pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
-    let mut out = Vec::new();
-    if a.transcript_cost > p.max_transcript_cost {
-        out.push(format!(
+/// The four tests of fit, each as its measure over its cut-off in
+/// [`AlignParams`] (over 1: the test fails) with the reason it gives (the
+/// README shows the calibration): the transcript cost (the forced
+/// alignment's log-likelihood per frame below a free phone loop's); the
+/// share of the speech the free loop hears that the transcript's words
+/// leave out (the filler, and speech inside silences: what a short or
+/// partial transcript leaves); the cost over that of the words shuffled
+/// (wrong words fit no better in their order); and the longest phone that
+/// is not a silence (what a transcript with too few words stretches over
+/// the speech).
+fn fit_tests(a: &SentenceAlignment, p: &AlignParams) -> Vec<(f64, String)> {
+    let mut out = vec![(
+        a.transcript_cost / p.max_transcript_cost,
+        format!(
             "the alignment scores {:.2} nats per frame below a free phone loop \
              (align.max_transcript_cost = {})",
             a.transcript_cost, p.max_transcript_cost
-        ));
-    }
+        ),
+    )];
     let share = a.untranscribed_share();
-    if share > p.max_untranscribed_share {
-        out.push(format!(
+    out.push((
+        share / p.max_untranscribed_share,
+        format!(
             "{:.0}% of the speech ({:.2} of {:.2} s) is not in the transcript's words \
              (align.max_untranscribed_share = {})",
             100.0 * share,
             a.untranscribed_s + a.speech_in_silence_s,
             a.heard_speech_s,
             p.max_untranscribed_share
+        ),
+    ));
+    if let Some(r) = a.order_ratio() {
+        out.push((
+            r / p.max_order_ratio,
+            format!(
+                "the words in a shuffled order fit the audio about as well ({:.2} against \
+                 {:.2} nats per frame, ratio {r:.2}; align.max_order_ratio = {})",
+                a.transcript_cost,
+                a.shuffled_cost.unwrap_or(0.0),
+                p.max_order_ratio
+            ),
         ));
     }
-    if let Some(r) = a.order_ratio().filter(|r| *r > p.max_order_ratio) {
-        out.push(format!(
-            "the words in a shuffled order fit the audio about as well ({:.2} against {:.2} nats \
-             per frame, ratio {r:.2}; align.max_order_ratio = {})",
-            a.transcript_cost,
-            a.shuffled_cost.unwrap_or(0.0),
-            p.max_order_ratio
-        ));
-    }
-    if let Some(x) = a
-        .longest_phone()
-        .filter(|x| x.end_s - x.start_s > p.max_phone_s)
-    {
-        out.push(format!(
-            "the phone {} at {:.2} s lasts {:.2} s (align.max_phone_s = {})",
-            x.label,
-            x.start_s,
-            x.end_s - x.start_s,
-            p.max_phone_s
+    if let Some(x) = a.longest_phone() {
+        out.push((
+            (x.end_s - x.start_s) / p.max_phone_s,
+            format!(
+                "the phone {} at {:.2} s lasts {:.2} s (align.max_phone_s = {})",
+                x.label,
+                x.start_s,
+                x.end_s - x.start_s,
+                p.max_phone_s
+            ),
         ));
     }
     out
+}
+
+/// How badly `a` fits its transcript: the largest of the four tests'
+/// measures over their cut-offs ([`fit_tests`]); over 1 is a mismatch. One
+/// number to rank sentences by (the README's ROC is over it).
+pub fn misfit(a: &SentenceAlignment, p: &AlignParams) -> f64 {
+    fit_tests(a, p)
+        .into_iter()
+        .map(|(x, _)| x)
+        .fold(0.0, f64::max)
+}
+
+/// Why `a` does not fit its transcript: the reason of every failed test
+/// ([`fit_tests`]); empty when it fits.
+pub fn mismatch_reasons(a: &SentenceAlignment, p: &AlignParams) -> Vec<String> {
+    fit_tests(a, p)
+        .into_iter()
+        .filter(|(x, _)| *x > 1.0)
+        .map(|(_, why)| why)
+        .collect()
 }
 
 /// The message for a sentence whose audio does not fit its transcript.
@@ -439,9 +464,12 @@ mod tests {
             1.0,
         );
         assert!(mismatch_reasons(&fits, &p).is_empty());
+        // Its largest measure: a tenth of the speech left out.
+        assert!((misfit(&fits, &p) - 0.1 / p.max_untranscribed_share).abs() < 1e-12);
         let stretched = sentence(vec![phone("T", 1.0, 9.0)], 1.0, 0.0);
         let why = mismatch_reasons(&stretched, &p);
         assert_eq!(why.len(), 1);
+        assert!((misfit(&stretched, &p) - 8.0 / p.max_phone_s).abs() < 1e-12);
         assert!(
             why[0].contains("the phone T at 1.00 s lasts 8.00 s"),
             "{why:?}"

@@ -8,7 +8,7 @@ use std::time::Instant;
 use gesture_align::textgrids::to_textgrid;
 use gesture_formats::textgrid;
 
-use super::{Synthesizer, Words};
+use super::{OnMismatch, Synthesizer, Words};
 use crate::engine::fsutil::write_atomic;
 use crate::error::PipelineError;
 
@@ -21,6 +21,8 @@ pub struct Request {
     pub preview: Option<PathBuf>,
     pub textgrid: Option<PathBuf>,
     pub repeat: u32,
+    /// What a sentence whose words do not fit the audio gets.
+    pub on_mismatch: OnMismatch,
 }
 
 /// Run `gesture synthesize`: write the BVH (and the preview and TextGrid
@@ -60,7 +62,7 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     let mut runs = Vec::new();
     let mut last = None;
     for _ in 0..r.repeat {
-        let s = synthesizer.synthesize(&name, &bytes, &r.words)?;
+        let s = synthesizer.synthesize_on_mismatch(&name, &bytes, &r.words, r.on_mismatch)?;
         runs.push(s.total_s);
         last = Some(s);
     }
@@ -101,7 +103,8 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
     if let Some(p) = &r.preview {
         let bvh = s.bvh.clone().ok_or_else(|| {
             PipelineError::Other(format!(
-                "--preview draws BVH motion; for this build's .npz, gesture convert {} to a                  BVH with its body model and preview that",
+                "--preview draws BVH motion; for this build's .npz, gesture convert {} to a \
+                 BVH with its body model and preview that",
                 r.output.display()
             ))
         })?;

@@ -47,9 +47,14 @@ use crate::stages::{Stage, StageDef};
 mod build;
 mod command;
 mod load;
+mod splice;
 
 use build::other;
 pub use command::{Request, command};
+pub use splice::OnMismatch;
+
+/// How a warning ends for a sentence left out (render gives it the mean pose).
+const MEAN_POSE_NOTE: &str = "; its frames take the mean pose";
 
 /// Where the build's render skeleton `name` lies in the in-memory corpus
 /// (render's `[render] reference` in synthesis; outside the top level, so
@@ -107,6 +112,9 @@ pub struct Synthesis {
     pub duration_s: f64,
     /// Things the user should know (sentences left to the mean pose, and why).
     pub warnings: Vec<String>,
+    /// (sentence id, start s, end s) of the sentences the align stage left
+    /// out (their words do not fit the audio).
+    pub left_out: Vec<(String, f64, f64)>,
     /// Wall-clock seconds by phase (synthesis's own, then each stage), in order.
     pub timings: Vec<(&'static str, f64)>,
     /// Wall-clock seconds of the whole synthesis.
@@ -228,6 +236,7 @@ impl Synthesizer {
         let ran = memory::run(&stages, &self.build, &mut memory)?;
         timings.extend(ran.seconds);
         let warnings: Vec<String> = ran.issues.iter().map(warning).collect();
+        let left_out = splice::left_out(&ran.issues, memory.table(Segment::NAME, &id))?;
         let alignments = match memory.table(Align::NAME, &id) {
             Some(b) if transcript.is_some() => gesture_align::from_table(b)
                 .map_err(|e| other(e.to_string()))?
@@ -271,6 +280,7 @@ impl Synthesizer {
             alignments,
             duration_s,
             warnings,
+            left_out,
             timings,
             total_s: started.elapsed().as_secs_f64(),
         })
@@ -374,7 +384,7 @@ impl Synthesizer {
 fn warning(i: &memory::StageIssue) -> String {
     let what = i.issue.item.as_deref().unwrap_or(&i.shard);
     let left_out = match i.issue.severity {
-        Severity::Dropped => "; its frames take the mean pose",
+        Severity::Dropped => MEAN_POSE_NOTE,
         _ => "",
     };
     format!("{what} ({}): {}{left_out}", i.stage, i.issue.error)
