@@ -1,8 +1,8 @@
 //! Neural networks on burn and the fits that use them.
 //!
 //! Owns: [`models`] (burn modules: the DAE, the FGD encoder, the gesture
-//! BiLSTM, the fused LSTM and dense layers, the weights format, the training
-//! loop), [`dae`] (the motion representation: scaling, the DAE's training
+//! BiLSTM, the flow-matching network, the fused LSTM and dense layers, the
+//! weights format, the training loop), [`dae`] (the motion representation: scaling, the DAE's training
 //! task, encode/decode, `dae_codes`), [`gesture`] (the gesture model's
 //! params, windows, fit and prediction), [`ridge`] (the linear baseline)
 //! and [`step_bench`] (training-step timing).

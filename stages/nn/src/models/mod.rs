@@ -8,6 +8,7 @@ pub mod activation;
 pub mod bilstm;
 pub mod dae;
 pub mod fgd;
+pub mod flow;
 pub mod fused;
 #[cfg(test)]
 mod gradient_check;
