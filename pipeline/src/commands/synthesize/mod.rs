@@ -139,6 +139,18 @@ impl Synthesizer {
         audio_bytes: &[u8],
         words: &Words,
     ) -> Result<Synthesis, PipelineError> {
+        self.synthesize_words(audio_name, audio_bytes, words, false)
+    }
+
+    /// [`Self::synthesize`]; with `none_aligned_ok` a transcript none of
+    /// whose sentences aligns is no error (every sentence is left out).
+    fn synthesize_words(
+        &self,
+        audio_name: &str,
+        audio_bytes: &[u8],
+        words: &Words,
+        none_aligned_ok: bool,
+    ) -> Result<Synthesis, PipelineError> {
         let started = Instant::now();
         let mut timings = Vec::new();
         let mut t = Instant::now();
@@ -244,7 +256,7 @@ impl Synthesizer {
                 .collect(),
             _ => Vec::new(),
         };
-        if transcript.is_some() && alignments.is_empty() {
+        if transcript.is_some() && alignments.is_empty() && !none_aligned_ok {
             return Err(other(format!(
                 "{audio_name}: no sentence of {transcript_name} could be aligned: {}",
                 warnings.join("; ")

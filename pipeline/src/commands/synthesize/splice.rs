@@ -5,9 +5,11 @@
 //!
 //! Both motions come from the same build and audio, so they share the
 //! skeleton (or body), the rate and the frame count; the blend is per
-//! channel: a BVH's rotations along the shorter arc (degrees), an npz's
-//! axis-angles and translations linearly (a fade between nearby poses,
-//! where the two differ little).
+//! channel: each Euler angle of a BVH along its shorter arc (degrees), an
+//! npz's axis-angles and translations linearly. Per channel, not per
+//! rotation: near enough for a 0.2 s fade between two poses of the same
+//! speaker, not an interpolation of rotations (a joint turned near 180
+//! degrees can take a detour mid-fade).
 
 use arrow_array::RecordBatch;
 use gesture_core::Severity;
@@ -43,8 +45,21 @@ impl Synthesizer {
         words: &Words,
         on_mismatch: OnMismatch,
     ) -> Result<Synthesis, PipelineError> {
-        let mut s = self.synthesize(audio_name, audio_bytes, words)?;
-        if on_mismatch == OnMismatch::MeanPose || s.left_out.is_empty() {
+        if on_mismatch == OnMismatch::MeanPose {
+            return self.synthesize(audio_name, audio_bytes, words);
+        }
+        if self.audio_only.is_none() {
+            return Err(other(format!(
+                "--on-mismatch audio-only: {} has no audio-only model: add \"audio_only\" to \
+                 [model] ablations and run `gesture run --until model_audio_only --build {}`",
+                self.build.display(),
+                self.build.display()
+            )));
+        }
+        // Every sentence left out is no error here: the audio-only model
+        // then moves through all of them.
+        let mut s = self.synthesize_words(audio_name, audio_bytes, words, true)?;
+        if s.left_out.is_empty() {
             return Ok(s);
         }
         let alt = self
@@ -64,8 +79,16 @@ impl Synthesizer {
             "; its frames are {}'s (--on-mismatch audio-only)",
             alt.model
         );
+        // Only the align stage's sentences were replaced (another stage's
+        // dropped sentence keeps the mean pose, and says so).
         for x in &mut s.warnings {
-            *x = x.replace(MEAN_POSE_NOTE, &note);
+            let replaced = s
+                .left_out
+                .iter()
+                .any(|(id, _, _)| x.starts_with(&format!("{id} ({}):", Align::NAME)));
+            if replaced {
+                *x = x.replace(MEAN_POSE_NOTE, &note);
+            }
         }
         s.timings.push(("audio_only", alt.total_s));
         s.total_s += alt.total_s;
@@ -108,10 +131,20 @@ pub const FADE_S: f64 = 0.2;
 /// The audio-only motion's weight at each of `frames` frames at `fps`: 1
 /// inside every span (start, end s), rising from 0 over [`FADE_S`] just
 /// inside its start and falling back over its last [`FADE_S`] (a shorter
-/// span fades over half its length).
+/// span fades over half its length). Spans less than two fades apart are
+/// one (no dip to the mean pose between neighbouring sentences).
 pub fn weights(spans: &[(f64, f64)], frames: usize, fps: f64) -> Vec<f64> {
+    let mut sorted = spans.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for (start, end) in sorted {
+        match merged.last_mut() {
+            Some(last) if start - last.1 < 2.0 * FADE_S => last.1 = last.1.max(end),
+            _ => merged.push((start, end)),
+        }
+    }
     let mut w = vec![0.0f64; frames];
-    for &(start, end) in spans {
+    for (start, end) in merged {
         let fade = FADE_S.min((end - start) / 2.0).max(1e-9);
         for (i, x) in w.iter_mut().enumerate() {
             let t = i as f64 / fps;
@@ -215,6 +248,10 @@ mod tests {
         // A short span fades over half its length.
         let w = weights(&[(0.0, 0.2)], 4, 10.0);
         assert!((w[0] - 0.0).abs() < 1e-9 && (w[1] - 1.0).abs() < 1e-9 && w[2] == 0.0);
+        // Neighbours 0.3 s apart are one span: no dip between them.
+        let w = weights(&[(1.3, 2.0), (0.0, 1.0)], 20, 10.0);
+        assert!(w[2..19].iter().all(|&x| (x - 1.0).abs() < 1e-9), "{w:?}");
+        assert!((w[19] - 0.5).abs() < 1e-9, "{w:?}");
     }
 
     #[test]

@@ -192,7 +192,9 @@ impl FlowConfig {
         for (name, i, o, k, dilation) in self.convolutions() {
             let weight = w.get(&format!("{name}.weight"), &[o, i, k])?;
             let bias = w.get(&format!("{name}.bias"), &[o])?;
-            let pad = dilation * (k - 1) / 2;
+            // The window's length kept for any kernel (burn's `Same`
+            // ignores the dilation): the extra frame of an even kernel on the right.
+            let span = dilation * k.saturating_sub(1);
             convolutions.push(Conv1d {
                 weight: param(next(), TensorData::new(weight.to_vec(), [o, i, k]), device),
                 bias: Some(param(next(), TensorData::new(bias.to_vec(), [o]), device)),
@@ -200,7 +202,7 @@ impl FlowConfig {
                 kernel_size: k,
                 dilation,
                 groups: 1,
-                padding: PaddingConfig1d::Explicit(pad, pad),
+                padding: PaddingConfig1d::Explicit(span / 2, span - span / 2),
             });
         }
         let output = convolutions.pop().expect("the output layer");
@@ -371,6 +373,16 @@ mod tests {
         assert_eq!(w, again);
         assert!(c.build(&w, &cpu()).is_ok());
         assert!(small(2).build(&w, &cpu()).is_err());
+        // No condition, and an even kernel: the window keeps its length.
+        let c = FlowConfig {
+            kernel: 4,
+            ..small(0)
+        };
+        let f = c.init(&mut Rng::new(1), &cpu());
+        let x = tensor3(vec![0.5; 2 * 7 * 2], [2, 7, 2]);
+        let t = Tensor::<1>::from_data(TensorData::new(vec![0.1, 0.7], [2]), &cpu());
+        let v = f.velocity(x, tensor3(Vec::new(), [2, 7, 0]), t);
+        assert_eq!(v.dims(), [2, 7, 2]);
     }
 
     /// Windows of 8 frames whose condition is +1 or -1 and whose codes sit
