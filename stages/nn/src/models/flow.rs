@@ -12,7 +12,9 @@
 //! squared error on the codes, which regresses to the mean of what could
 //! have been done, the samples spread over the data's modes.
 //!
-//! The network: the noisy codes and the per-frame condition, concatenated,
+//! The network: the noisy codes, the per-frame condition and the known
+//! codes with their mask (a window's first frames, held to the window
+//! before it: how long sequences are made without seams), concatenated,
 //! through a pointwise convolution; a time embedding (sines and cosines of
 //! t at geometric frequencies through two dense layers) added to every
 //! frame; residual blocks of dilated 1-D convolutions over the window
@@ -50,6 +52,10 @@ pub struct FlowConfig {
     /// Share of training windows whose condition is zeroed (the
     /// unconditional flow classifier-free guidance needs).
     pub condition_dropout: f64,
+    /// Frames at the start of a window the network may be given as known
+    /// (the overlap with the window before: GestureLSM's seed frames);
+    /// half the training windows get their own first frames so.
+    pub seed_frames: usize,
 }
 
 impl Default for FlowConfig {
@@ -62,6 +68,7 @@ impl Default for FlowConfig {
             kernel: 5,
             time_frequencies: 16,
             condition_dropout: 0.1,
+            seed_frames: 8,
         }
     }
 }
@@ -110,7 +117,8 @@ impl FlowConfig {
     fn convolutions(&self) -> Vec<(String, usize, usize, usize, usize)> {
         let mut out = vec![(
             "input".to_string(),
-            self.code + self.condition,
+            // Noisy codes, the condition, the known codes and where they are known.
+            2 * self.code + self.condition + 1,
             self.hidden,
             1,
             1,
@@ -223,9 +231,17 @@ impl FlowConfig {
 
 impl Flow {
     /// The velocity at noisy codes `x` (`[batch, frames, code]`), condition
-    /// `condition` (`[batch, frames, condition]`) and times `t` (`[batch]`,
-    /// 0 = noise, 1 = data): `[batch, frames, code]`.
-    pub fn velocity(&self, x: Tensor<3>, condition: Tensor<3>, t: Tensor<1>) -> Tensor<3> {
+    /// `condition` (`[batch, frames, condition]`), known codes `seed`
+    /// (`[batch, frames, code + 1]`: the codes where known, else 0, and 1
+    /// where known) and times `t` (`[batch]`, 0 = noise, 1 = data):
+    /// `[batch, frames, code]`.
+    pub fn velocity(
+        &self,
+        x: Tensor<3>,
+        condition: Tensor<3>,
+        seed: Tensor<3>,
+        t: Tensor<1>,
+    ) -> Tensor<3> {
         let [batch, frames, _] = x.dims();
         let device = x.device();
         let k = self.frequencies.len();
@@ -236,7 +252,7 @@ impl Flow {
         let hidden = e.dims()[1];
         let mut h = self
             .input
-            .forward(Tensor::cat(vec![x, condition], 2).swap_dims(1, 2))
+            .forward(Tensor::cat(vec![x, condition, seed], 2).swap_dims(1, 2))
             + e.reshape([batch, hidden, 1]).repeat_dim(2, frames);
         for block in &self.blocks {
             h = h.clone() + block.forward(silu(h));
@@ -245,14 +261,15 @@ impl Flow {
     }
 
     /// The flow-matching loss of data codes `x1` under `condition` (both
-    /// `[batch, frames, _]`): noise, times and the windows whose condition
-    /// is dropped (`dropout`) drawn from `rng`; the mean squared error of
-    /// the predicted velocity against `x1 - x0`.
+    /// `[batch, frames, _]`): noise, times, the windows whose condition is
+    /// dropped (`dropout`) and those given their first `seed_frames` codes
+    /// (half) drawn from `rng`; the mean squared error of the predicted
+    /// velocity against `x1 - x0`.
     pub fn loss(
         &self,
         x1: Tensor<3>,
         condition: Tensor<3>,
-        dropout: f64,
+        (dropout, seed_frames): (f64, usize),
         rng: &mut Rng,
     ) -> Tensor<1> {
         let [batch, frames, code] = x1.dims();
@@ -274,36 +291,110 @@ impl Flow {
         let keep = Tensor::<3>::from_data(TensorData::new(keep, [batch, 1, 1]), &device)
             .repeat_dim(1, frames)
             .repeat_dim(2, width);
+        let mut known = vec![0f32; batch * frames];
+        for b in 0..batch {
+            if rng.uniform() < 0.5 {
+                known[b * frames..b * frames + seed_frames.min(frames)].fill(1.0);
+            }
+        }
+        let known = Tensor::<3>::from_data(TensorData::new(known, [batch, frames, 1]), &device);
+        let seed = Tensor::cat(
+            vec![x1.clone() * known.clone().repeat_dim(2, code), known],
+            2,
+        );
         let xt = x0.clone() * (t3.clone().neg().add_scalar(1.0)) + x1.clone() * t3;
         let target = x1 - x0;
-        let v = self.velocity(xt, condition * keep, t);
+        let v = self.velocity(xt, condition * keep, seed, t);
         (v - target).powf_scalar(2.0).mean()
     }
 
     /// Codes for `condition` (`[batch, frames, condition]`): noise from
     /// `rng` integrated to t = 1 in `p.steps` Euler steps.
     pub fn sample(&self, condition: Tensor<3>, p: &SampleParams, rng: &mut Rng) -> Tensor<3> {
+        self.sample_held(condition, &[], p, rng)
+    }
+
+    /// [`Self::sample`] with the first frames of every window given as
+    /// `known` (`held frames x code`, at most the config's `seed_frames`):
+    /// the network continues them, and they are the output's first frames.
+    fn sample_held(
+        &self,
+        condition: Tensor<3>,
+        known: &[f32],
+        p: &SampleParams,
+        rng: &mut Rng,
+    ) -> Tensor<3> {
         let [batch, frames, _] = condition.dims();
         let code = self.output.weight.dims()[0];
         let device = condition.device();
         let mut noise = vec![0f32; batch * frames * code];
         rng.fill_normal(&mut noise);
-        let mut x = Tensor::<3>::from_data(TensorData::new(noise, [batch, frames, code]), &device);
+        let held = (known.len() / code.max(1)).min(frames);
+        let mut seed = vec![0f32; batch * frames * (code + 1)];
+        for b in 0..batch {
+            for f in 0..held {
+                let at = (b * frames + f) * (code + 1);
+                seed[at..at + code].copy_from_slice(&known[f * code..(f + 1) * code]);
+                seed[at + code] = 1.0;
+            }
+        }
+        let seed =
+            Tensor::<3>::from_data(TensorData::new(seed, [batch, frames, code + 1]), &device);
         let steps = p.steps.max(1);
         let unconditional = condition.zeros_like();
+        let mut x = Tensor::<3>::from_data(TensorData::new(noise, [batch, frames, code]), &device);
         for i in 0..steps {
-            let t = Tensor::<1>::from_data(
-                TensorData::new(vec![i as f32 / steps as f32; batch], [batch]),
-                &device,
-            );
-            let mut v = self.velocity(x.clone(), condition.clone(), t.clone());
+            let now = i as f32 / steps as f32;
+            let t = Tensor::<1>::from_data(TensorData::new(vec![now; batch], [batch]), &device);
+            let mut v = self.velocity(x.clone(), condition.clone(), seed.clone(), t.clone());
             if p.guidance != 1.0 {
-                let u = self.velocity(x.clone(), unconditional.clone(), t);
+                let u = self.velocity(x.clone(), unconditional.clone(), seed.clone(), t);
                 v = u.clone() + (v - u).mul_scalar(p.guidance as f32);
             }
             x = x + v.div_scalar(steps as f32);
         }
-        x
+        if held == 0 {
+            return x;
+        }
+        // The known frames exactly as given.
+        let mask = seed.clone().narrow(2, code, 1).repeat_dim(2, code);
+        x * mask.clone().neg().add_scalar(1.0) + seed.narrow(2, 0, code)
+    }
+
+    /// Codes (`frames x code`, row-major) for a sequence of any length,
+    /// its condition `frames x width`: windows of `window` frames (the last
+    /// one shorter), each starting `window - overlap` frames after the one
+    /// before and sampled with the `overlap` frames it shares with what is
+    /// already made given as known ([`Self::sample_held`]; the overlap at
+    /// most the config's `seed_frames`, which the network learnt to
+    /// continue): no seam where two windows meet.
+    pub fn sample_long(
+        &self,
+        condition: &[f32],
+        width: usize,
+        (window, overlap): (usize, usize),
+        p: &SampleParams,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        let code = self.output.weight.dims()[0];
+        let frames = condition.len() / width.max(1);
+        let window = window.max(1);
+        let hop = window - overlap.min(window - 1);
+        let device = self.output.weight.device();
+        let mut out: Vec<f32> = Vec::with_capacity(frames * code);
+        let mut start = 0;
+        while out.len() < frames * code {
+            let begin = start;
+            let len = window.min(frames - begin);
+            let held = out.len() / code - begin;
+            let c = &condition[begin * width..(begin + len) * width];
+            let c = Tensor::<3>::from_data(TensorData::new(c.to_vec(), [1, len, width]), &device);
+            let known = out[begin * code..].to_vec();
+            let x = floats(self.sample_held(c, &known, p, rng).into_data());
+            out.extend_from_slice(&x[held * code..]);
+            start = begin + hop;
+        }
+        out
     }
 
     /// The weights as named flat arrays (dense `[inputs, outputs]`,
@@ -351,6 +442,7 @@ mod tests {
             kernel: 3,
             time_frequencies: 8,
             condition_dropout: 0.0,
+            seed_frames: 4,
         }
     }
 
@@ -365,7 +457,7 @@ mod tests {
         let x = tensor3(vec![0.5; 3 * 8 * 2], [3, 8, 2]);
         let cond = tensor3(vec![1.0; 3 * 8], [3, 8, 1]);
         let t = Tensor::<1>::from_data(TensorData::new(vec![0.2, 0.5, 0.9], [3]), &cpu());
-        let v = f.velocity(x, cond, t);
+        let v = f.velocity(x, cond, tensor3(vec![0.0; 3 * 8 * 3], [3, 8, 3]), t);
         assert_eq!(v.dims(), [3, 8, 2]);
         assert!(floats(v.into_data()).iter().all(|&x| x == 0.0));
         let w = f.weights();
@@ -381,7 +473,8 @@ mod tests {
         let f = c.init(&mut Rng::new(1), &cpu());
         let x = tensor3(vec![0.5; 2 * 7 * 2], [2, 7, 2]);
         let t = Tensor::<1>::from_data(TensorData::new(vec![0.1, 0.7], [2]), &cpu());
-        let v = f.velocity(x, tensor3(Vec::new(), [2, 7, 0]), t);
+        let seed = tensor3(vec![0.0; 2 * 7 * 3], [2, 7, 3]);
+        let v = f.velocity(x, tensor3(Vec::new(), [2, 7, 0]), seed, t);
         assert_eq!(v.dims(), [2, 7, 2]);
     }
 
@@ -435,7 +528,7 @@ mod tests {
             let n = batch.len();
             let x = Tensor::<3>::from_data(TensorData::new(x, [n, FRAMES, 2]), device);
             let c = Tensor::<3>::from_data(TensorData::new(c, [n, FRAMES, 1]), device);
-            model.loss(x, c, self.1.condition_dropout, rng)
+            model.loss(x, c, (self.1.condition_dropout, self.1.seed_frames), rng)
         }
         fn dev_loss(&self, _: &Flow, _: usize) -> Option<f64> {
             None
@@ -498,5 +591,27 @@ mod tests {
         assert!(low >= windows / 5 && high >= windows / 5, "{means:?}");
         // A squared-error regression puts every window at the mean.
         assert!(middle <= windows / 4, "{means:?}");
+
+        // 41 frames in windows of 8: overlaps of 4 known frames continue
+        // each window's mode, independent windows (no overlap) jump
+        // between modes where they meet.
+        let long = |overlap: usize| -> Vec<f32> {
+            let codes = flow.sample_long(&[1.0; 41], 1, (FRAMES, overlap), &p, &mut Rng::new(21));
+            codes.chunks(2).map(|f| (f[0] + f[1]) / 2.0).collect()
+        };
+        let biggest_step = |x: &[f32]| {
+            x.windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .fold(0.0, f32::max)
+        };
+        let (held, independent) = (long(4), long(0));
+        assert_eq!(held.len(), 41);
+        println!(
+            "largest frame-to-frame step: held overlaps {:.2}, independent windows {:.2}",
+            biggest_step(&held),
+            biggest_step(&independent)
+        );
+        assert!(biggest_step(&held) < 0.5, "{held:?}");
+        assert!(biggest_step(&independent) > 1.0, "{independent:?}");
     }
 }
