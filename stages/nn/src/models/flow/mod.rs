@@ -1,6 +1,6 @@
 //! Conditional flow matching (rectified flow) over windows of motion codes:
 //! the config, the velocity network and its forward pass, the training loss
-//! and (in [`sample`]) the seeded Euler sampler. No file I/O and no randomness of its own:
+//! and (in `sample.rs`) the seeded Euler sampler. No file I/O and no randomness of its own:
 //! noise, time draws and conditioning dropout come from the caller's
 //! [`Rng`], so training and sampling repeat bit for bit.
 //!

@@ -88,7 +88,7 @@ impl Flow {
     /// its condition `frames x width`: windows of `window` frames (the last
     /// one shorter), each starting `window - overlap` frames after the one
     /// before and sampled with the `overlap` frames it shares with what is
-    /// already made given as known ([`Self::sample_held`]; the overlap at
+    /// already made given as known (`sample_held`; the overlap at
     /// most the config's `seed_frames`, which the network learnt to
     /// continue): no seam where two windows meet.
     pub fn sample_long(
