@@ -74,8 +74,10 @@ impl Corpus {
             format!(
                 "[dae]\npretrain_epochs = 2\nfinetune_epochs = 3\n\
                  [model]\nwindow = 9\ndense = 32\nhidden = 16\ncontext = 16\nepochs = 3\nstride = 4\n\
-                 ablations = [\"audio_only\", \"text_only\", \"no_embedding\"]\n\
+                 ablations = [\"audio_only\", \"text_only\", \"no_embedding\"]\nsamples = 2\n\
                  [ridge]\ntrain = true\n\
+                 [flow]\ntrain = true\nwindow = 16\noverlap = 4\nhop = 8\nhidden = 16\nblocks = 2\n\
+                 epochs = 3\nsteps = 4\n\
                  [evaluate.fgd]\nwindow = 30\nepochs = 3\n\
                  [embeddings]\nprovider = \"{provider}\"\n"
             ),
@@ -697,7 +699,7 @@ fn outputs_are_byte_identical_at_one_and_two_threads() {
 }
 
 /// The stages in run order, with the folder of what each writes.
-const OUTPUTS: [(&str, &str); 24] = [
+const OUTPUTS: [(&str, &str); 25] = [
     ("ingest", "ingest/recordings"),
     ("segment", "segment/sentences"),
     ("motion", "motion/motion"),
@@ -718,6 +720,7 @@ const OUTPUTS: [(&str, &str); 24] = [
     ("model_text_only", "model_text_only"),
     ("model_no_embedding", "model_no_embedding"),
     ("ridge", "ridge"),
+    ("flow", "flow"),
     ("predict", "predict/predictions"),
     ("render", "render"),
     ("fgd_model", "fgd_model"),
@@ -934,7 +937,7 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
     // SIGKILL once the k-th shard of a stage is listed, in every stage with
     // several shards, and while align_model and the gesture model fit; read
     // from the manifests.
-    let moments: [(&str, usize); 9] = [
+    let moments: [(&str, usize); 10] = [
         ("ingest", 2),
         ("segment", 3),
         ("motion", 1),
@@ -944,8 +947,9 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
         ("align", 2),
         ("word_embeddings", 2),
         ("model", 0),
+        ("flow", 0),
     ];
-    let fits = ["align_model", "model"];
+    let fits = ["align_model", "model", "flow"];
     for (stage, k) in moments {
         let out = OUTPUTS[stage_index(stage)].1;
         let b = c.dir.path().join(format!("kill-{stage}"));
@@ -1008,10 +1012,10 @@ fn a_run_killed_mid_stage_resumes_to_the_same_bytes() {
             "{stage}: killed after the run was done"
         );
         if fits.contains(&stage) {
-            let artifact = if stage == "model" {
-                "model/gesture"
-            } else {
-                "align_model/acoustic_model"
+            let artifact = match stage {
+                "model" => "model/gesture",
+                "flow" => "flow/flow",
+                _ => "align_model/acoustic_model",
             };
             assert!(
                 !b.join(artifact).exists() && fitting(&b),

@@ -502,6 +502,12 @@ fn the_pipeline_scores_the_demo_controls_and_the_fgd_ranks_them() {
         // Plausibility: a held pose is frozen, natural motion is not, and
         // about 1% of natural frames pass its own 99th percentile of jerk.
         assert!(get(split, "mean_pose", "plaus_frozen") > 0.5);
+        assert_eq!(get(split, "mean_pose", "plaus_still_wrists"), 1.0);
+        let still = get(split, "natural", "plaus_still_wrists");
+        assert!(
+            still > 0.0 && still < 1.0,
+            "natural motion's still wrists {still}"
+        );
         assert_eq!(get(split, "natural", "plaus_frozen"), 0.0);
         let jitter = get(split, "natural", "plaus_jitter");
         assert!(

@@ -161,6 +161,20 @@ fn the_demo_preset_trains_predicts_renders_and_beats_the_controls() {
     let reference = data.join("Motion/Recording_002.bvh");
     check_bvh(test, &reference, &files);
 
+    // The flow generator (the demo's corpus.toml trains it, with three
+    // samples): scored beside the BiLSTM; its samples of one sentence
+    // differ, and lie closer together than natural motion of different
+    // sentences; on the beats, above mismatched motion.
+    let spread = |s: &str| get(&m, "test", s, "seed_spread");
+    assert!(spread("flow") > 0.0, "{m:?}");
+    assert!(spread("flow") < spread("natural"), "{m:?}");
+    assert!(beat("flow") > beat("mismatched") + 0.5 * gap, "{m:?}");
+    assert!(fgd("flow") < fgd("mismatched"), "{m:?}");
+    for k in [2, 3] {
+        assert!(fgd(&format!("flow_s{k}")) < fgd("mean_pose"), "{m:?}");
+    }
+    synthesizes_flow_samples(&build, &data, dir.path());
+
     synthesizes_unseen_speech(test, &build, &reference, dir.path());
     synthesizes_a_beat2_take_in_sentences(test, &build, dir.path());
     fills_a_mismatched_sentence_from_the_audio_only_model(&build, &data, dir.path());
@@ -260,6 +274,57 @@ fn check_bvh(test: &str, reference: &Path, files: &[PathBuf]) {
         let ft = r["frame_time"].as_f64().unwrap();
         assert!((1.0 / ft - 60.0).abs() < 1e-3, "{f:?}: frame time {ft}");
     }
+}
+
+/// `gesture synthesize --model flow --samples 2 --seed S`: two files that
+/// differ, the same bytes again for the same seed, other motion for
+/// another seed; a deterministic model refuses `--samples`, an unknown
+/// model is named.
+fn synthesizes_flow_samples(build: &Path, data: &Path, tmp: &Path) {
+    let audio = data.join("Audio/Recording_007.wav");
+    let transcript = data.join("Transcripts/Recording_007.json");
+    let synthesize = |out: &Path, extra: &[&str]| -> Output {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "synthesize".as_ref(),
+            audio.as_os_str(),
+            "--transcript".as_ref(),
+            transcript.as_os_str(),
+            "--build".as_ref(),
+            build.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        gesture(&args)
+    };
+    let (a, b) = (tmp.join("flow_a.bvh"), tmp.join("flow_b.bvh"));
+    for out in [&a, &b] {
+        let o = synthesize(out, &["--model", "flow", "--samples", "2", "--seed", "7"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(text.contains("model flow"), "{text}");
+    }
+    let read = |p: PathBuf| fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let (a1, a2) = (
+        read(tmp.join("flow_a_s1.bvh")),
+        read(tmp.join("flow_a_s2.bvh")),
+    );
+    assert_ne!(a1, a2, "two samples of one seed are the same motion");
+    assert_eq!(
+        a1,
+        read(tmp.join("flow_b_s1.bvh")),
+        "the same seed, other bytes"
+    );
+    assert_eq!(a2, read(tmp.join("flow_b_s2.bvh")));
+    let other = tmp.join("flow_c.bvh");
+    let o = synthesize(&other, &["--model", "flow", "--seed", "8"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(a1, read(other), "another seed, the same motion");
+    let o = synthesize(&tmp.join("bilstm.bvh"), &["--samples", "2"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("is deterministic"), "{}", stderr(&o));
+    let o = synthesize(&tmp.join("none.bvh"), &["--model", "nothing"]);
+    assert!(stderr(&o).contains("no such model"), "{}", stderr(&o));
 }
 
 fn gesture(args: &[&std::ffi::OsStr]) -> Output {

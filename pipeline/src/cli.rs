@@ -297,6 +297,18 @@ pub enum Command {
         /// (a build trained with the "audio_only" ablation).
         #[arg(long, value_enum, default_value = "mean-pose")]
         on_mismatch: gesture_pipeline::commands::synthesize::OnMismatch,
+        /// The model to render, by its system name (`gesture models`; default: the
+        /// paper's `model`, and without words the audio-only model).
+        #[arg(long, value_name = "NAME")]
+        model: Option<String>,
+        /// Samples of a generative model (e.g. flow): K > 1 writes OUT_s1.bvh ... OUT_sK.bvh
+        /// (and the preview likewise).
+        #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        samples: u64,
+        /// The sampling seed of a generative model (default: the model's own, which the
+        /// pipeline's predictions use); sample k of seed S is the same on every run.
+        #[arg(long, value_name = "S")]
+        seed: Option<u64>,
     },
     /// Pictures of motion: stick figures (front and side views) of one or more BVH files
     /// side by side, over a timeline of the words and the audio's loudness.

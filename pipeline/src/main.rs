@@ -385,6 +385,9 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
             textgrid,
             repeat,
             on_mismatch,
+            model,
+            samples,
+            seed,
         } => {
             let words = match (transcript, text) {
                 (Some(t), _) => synthesize::Words::Transcript(t),
@@ -400,6 +403,9 @@ fn dispatch(command: Command) -> anyhow::Result<u8> {
                 textgrid,
                 repeat,
                 on_mismatch,
+                model,
+                samples,
+                seed,
             };
             print!("{}", synthesize::command(&request)?);
             Ok(0)

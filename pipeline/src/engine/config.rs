@@ -7,6 +7,7 @@ use gesture_eval::eval::EvaluateParams;
 use gesture_motion::motion::MotionParams;
 use gesture_motion::motion::render::RenderParams;
 use gesture_nn::dae::DaeParams;
+use gesture_nn::flow_model::FlowParams;
 use gesture_nn::gesture::GestureParams;
 use gesture_nn::gesture::predict::SmoothingParams;
 use gesture_nn::ridge::RidgeParams;
@@ -74,6 +75,7 @@ pub struct Config {
     pub dae: DaeParams,
     pub model: GestureParams,
     pub ridge: RidgeParams,
+    pub flow: FlowParams,
     pub smoothing: SmoothingParams,
     pub render: RenderParams,
     pub evaluate: EvaluateParams,

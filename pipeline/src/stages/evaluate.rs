@@ -10,13 +10,11 @@
 //!   another recording (the challenge's control M), drawn by seed;
 //! - `dae_reconstruction`: natural motion through the DAE (the
 //!   representation's upper bound);
-//! - `model` and each trained ablation (`model_audio_only`, ...): the
-//!   predictions table's smoothed exp maps.
+//! - every model of the predictions (`model`, the ablations, `flow` and its
+//!   samples `flow_s2`, ...): their smoothed exp maps.
 //!
-//! Beside the GENEA measures: the code MSE (each system's DAE code against
-//! natural motion's, frame by frame; a model's own predicted code) and,
-//! where the corpus has `Beats/<recording>.csv` (the demo does), the beat
-//! timing score of `gesture_eval::eval::beats`.
+//! Beside the GENEA measures: the code MSE, the beat timing score (where the
+//! corpus has `Beats/`) and the diversity across a generative model's samples.
 
 use std::collections::BTreeMap;
 
@@ -34,6 +32,7 @@ use super::eval_data::{
     sentence_speech, to_f32,
 };
 use super::evaluate_card::{CardSplit, with_card};
+use super::evaluate_diversity::diversity;
 use super::evaluate_report::{
     PREVIEW_SENTENCES, Rotations, SUMMARY_FILE, extras_section, leaderboard_table, plots,
     preview_section, summary_text,
@@ -99,7 +98,7 @@ impl StageDef for Evaluate {
     const NAME: &'static str = "evaluate";
     /// 3: previews, summary.txt; 5: the Leaderboard's measures; 6: intervals,
     /// verdicts; 7: the mismatch test on local rotations.
-    const VERSION: u32 = 7;
+    const VERSION: u32 = 8;
     const OUTPUT: Output = Output::Artifact(&EVALUATION_ARTIFACT);
     const UPSTREAM: &'static [StageRef] = &[MOTION, RECORDINGS, STATS, DAE, FGD, PREDICTIONS];
 
@@ -427,9 +426,10 @@ impl StageDef for Evaluate {
             let inputs = (&systems[..], &board[..], &train_rotations[..], width);
             let (more_rows, more_reps, md) =
                 beyond_genea(inputs, &render, &speech, &units, split, &train_positions);
-            rows.extend(more_rows);
-            reps.extend(more_reps);
-            report.push_str(&md);
+            let (div_rows, div_reps, div_md) = diversity(&models, &natural, &groups, &units, split);
+            rows.extend(more_rows.into_iter().chain(div_rows));
+            reps.extend(more_reps.into_iter().chain(div_reps));
+            report.push_str(&(md + &div_md));
             let under_test: Vec<String> = models.keys().cloned().collect();
             let (md, compared) = split_uncertainty(
                 split,

@@ -45,6 +45,18 @@ pub const METRIC_VERSIONS: &[(&str, &str)] = &[
         "1: the demo's planted beats, rank among shifted timings",
     ),
     ("code_mse", "1: DAE code MSE against natural motion's"),
+    (
+        "plaus_still_wrists",
+        "1: wrist speeds (each wrist, frame to frame) under 1 cm/s, share",
+    ),
+    (
+        "seed_spread",
+        "1: mean joint distance between a generative model's samples of a sentence (natural: to the other recordings' sentences), cm",
+    ),
+    (
+        "seed_l1_div",
+        "1: mean absolute deviation from the samples' mean, per coordinate and frame, cm",
+    ),
 ];
 
 /// One scored split of the card: its name and each sequence's content hash.

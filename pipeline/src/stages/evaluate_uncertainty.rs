@@ -288,8 +288,10 @@ pub fn plausibility_measures(
          percentile, {:.0} cm/s^3), rotations outside natural motion's range (the training \
          split's in the pipeline; per joint and component, beyond 5% of its width or 0.01 rad), a wrist inside the torso (within \
          {} shoulder widths of the root-neck segment), frozen (stretches of {} s or more with \
-         every joint below {} cm/s). Values [95% interval].\n\n\
-         | system | jitter | out of range | hands in torso | frozen |\n|---|---|---|---|---|\n",
+         every joint below {} cm/s); still wrists: the share of wrist speeds (each wrist, frame \
+         to frame) below 1 cm/s, how often the hands hold still (not a fault). Values [95% \
+         interval].\n\n\
+         | system | jitter | out of range | hands in torso | frozen | still wrists |\n|---|---|---|---|---|---|\n",
         reference.jerk_p99,
         plausibility::TORSO_RADIUS,
         plausibility::FROZEN_S,
@@ -325,6 +327,7 @@ pub fn plausibility_measures(
             }
             if torso.is_some() {
                 put("plaus_hands_in_torso", c.in_torso, f);
+                put("plaus_still_wrists", c.still_wrists, c.wrist_speeds as f64);
             }
             put("plaus_frozen", c.frozen, f);
         }
@@ -334,6 +337,7 @@ pub fn plausibility_measures(
             "plaus_out_of_range",
             "plaus_hands_in_torso",
             "plaus_frozen",
+            "plaus_still_wrists",
         ] {
             let Some(p) = parts.get(m) else {
                 cells.push("-".to_string());

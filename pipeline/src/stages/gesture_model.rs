@@ -18,7 +18,9 @@ use std::marker::PhantomData;
 use gesture_core::InputError;
 use gesture_nn::gesture::{self, Ablation, FitData, GestureModel, GestureParams};
 
-use super::model_data::{AUDIO_STATS, EMBEDDING_STATS, MODEL_UPSTREAM, ModelData, plan_model_data};
+use super::model_data::{
+    AUDIO_STATS, EMBEDDING_STATS, MODEL_UPSTREAM, ModelData, plan_model_data_if,
+};
 use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Output, Plan, PlannedShard, StageDef, StageRef,
 };
@@ -133,10 +135,7 @@ impl<V: Variant> StageDef for GestureModelStage<V> {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, p: &ModelStageParams) -> Result<Plan, PipelineError> {
-        if !p.trained {
-            return Ok(Plan::new(Vec::new()));
-        }
-        plan_model_data(ctx, Self::NAME)
+        plan_model_data_if(ctx, Self::NAME, p.trained)
     }
 
     fn fit(

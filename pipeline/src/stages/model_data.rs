@@ -68,6 +68,15 @@ pub const MODEL_UPSTREAM: &[StageRef] = &[
     RECORDINGS,
 ];
 
+/// [`plan_model_data`] when the config asks for the model (`wanted`), else
+/// nothing to build.
+pub fn plan_model_data_if(ctx: &Ctx<'_>, me: &str, wanted: bool) -> Result<Plan, PipelineError> {
+    if !wanted {
+        return Ok(Plan::new(Vec::new()));
+    }
+    plan_model_data(ctx, me)
+}
+
 /// Stage `me`'s one shard over the train and dev splits.
 pub fn plan_model_data(ctx: &Ctx<'_>, me: &str) -> Result<Plan, PipelineError> {
     let mut inputs = Inputs::default();

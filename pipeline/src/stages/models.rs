@@ -15,10 +15,12 @@ use std::path::Path;
 use std::sync::Arc;
 
 use gesture_core::InputError;
+use gesture_nn::flow_model::FlowModel;
 use gesture_nn::gesture::GestureModel;
 use gesture_nn::gesture::predict::CodePredictor;
 use gesture_nn::ridge::RidgeModel;
 
+use super::flow_model::FlowStage;
 use super::gesture_model::{AudioOnly, Full, GestureModelStage, NoEmbedding, TextOnly};
 use super::ridge_model::RidgeStage;
 use super::{ArtifactIn, Stage, StageDef, StageRef, bind};
@@ -65,12 +67,13 @@ where
 
 /// Every model, the paper's first. The order is the stage graph's and the
 /// predictions table's.
-pub const MODELS: [ModelEntry; 5] = [
+pub const MODELS: [ModelEntry; 6] = [
     entry::<GestureModelStage<Full>, GestureModel>(),
     entry::<GestureModelStage<AudioOnly>, GestureModel>(),
     entry::<GestureModelStage<TextOnly>, GestureModel>(),
     entry::<GestureModelStage<NoEmbedding>, GestureModel>(),
     entry::<RidgeStage, RidgeModel>(),
+    entry::<FlowStage, FlowModel>(),
 ];
 
 /// The model `render` renders and `evaluate` previews first: the paper's.

@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 
 use gesture_core::InputError;
 use gesture_core::ShardOutput;
-use gesture_nn::gesture::predict::{self, CodePredictor, Predictor, SmoothingParams};
+use gesture_nn::gesture::predict::{self, CodePredictor, Draw, Predictor, SmoothingParams};
 use gesture_schemas::PREDICTIONS;
+use serde::{Deserialize, Serialize};
 
 use super::audio_features::AudioFeatures;
 use super::audio_stats::AudioStats;
@@ -47,18 +48,39 @@ const UPSTREAM: [StageRef; 5 + super::models::MODELS.len()] = with_models([
     DAE,
 ]);
 
+/// The stage's params: the smoothing of `[smoothing]`, and the sample a
+/// generative model gives (the pipeline's: sample 1 under each model's
+/// own seed; `gesture synthesize --samples --seed` binds others).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PredictParams {
+    pub smoothing: SmoothingParams,
+    pub draw: Draw,
+    /// Samples of each generative model (`[model] samples`): sample 1 is
+    /// the model's system, samples 2.. are systems `<model>_s2`, ...
+    pub samples: u64,
+}
+
 impl StageDef for Predict {
-    type Params = SmoothingParams;
+    type Params = PredictParams;
     const NAME: &'static str = "predict";
     const VERSION: u32 = predict::VERSION;
     const OUTPUT: Output = Output::Table(&PREDICTIONS);
     const UPSTREAM: &'static [StageRef] = &UPSTREAM;
 
-    fn params(config: &Config) -> SmoothingParams {
-        config.smoothing.clone()
+    fn params(config: &Config) -> PredictParams {
+        PredictParams {
+            smoothing: config.smoothing.clone(),
+            draw: Draw {
+                steps: config.flow.steps,
+                guidance: config.flow.guidance,
+                ..Draw::default()
+            },
+            samples: config.model.samples,
+        }
     }
 
-    fn plan(&self, ctx: &Ctx<'_>, _: &SmoothingParams) -> Result<Plan, PipelineError> {
+    fn plan(&self, ctx: &Ctx<'_>, _: &PredictParams) -> Result<Plan, PipelineError> {
         let mut plan = per_shard_of_all(ctx, Self::NAME, &[(TEXT, TEXT_IN), (AUDIO, AUDIO_IN)])?;
         let mut shared = Inputs::default();
         for (stage, name) in [
@@ -80,7 +102,7 @@ impl StageDef for Predict {
     fn run(
         &self,
         _ctx: &Ctx<'_>,
-        params: &SmoothingParams,
+        params: &PredictParams,
         shard: &PlannedShard,
     ) -> Result<ShardOutput, InputError> {
         let inputs = &shard.inputs;
@@ -103,12 +125,27 @@ impl StageDef for Predict {
                 "no gesture model (stage `model` not built, or its fit failed): run `gesture run --until model`",
             ));
         }
-        let predictors: Vec<Predictor<'_>> = loaded
+        // Each model once, and a generative one's further samples.
+        let mut draws: Vec<(String, usize, Draw)> = Vec::new();
+        for (i, (name, model, _)) in loaded.iter().enumerate() {
+            draws.push((name.to_string(), i, params.draw.clone()));
+            if model.is_sampled() {
+                for k in 2..=params.samples {
+                    let draw = Draw {
+                        sample: k,
+                        ..params.draw.clone()
+                    };
+                    draws.push((predict::sample_system(name, k), i, draw));
+                }
+            }
+        }
+        let predictors: Vec<Predictor<'_>> = draws
             .iter()
-            .map(|(name, model, vectoriser)| Predictor {
+            .map(|(name, i, draw)| Predictor {
                 name,
-                model: model.as_ref(),
-                vectoriser,
+                model: loaded[*i].1.as_ref(),
+                vectoriser: &loaded[*i].2,
+                draw: draw.clone(),
             })
             .collect();
         let file = format!("text_features/{}.parquet", shard.id);
@@ -117,7 +154,7 @@ impl StageDef for Predict {
             &inputs.read(AUDIO_IN)?,
             &predictors,
             &dae,
-            params,
+            &params.smoothing,
         )
         .map_err(|e| e.in_file(&file))
     }

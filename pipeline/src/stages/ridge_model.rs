@@ -11,7 +11,9 @@ use gesture_core::InputError;
 use gesture_nn::models::train::LogRow;
 use gesture_nn::ridge::{self, RidgeModel, RidgeParams};
 
-use super::model_data::{AUDIO_STATS, EMBEDDING_STATS, MODEL_UPSTREAM, ModelData, plan_model_data};
+use super::model_data::{
+    AUDIO_STATS, EMBEDDING_STATS, MODEL_UPSTREAM, ModelData, plan_model_data_if,
+};
 use super::{
     ArtifactDef, ArtifactOutput, Ctx, FitWork, Output, Plan, PlannedShard, StageDef, StageRef,
 };
@@ -54,10 +56,7 @@ impl StageDef for RidgeStage {
     }
 
     fn plan(&self, ctx: &Ctx<'_>, p: &RidgeParams) -> Result<Plan, PipelineError> {
-        if !p.train {
-            return Ok(Plan::new(Vec::new()));
-        }
-        plan_model_data(ctx, Self::NAME)
+        plan_model_data_if(ctx, Self::NAME, p.train)
     }
 
     fn fit(

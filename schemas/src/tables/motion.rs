@@ -131,7 +131,7 @@ pub const PREDICTIONS: TableDef = TableDef {
             utf8,
             false,
             "",
-            "Which model: model (all inputs) or an ablation, model_audio_only | model_text_only | model_no_embedding",
+            "Which model (a system of the model registry, `gesture models`): model (all inputs), an ablation (model_audio_only | model_text_only | model_no_embedding), ridge, flow; a generative model's further samples (`[model] samples`) as <model>_s2, <model>_s3, ...",
         ),
         SENTENCE_ID,
         FRAME,

@@ -60,7 +60,13 @@ impl Rng {
 
 /// A stable 64-bit hash of a name (FNV-1a, offset basis xor `seed`).
 pub fn seed_of(name: &str, seed: u64) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325 ^ seed, |h, b| {
+    seed_of_bytes(name.as_bytes(), seed)
+}
+
+/// [`seed_of`] of any bytes (e.g. a sentence's input rows, so that the
+/// same input draws the same noise wherever it is sampled).
+pub fn seed_of_bytes(bytes: &[u8], seed: u64) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325 ^ seed, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
     })
 }

@@ -1,8 +1,9 @@
-//! `gesture synthesize` at the command line: load the build once, synthesize
-//! (N times for a benchmark), write the BVH and what else was asked for
-//! atomically, and report.
+//! `gesture synthesize` at the command line: load the build once, pick the
+//! model, synthesize (each sample of a generative model; N times for a
+//! benchmark), write the BVH and what else was asked for atomically, and
+//! report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use gesture_align::textgrids::to_textgrid;
@@ -23,14 +24,43 @@ pub struct Request {
     pub repeat: u32,
     /// What a sentence whose words do not fit the audio gets.
     pub on_mismatch: OnMismatch,
+    /// The model rendered (a system name); None: the paper's.
+    pub model: Option<String>,
+    /// Samples of a generative model; more than 1 suffixes the files `_s1`, `_s2`, ...
+    pub samples: u64,
+    /// Its sampling seed; None: the model's own.
+    pub seed: Option<u64>,
+}
+
+/// `path` with `_s<k>` before its extension (`out.bvh` -> `out_s2.bvh`).
+pub fn sample_path(path: &Path, k: u64) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(e) => format!("{stem}_s{k}.{}", e.to_string_lossy()),
+        None => format!("{stem}_s{k}"),
+    };
+    path.with_file_name(name)
 }
 
 /// Run `gesture synthesize`: write the BVH (and the preview and TextGrid
 /// when asked); the report to print.
 pub fn command(r: &Request) -> Result<String, PipelineError> {
     let loading = Instant::now();
-    let synthesizer = Synthesizer::load(&r.build)?;
+    let mut synthesizer = Synthesizer::load(&r.build)?;
+    if let Some(name) = &r.model {
+        synthesizer.choose_model(name)?;
+    }
     let load_s = loading.elapsed().as_secs_f64();
+    let named = r.model.as_deref().unwrap_or("model");
+    if !synthesizer.is_sampled() && (r.samples > 1 || r.seed.is_some()) {
+        return Err(PipelineError::Other(format!(
+            "--samples / --seed: model {named} is deterministic (one motion per input); a \
+             generative model samples (--model flow, trained with `[flow] train = true`)"
+        )));
+    }
     // An SMPL build writes .npz; a BVH build anything but .npz.
     let form = synthesizer.output_extension();
     let npz_named = r
@@ -58,23 +88,62 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
         )));
     }
     let bytes = std::fs::read(&r.audio).map_err(PipelineError::io(&r.audio))?;
+    let mut out = String::new();
+    for k in 1..=r.samples {
+        let (output, preview) = if r.samples > 1 {
+            (
+                sample_path(&r.output, k),
+                r.preview.as_deref().map(|p| sample_path(p, k)),
+            )
+        } else {
+            (r.output.clone(), r.preview.clone())
+        };
+        if synthesizer.is_sampled() {
+            synthesizer.set_draw(r.seed, k)?;
+        }
+        let textgrid = if k == 1 { r.textgrid.as_deref() } else { None };
+        let files = Files {
+            output: &output,
+            preview: preview.as_deref(),
+            textgrid,
+        };
+        out += &one(&synthesizer, r, &bytes, &files, load_s)?;
+    }
+    Ok(out)
+}
+
+/// Where one synthesis's files go.
+struct Files<'a> {
+    output: &'a Path,
+    preview: Option<&'a Path>,
+    textgrid: Option<&'a Path>,
+}
+
+/// One synthesis (`r.repeat` times), its files written; its report.
+fn one(
+    synthesizer: &Synthesizer,
+    r: &Request,
+    bytes: &[u8],
+    files: &Files<'_>,
+    load_s: f64,
+) -> Result<String, PipelineError> {
     let name = r.audio.display().to_string();
     let mut runs = Vec::new();
     let mut last = None;
     for _ in 0..r.repeat {
-        let s = synthesizer.synthesize_on_mismatch(&name, &bytes, &r.words, r.on_mismatch)?;
+        let s = synthesizer.synthesize_on_mismatch(&name, bytes, &r.words, r.on_mismatch)?;
         runs.push(s.total_s);
         last = Some(s);
     }
     let s = last.expect("repeat >= 1");
     runs.sort_by(f64::total_cmp);
     let median = runs[runs.len() / 2];
-    write_atomic(&r.output, &s.bytes)?;
+    write_atomic(files.output, &s.bytes)?;
     let mut out = format!(
         "{}: {:.2} s of speech -> {} ({} frames at {:.0} fps, model {}{})\n",
         r.audio.display(),
         s.duration_s,
-        r.output.display(),
+        files.output.display(),
         s.frames,
         s.fps,
         s.model,
@@ -95,22 +164,22 @@ pub fn command(r: &Request) -> Result<String, PipelineError> {
             s.alignments.len()
         );
     }
-    if let Some(p) = &r.textgrid {
+    if let Some(p) = files.textgrid {
         let tg = to_textgrid(&s.alignments, s.duration_s);
         write_atomic(p, textgrid::write_long(&tg).as_bytes())?;
         out += &format!("  alignment -> {}\n", p.display());
     }
-    if let Some(p) = &r.preview {
+    if let Some(p) = files.preview {
         let bvh = s.bvh.clone().ok_or_else(|| {
             PipelineError::Other(format!(
                 "--preview draws BVH motion; for this build's .npz, gesture convert {} to a \
                  BVH with its body model and preview that",
-                r.output.display()
+                files.output.display()
             ))
         })?;
         let view = crate::commands::preview::Request {
             motions: vec![(s.model.to_string(), bvh)],
-            audio: Some(bytes.clone()),
+            audio: Some(bytes.to_vec()),
             audio_path: Some(r.audio.clone()),
             words: crate::commands::preview::spans_of(&s.alignments),
             ..crate::commands::preview::Request::default()

@@ -20,6 +20,7 @@ use crate::stages::audio_features::AudioFeatures;
 use crate::stages::ingest::Ingest;
 use crate::stages::lexicon::LexiconStage;
 use crate::stages::models::{RENDERED, models};
+use crate::stages::predict::Predict;
 use crate::stages::registry::pipeline;
 use crate::stages::render::{REFERENCE_NPZ, Render, SKELETON_FILE};
 use crate::stages::segment::Segment;
@@ -74,6 +75,10 @@ impl Synthesizer {
             if stage.name() == Render::NAME {
                 params["render"]["reference"] = skeleton.0.clone().into();
             }
+            // One sample per synthesis (`--samples` draws each on its own).
+            if stage.name() == Predict::NAME {
+                params["samples"] = 1.into();
+            }
             stages.push(rebind(build, stage, &params)?);
         }
         // For speech without words: the first model of the registry that this
@@ -113,12 +118,13 @@ impl Synthesizer {
             skeleton,
             stages,
             audio_only: audio_only.zip(render_audio_only),
+            chosen: None,
         })
     }
 }
 
 /// `stage` bound to `params`; an error names the build's manifest.
-fn rebind(
+pub(super) fn rebind(
     build: &Path,
     stage: &dyn Stage,
     params: &serde_json::Value,

@@ -45,6 +45,7 @@ use crate::stages::segment::Segment;
 use crate::stages::{Stage, StageDef};
 
 mod build;
+mod choice;
 mod command;
 mod load;
 mod splice;
@@ -90,6 +91,8 @@ pub struct Synthesizer {
     stages: Vec<Box<dyn Stage>>,
     /// The model for speech without words and render bound to render it.
     audio_only: Option<(&'static str, Box<dyn Stage>)>,
+    /// The model `--model` picked, when not the paper's.
+    chosen: Option<choice::Chosen>,
 }
 
 /// One synthesis: the motion and what was done to make it.
@@ -193,10 +196,16 @@ impl Synthesizer {
             )));
         }
         timings.push(("read", t.elapsed().as_secs_f64()));
-        let (model, render) = match (&transcript, &self.audio_only) {
-            (Some(_), _) => (RENDERED.system, self.stage(Render::NAME)),
-            (None, Some((system, render))) => (*system, render.as_ref()),
-            (None, None) => {
+        // The chosen model, unless it needs words that are not there.
+        let chosen = self
+            .chosen
+            .as_ref()
+            .filter(|c| transcript.is_some() || c.audio_only);
+        let (model, render) = match (&transcript, chosen, &self.audio_only) {
+            (_, Some(c), _) => (c.system, c.render.as_ref()),
+            (Some(_), None, _) => (RENDERED.system, self.stage(Render::NAME)),
+            (None, None, Some((system, render))) => (*system, render.as_ref()),
+            (None, None, None) => {
                 return Err(other(format!(
                     "{}: without words synthesis needs the audio-only model, which this build has not \
                      trained: add \"audio_only\" to [model] ablations and run `gesture run --until \

@@ -11,7 +11,12 @@
 //!   the spine chain (the segment from the root to the neck, radius
 //!   [`TORSO_RADIUS`] times that frame's shoulder width);
 //! - frozen: frames inside stretches of [`FROZEN_S`] or more where every
-//!   evaluated joint moves slower than [`FROZEN_CM_S`].
+//!   evaluated joint moves slower than [`FROZEN_CM_S`];
+//! - still wrists: wrist speeds (each wrist's, frame to frame, as the speed
+//!   histogram pools them) below [`FROZEN_CM_S`]: the first bin of the
+//!   histogram the Hellinger distance compares. Not a fault: natural motion
+//!   holds still often (44% on the demo's test split), and a model that
+//!   regresses to the mean seldom does; a measure of holding still.
 //!
 //! Each is a share of frames: per sequence (count, frames), pooled.
 //!
@@ -145,6 +150,9 @@ pub struct Counts {
     pub out_of_range: usize,
     pub in_torso: usize,
     pub frozen: usize,
+    /// Wrist speeds counted (two per frame after the first; 0 without wrists).
+    pub wrist_speeds: usize,
+    pub still_wrists: usize,
 }
 
 /// Distance from `x` to the segment `a`-`b`.
@@ -200,6 +208,14 @@ pub fn counts(
                 .iter()
                 .any(|&w| to_segment(pos(f, w), root, neck) < TORSO_RADIUS * width);
             c.in_torso += usize::from(inside);
+        }
+        for f in 1..frames {
+            for w in [t.wrists.0, t.wrists.1] {
+                let (a, b) = (pos(f - 1, w), pos(f, w));
+                let d = (0..3).map(|i| (b[i] - a[i]).powi(2)).sum::<f64>().sqrt();
+                c.wrist_speeds += 1;
+                c.still_wrists += usize::from(d * p.fps < FROZEN_CM_S);
+            }
         }
     }
     // Still frames: every joint slower than the threshold (backward differences).

@@ -60,6 +60,17 @@ pub struct GestureParams {
     /// Ablations trained beside the full model, each its own artifact
     /// (`audio_only` also serves speech without words).
     pub ablations: Vec<Ablation>,
+    /// Samples of each generative model (the flow) the predict stage
+    /// makes: sample 1 is the model's system, samples 2.. are systems
+    /// `<model>_s2`, ... (scored and previewed beside it; the evaluation's
+    /// diversity across seeds reads them). No part of a model's params
+    /// (left out of their keys).
+    #[serde(skip_serializing_if = "is_one")]
+    pub samples: u64,
+}
+
+fn is_one(n: &u64) -> bool {
+    *n == 1
 }
 
 /// A model trained on fewer input groups, for comparison (and, audio only,
@@ -128,6 +139,7 @@ impl Default for GestureParams {
             min_train_frames: 256,
             lstm: LstmImpl::Auto,
             ablations: vec![Ablation::AudioOnly],
+            samples: 1,
         }
     }
 }
@@ -144,6 +156,7 @@ impl GestureParams {
         GestureParams {
             inputs,
             ablations: Vec::new(),
+            samples: 1,
             ..self.clone()
         }
     }
@@ -210,7 +223,7 @@ pub struct GestureModel {
 pub use crate::models::train::FitError;
 
 /// Per-dimension mean and population std (floored at 1e-6) of `codes`.
-fn standardisation(codes: &Sequences) -> (Vec<f32>, Vec<f32>) {
+pub(crate) fn standardisation(codes: &Sequences) -> (Vec<f32>, Vec<f32>) {
     let w = codes.width;
     let n = codes.rows().max(1) as f64;
     let mut sum = vec![0.0f64; w];
@@ -230,7 +243,7 @@ fn standardisation(codes: &Sequences) -> (Vec<f32>, Vec<f32>) {
     (mean.iter().map(|&m| m as f32).collect(), std)
 }
 
-fn standardise(codes: &Sequences, mean: &[f32], std: &[f32]) -> Sequences {
+pub(crate) fn standardise(codes: &Sequences, mean: &[f32], std: &[f32]) -> Sequences {
     let mut out = codes.clone();
     for row in out.values.chunks_exact_mut(codes.width.max(1)) {
         for (k, v) in row.iter_mut().enumerate() {

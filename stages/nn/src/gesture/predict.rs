@@ -2,7 +2,7 @@
 //! gesture models (the full one and each ablation), each predicted code
 //! decoded by the DAE and Savitzky-Golay smoothed along its sentence.
 //!
-//! Owns [`SmoothingParams`] and [`predictions_table`]; the windows and the
+//! Owns [`SmoothingParams`], [`Draw`] and [`predictions_table`]; the windows and the
 //! network are [`super::task`]'s, the decoder [`crate::dae::model`]'s.
 
 use std::collections::BTreeMap;
@@ -24,7 +24,7 @@ use gesture_text::layout::Group;
 use gesture_text::vector::Vectoriser;
 
 /// Code version of the predict stage; bump when its output changes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The `[smoothing]` params: Savitzky-Golay on the decoded exp maps, per
 /// sentence at the frame grid's rate (the paper smooths but gives no window).
@@ -69,8 +69,19 @@ pub trait CodePredictor: Send + Sync {
     fn inputs(&self) -> &[Group];
     /// Code values per frame.
     fn code_width(&self) -> usize;
-    /// One code per row of `x`, row-major, in code units.
+    /// One code per row of `x`, row-major, in code units (a generative
+    /// model's sample 1 under its own seed).
     fn predict_codes(&self, x: &Sequences) -> Result<Vec<f32>, InputError>;
+    /// Sample `draw.sample` (1-based) under `draw.seed` (None: the
+    /// model's own) of a generative model; a deterministic model has one
+    /// answer and gives it.
+    fn sample_codes(&self, x: &Sequences, _draw: &Draw) -> Result<Vec<f32>, InputError> {
+        self.predict_codes(x)
+    }
+    /// Whether samples differ by seed (`gesture synthesize --samples`).
+    fn is_sampled(&self) -> bool {
+        false
+    }
 }
 
 impl CodePredictor for GestureModel {
@@ -87,12 +98,47 @@ impl CodePredictor for GestureModel {
     }
 }
 
-/// One fitted model and the vectoriser of its input groups.
+/// Which sample a generative model gives: the pipeline's predictions are
+/// sample 1 under each model's own seed; `gesture synthesize --samples K
+/// --seed S` asks for others. Deterministic models ignore it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Draw {
+    /// The sampling seed; None: the model's own (its training seed).
+    pub seed: Option<u64>,
+    /// 1-based sample number under that seed.
+    pub sample: u64,
+    /// Integration steps from noise (`[flow] steps`).
+    pub steps: usize,
+    /// Classifier-free guidance weight (`[flow] guidance`; 1: none).
+    pub guidance: f64,
+}
+
+impl Default for Draw {
+    fn default() -> Self {
+        Self {
+            seed: None,
+            sample: 1,
+            steps: 20,
+            guidance: 1.0,
+        }
+    }
+}
+
+/// The system name of sample `k` (2 and up) of generative model `name`
+/// in the predictions (sample 1 is `name` itself).
+pub fn sample_system(name: &str, k: u64) -> String {
+    format!("{name}_s{k}")
+}
+
+/// One fitted model, the vectoriser of its input groups and the sample it gives.
 pub struct Predictor<'a> {
-    /// The model's name in the table's `model` column (`model`, `model_audio_only`, ...).
+    /// The model's name in the table's `model` column (`model`,
+    /// `model_audio_only`, ..., `flow_s2` for a generative model's second sample).
     pub name: &'a str,
     pub model: &'a dyn CodePredictor,
     pub vectoriser: &'a Vectoriser,
+    pub draw: Draw,
 }
 
 /// Smooth every dimension of one sentence's rows (`width` per frame) in place.
@@ -150,7 +196,7 @@ pub fn predictions_table(
         let rows = recording_rows(p.vectoriser, text, audio, None)?;
         let predicted = p
             .model
-            .predict_codes(&rows.inputs)
+            .sample_codes(&rows.inputs, &p.draw)
             .map_err(|e| InputError::new(format!("model {}: {e}", p.name)))?;
         let mut decoded = dae.decode(&predicted, code_width)?;
         for s in &rows.inputs.sentences {

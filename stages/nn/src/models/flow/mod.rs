@@ -55,6 +55,9 @@ pub struct FlowConfig {
     /// Share of training windows whose condition is zeroed (the
     /// unconditional flow classifier-free guidance needs).
     pub condition_dropout: f64,
+    /// What the network's output is: the velocity `x1 - x0`, or the clean
+    /// codes `x1` (the velocity then `(x1' - x_t) / (1 - t)`).
+    pub predicts: Prediction,
     /// Frames at the start of a window the network may be given as known
     /// (the overlap with the window before: GestureLSM's seed frames);
     /// half the training windows get their own first frames so.
@@ -71,9 +74,22 @@ impl Default for FlowConfig {
             kernel: 5,
             time_frequencies: 16,
             condition_dropout: 0.1,
+            predicts: Prediction::Clean,
             seed_frames: 8,
         }
     }
+}
+
+/// The network's target (see [`FlowConfig::predicts`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prediction {
+    /// Rectified flow's own: the velocity of the straight path.
+    Velocity,
+    /// The clean codes (as MDM predicts the clean motion): the last Euler
+    /// step lands on the network's estimate, so noise the network leaves
+    /// uncancelled cannot remain as jitter.
+    Clean,
 }
 
 /// The velocity network (see the module doc).
@@ -86,6 +102,9 @@ pub struct Flow {
     pub output: Conv1d,
     /// Frequencies of the time embedding.
     frequencies: Vec<f32>,
+    /// What `output` gives.
+    #[module(skip)]
+    predicts: Prediction,
 }
 
 /// `x * sigmoid(x)`.
@@ -207,7 +226,66 @@ impl FlowConfig {
             blocks: convolutions,
             output,
             frequencies,
+            predicts: self.predicts,
         })
+    }
+}
+
+/// `layer` over `x` (`[batch, frames, inputs]`, frames-major unlike
+/// burn's `Conv1d::forward`, the same function): the kernel's taps as
+/// shifted copies of `x` side by side (zeros past the edges, the layer's
+/// padding), one matrix product with the taps' weights. burn-ndarray's
+/// own convolution is two orders of magnitude slower than its matrix
+/// product at these sizes (a 5-block network took 5 s a batch).
+fn conv(layer: &Conv1d, x: Tensor<3>) -> Tensor<3> {
+    let [batch, frames, inputs] = x.dims();
+    let weight = layer.weight.val();
+    let [outputs, _, kernel] = weight.dims();
+    let left = match layer.padding {
+        PaddingConfig1d::Explicit(left, _) => left,
+        _ => 0,
+    };
+    let device = x.device();
+    let taps: Vec<Tensor<3>> = (0..kernel)
+        .map(|j| {
+            let offset = (j * layer.dilation) as isize - left as isize;
+            shifted(x.clone(), offset, (batch, frames, inputs), &device)
+        })
+        .collect();
+    let columns = if kernel == 1 {
+        taps.into_iter().next().expect("one tap")
+    } else {
+        Tensor::cat(taps, 2)
+    };
+    let w = weight
+        .permute([2, 1, 0])
+        .reshape([kernel * inputs, outputs]);
+    let mut y = columns.reshape([batch * frames, kernel * inputs]).matmul(w);
+    if let Some(b) = &layer.bias {
+        y = y + b.val().reshape([1, outputs]);
+    }
+    y.reshape([batch, frames, outputs])
+}
+
+/// `x` with frame `f` holding input frame `f + offset` (zeros outside).
+fn shifted(
+    x: Tensor<3>,
+    offset: isize,
+    (batch, frames, width): (usize, usize, usize),
+    device: &Device,
+) -> Tensor<3> {
+    let n = offset.unsigned_abs().min(frames);
+    if n == 0 {
+        return x;
+    }
+    let zeros = Tensor::<3>::zeros([batch, n, width], device);
+    if n == frames {
+        return zeros;
+    }
+    if offset > 0 {
+        Tensor::cat(vec![x.narrow(1, n, frames - n), zeros], 1)
+    } else {
+        Tensor::cat(vec![zeros, x.narrow(1, 0, frames - n)], 1)
     }
 }
 
@@ -224,6 +302,32 @@ impl Flow {
         seed: Tensor<3>,
         t: Tensor<1>,
     ) -> Tensor<3> {
+        let out = self.network(x.clone(), condition, seed, t.clone());
+        match self.predicts {
+            Prediction::Velocity => out,
+            Prediction::Clean => {
+                let [batch, frames, code] = x.dims();
+                let left = t
+                    .reshape([batch, 1, 1])
+                    .neg()
+                    .add_scalar(1.0)
+                    .clamp_min(1e-3)
+                    .repeat_dim(1, frames)
+                    .repeat_dim(2, code);
+                (out - x) / left
+            }
+        }
+    }
+
+    /// The network's output at `(x, condition, seed, t)` (see
+    /// [`FlowConfig::predicts`]).
+    fn network(
+        &self,
+        x: Tensor<3>,
+        condition: Tensor<3>,
+        seed: Tensor<3>,
+        t: Tensor<1>,
+    ) -> Tensor<3> {
         let [batch, frames, _] = x.dims();
         let device = x.device();
         let k = self.frequencies.len();
@@ -232,25 +336,25 @@ impl Flow {
         let embedding = Tensor::cat(vec![angles.clone().sin(), angles.cos()], 1);
         let e = silu(self.time2.forward(silu(self.time1.forward(embedding))));
         let hidden = e.dims()[1];
-        let mut h = self
-            .input
-            .forward(Tensor::cat(vec![x, condition, seed], 2).swap_dims(1, 2))
-            + e.reshape([batch, hidden, 1]).repeat_dim(2, frames);
+        let mut h = conv(&self.input, Tensor::cat(vec![x, condition, seed], 2))
+            + e.reshape([batch, 1, hidden]).repeat_dim(1, frames);
         for block in &self.blocks {
-            h = h.clone() + block.forward(silu(h));
+            h = h.clone() + conv(block, silu(h));
         }
-        self.output.forward(silu(h)).swap_dims(1, 2)
+        conv(&self.output, silu(h))
     }
 
     /// The flow-matching loss of data codes `x1` under `condition` (both
     /// `[batch, frames, _]`): noise, times, the windows whose condition is
     /// dropped (`dropout`) and those given their first `seed_frames` codes
     /// (half) drawn from `rng`; the mean squared error of the predicted
-    /// velocity against `x1 - x0`.
+    /// velocity against `x1 - x0` over each window's first `valid[b]`
+    /// frames (the rest pad a short sentence; empty: every frame counts).
     pub fn loss(
         &self,
         x1: Tensor<3>,
         condition: Tensor<3>,
+        valid: &[usize],
         (dropout, seed_frames): (f64, usize),
         rng: &mut Rng,
     ) -> Tensor<1> {
@@ -260,6 +364,8 @@ impl Flow {
         let mut noise = vec![0f32; batch * frames * code];
         rng.fill_normal(&mut noise);
         let x0 = Tensor::<3>::from_data(TensorData::new(noise, [batch, frames, code]), &device);
+        // t ~ U(0, 1). GestureLSM draws Beta(2, 1.2), more of the training
+        // near the data; Beta(2, 1) measured worse here (README).
         let times: Vec<f32> = (0..batch).map(|_| rng.uniform() as f32).collect();
         let keep: Vec<f32> = (0..batch)
             .map(|_| if rng.uniform() < dropout { 0.0 } else { 1.0 })
@@ -285,9 +391,23 @@ impl Flow {
             2,
         );
         let xt = x0.clone() * (t3.clone().neg().add_scalar(1.0)) + x1.clone() * t3;
-        let target = x1 - x0;
-        let v = self.velocity(xt, condition * keep, seed, t);
-        (v - target).powf_scalar(2.0).mean()
+        let target = match self.predicts {
+            Prediction::Velocity => x1 - x0,
+            Prediction::Clean => x1,
+        };
+        let out = self.network(xt, condition * keep, seed, t);
+        let squared = (out - target).powf_scalar(2.0);
+        if valid.is_empty() {
+            return squared.mean();
+        }
+        let mut counted = vec![0f32; batch * frames];
+        for (b, &n) in valid.iter().enumerate().take(batch) {
+            counted[b * frames..b * frames + n.min(frames)].fill(1.0);
+        }
+        let total = counted.iter().sum::<f32>().max(1.0) * code as f32;
+        let counted = Tensor::<3>::from_data(TensorData::new(counted, [batch, frames, 1]), &device)
+            .repeat_dim(2, code);
+        (squared * counted).sum().div_scalar(total)
     }
 
     /// The weights as named flat arrays (dense `[inputs, outputs]`,
@@ -335,6 +455,7 @@ mod tests {
             kernel: 3,
             time_frequencies: 8,
             condition_dropout: 0.0,
+            predicts: Prediction::Clean,
             seed_frames: 4,
         }
     }
@@ -350,7 +471,7 @@ mod tests {
         let x = tensor3(vec![0.5; 3 * 8 * 2], [3, 8, 2]);
         let cond = tensor3(vec![1.0; 3 * 8], [3, 8, 1]);
         let t = Tensor::<1>::from_data(TensorData::new(vec![0.2, 0.5, 0.9], [3]), &cpu());
-        let v = f.velocity(x, cond, tensor3(vec![0.0; 3 * 8 * 3], [3, 8, 3]), t);
+        let v = f.network(x, cond, tensor3(vec![0.0; 3 * 8 * 3], [3, 8, 3]), t);
         assert_eq!(v.dims(), [3, 8, 2]);
         assert!(floats(v.into_data()).iter().all(|&x| x == 0.0));
         let w = f.weights();
@@ -367,8 +488,34 @@ mod tests {
         let x = tensor3(vec![0.5; 2 * 7 * 2], [2, 7, 2]);
         let t = Tensor::<1>::from_data(TensorData::new(vec![0.1, 0.7], [2]), &cpu());
         let seed = tensor3(vec![0.0; 2 * 7 * 3], [2, 7, 3]);
-        let v = f.velocity(x, tensor3(Vec::new(), [2, 7, 0]), seed, t);
+        let v = f.network(x, tensor3(Vec::new(), [2, 7, 0]), seed, t);
         assert_eq!(v.dims(), [2, 7, 2]);
+    }
+
+    #[test]
+    fn the_convolution_as_a_matrix_product_is_burns_convolution() {
+        let c = FlowConfig {
+            kernel: 4,
+            blocks: 3,
+            ..small(3)
+        };
+        let f = c.init(&mut Rng::new(2), &cpu());
+        let mut values = vec![0f32; 2 * 9 * 32];
+        Rng::new(4).fill_normal(&mut values);
+        let x = tensor3(values, [2, 9, 32]);
+        for block in &f.blocks {
+            let ours = floats(conv(block, x.clone()).into_data());
+            let burns = floats(
+                block
+                    .forward(x.clone().swap_dims(1, 2))
+                    .swap_dims(1, 2)
+                    .into_data(),
+            );
+            assert_eq!(ours.len(), burns.len());
+            for (a, b) in ours.iter().zip(&burns) {
+                assert!((a - b).abs() < 1e-4, "{a} against {b}");
+            }
+        }
     }
 
     /// Windows of 8 frames whose condition is +1 or -1 and whose codes sit
@@ -421,7 +568,13 @@ mod tests {
             let n = batch.len();
             let x = Tensor::<3>::from_data(TensorData::new(x, [n, FRAMES, 2]), device);
             let c = Tensor::<3>::from_data(TensorData::new(c, [n, FRAMES, 1]), device);
-            model.loss(x, c, (self.1.condition_dropout, self.1.seed_frames), rng)
+            model.loss(
+                x,
+                c,
+                &[],
+                (self.1.condition_dropout, self.1.seed_frames),
+                rng,
+            )
         }
         fn dev_loss(&self, _: &Flow, _: usize) -> Option<f64> {
             None

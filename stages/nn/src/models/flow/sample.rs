@@ -86,7 +86,8 @@ impl Flow {
 
     /// Codes (`frames x code`, row-major) for a sequence of any length,
     /// its condition `frames x width`: windows of `window` frames (the last
-    /// one shorter), each starting `window - overlap` frames after the one
+    /// one cut short; sampled at the full length over its last frame's
+    /// condition repeated), each starting `window - overlap` frames after the one
     /// before and sampled with the `overlap` frames it shares with what is
     /// already made given as known (`sample_held`; the overlap at
     /// most the config's `seed_frames`, which the network learnt to
@@ -110,11 +111,16 @@ impl Flow {
             let begin = start;
             let len = window.min(frames - begin);
             let held = out.len() / code - begin;
-            let c = &condition[begin * width..(begin + len) * width];
-            let c = Tensor::<3>::from_data(TensorData::new(c.to_vec(), [1, len, width]), &device);
+            // A short window padded to the full one by repeating its last
+            // frame, as training pads a short sentence.
+            let mut c = condition[begin * width..(begin + len) * width].to_vec();
+            for _ in len..window {
+                c.extend_from_within((len - 1) * width..len * width);
+            }
+            let c = Tensor::<3>::from_data(TensorData::new(c, [1, window, width]), &device);
             let known = out[begin * code..].to_vec();
             let x = floats(self.sample_held(c, &known, p, rng).into_data());
-            out.extend_from_slice(&x[held * code..]);
+            out.extend_from_slice(&x[held * code..len * code]);
             start = begin + hop;
         }
         out
