@@ -576,6 +576,7 @@ fn the_registry_is_a_dag_whose_tables_name_their_stages() {
             "model_text_only",
             "model_no_embedding",
             "ridge",
+            "flow",
             "predict",
             "render",
             "fgd_model",

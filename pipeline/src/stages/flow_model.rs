@@ -27,7 +27,8 @@ pub const FLOW_ARTIFACT: ArtifactDef = ArtifactDef {
     doc: "The flow generator: config.json (network shape, input groups, the codes' \
           standardisation, windows, sampling steps and seed, params), weights.json (named \
           tensors) and training_log.parquet (the training_log table; losses are the \
-          flow-matching velocity MSE on standardised codes)",
+          flow-matching MSE on standardised codes: of the clean codes, or of the velocity \
+          with `predicts = \"velocity\"`)",
 };
 
 #[derive(Default)]
@@ -117,7 +118,7 @@ impl StageDef for FlowStage {
         let get = |k: &str| stats.get(k).copied().unwrap_or(f64::NAN);
         format!(
             "flow trained on {} windows ({} frames) over {} epochs, dev loss {:.4} \
-             (velocity MSE, standardised codes)",
+             (flow-matching MSE, standardised codes)",
             get("train_windows"),
             get("train_frames"),
             get("epochs"),
