@@ -33,7 +33,9 @@ use super::floats;
 use super::weights::{Weights, WeightsError};
 use gesture_core::rng::Rng;
 
+mod conv;
 mod sample;
+use conv::conv;
 pub use sample::SampleParams;
 
 /// The network's shape and training regularisation.
@@ -231,62 +233,12 @@ impl FlowConfig {
     }
 }
 
-/// `layer` over `x` (`[batch, frames, inputs]`, frames-major unlike
-/// burn's `Conv1d::forward`, the same function): the kernel's taps as
-/// shifted copies of `x` side by side (zeros past the edges, the layer's
-/// padding), one matrix product with the taps' weights. burn-ndarray's
-/// own convolution is two orders of magnitude slower than its matrix
-/// product at these sizes (a 5-block network took 5 s a batch).
-fn conv(layer: &Conv1d, x: Tensor<3>) -> Tensor<3> {
-    let [batch, frames, inputs] = x.dims();
-    let weight = layer.weight.val();
-    let [outputs, _, kernel] = weight.dims();
-    let left = match layer.padding {
-        PaddingConfig1d::Explicit(left, _) => left,
-        _ => 0,
-    };
-    let device = x.device();
-    let taps: Vec<Tensor<3>> = (0..kernel)
-        .map(|j| {
-            let offset = (j * layer.dilation) as isize - left as isize;
-            shifted(x.clone(), offset, (batch, frames, inputs), &device)
-        })
-        .collect();
-    let columns = if kernel == 1 {
-        taps.into_iter().next().expect("one tap")
-    } else {
-        Tensor::cat(taps, 2)
-    };
-    let w = weight
-        .permute([2, 1, 0])
-        .reshape([kernel * inputs, outputs]);
-    let mut y = columns.reshape([batch * frames, kernel * inputs]).matmul(w);
-    if let Some(b) = &layer.bias {
-        y = y + b.val().reshape([1, outputs]);
-    }
-    y.reshape([batch, frames, outputs])
-}
-
-/// `x` with frame `f` holding input frame `f + offset` (zeros outside).
-fn shifted(
-    x: Tensor<3>,
-    offset: isize,
-    (batch, frames, width): (usize, usize, usize),
-    device: &Device,
-) -> Tensor<3> {
-    let n = offset.unsigned_abs().min(frames);
-    if n == 0 {
-        return x;
-    }
-    let zeros = Tensor::<3>::zeros([batch, n, width], device);
-    if n == frames {
-        return zeros;
-    }
-    if offset > 0 {
-        Tensor::cat(vec![x.narrow(1, n, frames - n), zeros], 1)
-    } else {
-        Tensor::cat(vec![zeros, x.narrow(1, 0, frames - n)], 1)
-    }
+/// One value per window (`[batch]`) as `[batch, frames, width]`.
+fn per_window(v: Tensor<1>, frames: usize, width: usize) -> Tensor<3> {
+    let batch = v.dims()[0];
+    v.reshape([batch, 1, 1])
+        .repeat_dim(1, frames)
+        .repeat_dim(2, width)
 }
 
 impl Flow {
@@ -306,15 +258,9 @@ impl Flow {
         match self.predicts {
             Prediction::Velocity => out,
             Prediction::Clean => {
-                let [batch, frames, code] = x.dims();
-                let left = t
-                    .reshape([batch, 1, 1])
-                    .neg()
-                    .add_scalar(1.0)
-                    .clamp_min(1e-3)
-                    .repeat_dim(1, frames)
-                    .repeat_dim(2, code);
-                (out - x) / left
+                let [_, frames, code] = x.dims();
+                let t = per_window(t, frames, code);
+                (out - x) / t.neg().add_scalar(1.0).clamp_min(1e-3)
             }
         }
     }
@@ -371,14 +317,9 @@ impl Flow {
             .map(|_| if rng.uniform() < dropout { 0.0 } else { 1.0 })
             .collect();
         let t = Tensor::<1>::from_data(TensorData::new(times, [batch]), &device);
-        let t3 = t
-            .clone()
-            .reshape([batch, 1, 1])
-            .repeat_dim(1, frames)
-            .repeat_dim(2, code);
-        let keep = Tensor::<3>::from_data(TensorData::new(keep, [batch, 1, 1]), &device)
-            .repeat_dim(1, frames)
-            .repeat_dim(2, width);
+        let t3 = per_window(t.clone(), frames, code);
+        let keep = Tensor::<1>::from_data(TensorData::new(keep, [batch]), &device);
+        let keep = per_window(keep, frames, width);
         let mut known = vec![0f32; batch * frames];
         for b in 0..batch {
             if rng.uniform() < 0.5 {
@@ -490,32 +431,6 @@ mod tests {
         let seed = tensor3(vec![0.0; 2 * 7 * 3], [2, 7, 3]);
         let v = f.network(x, tensor3(Vec::new(), [2, 7, 0]), seed, t);
         assert_eq!(v.dims(), [2, 7, 2]);
-    }
-
-    #[test]
-    fn the_convolution_as_a_matrix_product_is_burns_convolution() {
-        let c = FlowConfig {
-            kernel: 4,
-            blocks: 3,
-            ..small(3)
-        };
-        let f = c.init(&mut Rng::new(2), &cpu());
-        let mut values = vec![0f32; 2 * 9 * 32];
-        Rng::new(4).fill_normal(&mut values);
-        let x = tensor3(values, [2, 9, 32]);
-        for block in &f.blocks {
-            let ours = floats(conv(block, x.clone()).into_data());
-            let burns = floats(
-                block
-                    .forward(x.clone().swap_dims(1, 2))
-                    .swap_dims(1, 2)
-                    .into_data(),
-            );
-            assert_eq!(ours.len(), burns.len());
-            for (a, b) in ours.iter().zip(&burns) {
-                assert!((a - b).abs() < 1e-4, "{a} against {b}");
-            }
-        }
     }
 
     /// Windows of 8 frames whose condition is +1 or -1 and whose codes sit
